@@ -1,0 +1,136 @@
+"""The decentralised adaptive cooperative controller: laws (13)-(14) or (20)-(21) under
+(18)-(19), evaluated for all robots at once.
+
+Each robot uses only its own pose and body velocity, the broadcasts s_i = (z1_i + Delta_i,
+z2_i) of its neighbours (current, or ``delays[i]`` seconds old), the reference and its own
+estimate a_hat_j. It never sees the true mass or inertia.
+
+Law (18) needs nu_d' and so eta' = d/dt eta, which depends on the robots' velocities and on
+w1', w1'', w2'. It is computed exactly by a complex-step (forward-mode) derivative: every
+input x is lifted to x + i h x', with x' its known time derivative (q' from the velocities,
+q_d' = (w1, w2, w1 q_d2), ...), and the law is evaluated once in complex arithmetic; the
+imaginary part over h is the derivative to machine precision, because the law is a
+polynomial in its inputs. A neighbour's broadcast carries its own derivative in the same
+way, so eta' uses the neighbours' (delayed) velocities, as Theorem 2 requires. Nothing is
+differenced over past samples.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import adaptive, kinematic
+from .chained import body_to_chained_inputs, chained_rates, to_chained
+from .delay import MessageHistory
+from .graph import Graph
+from .reference import Trajectory
+
+__all__ = ["ControlOutput", "ControllerParams", "CooperativeController"]
+
+_H = 1e-30  # complex-step size: no subtractive cancellation, so it can be tiny
+
+
+@dataclass(frozen=True, kw_only=True)
+class ControllerParams:
+    """Gains of laws (13)-(14) and (18)-(19); ``mu`` per robot, K and Gamma diagonal."""
+
+    law: kinematic.KinematicLaw = "corrected"
+    """``paper``: (14) as printed; ``corrected``: with the -w1 z3 cancellation (erratum)."""
+    k3: float = 1.0
+    """k_3 > 0 of phi_2 = -k3 w1 z3."""
+    mu: np.ndarray = field(default_factory=lambda: np.ones(1))
+    """Damping mu_j >= 0 towards the reference, sum(mu) > 0."""
+    K: np.ndarray = field(default_factory=lambda: np.array([20.0, 2.0]))
+    """Diagonal of K_j acting on the chained velocity error u - eta."""
+    Gamma: np.ndarray = field(default_factory=lambda: np.array([5.0, 0.5]))
+    """Diagonal of the adaptation gain Gamma_j for (m_hat, I_hat)."""
+    gain_frame: adaptive.GainFrame = "body"
+    """``body``: damping -K e_nu; ``chained``: -P^T K P e_nu as printed (see :mod:`.adaptive`)."""
+    adapt: bool = True
+    """False freezes a_hat at its initial value (the non-adaptive ablation)."""
+
+
+@dataclass(frozen=True)
+class ControlOutput:
+    """One evaluation of the controller for all m robots."""
+
+    tau: np.ndarray  # (m, 2) wheel torques (right, left) [N m]
+    a_hat_dot: np.ndarray  # (m, 2) update law (19)
+    force: np.ndarray  # (m, 2) Bbar tau = (forward force [N], yaw torque [N m])
+    z: np.ndarray  # (m, 3) tracking errors (9)
+    z_dot: np.ndarray  # (m, 3) their exact time derivative
+    delta: np.ndarray  # (m,) Delta_j
+    eta: np.ndarray  # (m, 2) kinematic law (13)-(14) / (20)-(21)
+    eta_dot: np.ndarray  # (m, 2)
+    nu_d: np.ndarray  # (m, 2) desired body velocity P^-1 eta
+    nu_d_dot: np.ndarray  # (m, 2)
+    e_nu: np.ndarray  # (m, 2) velocity error nu - nu_d
+    broadcast: np.ndarray  # (m, 2) complex: s_j + i h s_j', what robot j sends
+
+
+class CooperativeController:
+    """Dong & Farrell's controller for m differential-drive robots (Theorems 1 and 2).
+
+    ``offsets`` (m, 2) are the formation offsets p_j (summing to zero), ``wheel_radius`` and
+    ``half_axle`` the robots' R_j and L_j (scalars or (m,)), ``delays`` the constant
+    per-sender communication delays delta_i (None or all zero: Theorem 1)."""
+
+    def __init__(self, params: ControllerParams, graph: Graph, offsets: np.ndarray,
+                 wheel_radius, half_axle, trajectory: Trajectory, delays=None):
+        m = graph.size
+        self.params = params
+        self.graph = graph
+        self.offsets = np.asarray(offsets, dtype=float).reshape(m, 2)
+        self.mu = np.broadcast_to(np.asarray(params.mu, dtype=float), (m,)).copy()
+        self.K = np.asarray(params.K, dtype=float)
+        self.Gamma = np.asarray(params.Gamma, dtype=float)
+        self.R = np.broadcast_to(np.asarray(wheel_radius, dtype=float), (m,)).copy()
+        self.L = np.broadcast_to(np.asarray(half_axle, dtype=float), (m,)).copy()
+        self.trajectory = trajectory
+        delays = None if delays is None else np.broadcast_to(np.asarray(delays, float), (m,))
+        self.history = MessageHistory(delays) if delays is not None and np.any(delays > 0) else None
+
+    @property
+    def size(self) -> int:
+        return self.graph.size
+
+    def evaluate(self, t: float, pose: np.ndarray, nu: np.ndarray, a_hat: np.ndarray) -> ControlOutput:
+        """Torques (18) and update (19) at time t from poses (m, 3) with continuous headings,
+        body velocities nu (m, 2) = (v, omega) and estimates a_hat (m, 2) = (m_hat, I_hat)."""
+        p = self.params
+        jet = self.trajectory.jet(t)
+        q = to_chained(pose, self.offsets)
+        q_dot = chained_rates(q, body_to_chained_inputs(q, nu))
+        # Lift every time-varying input to x + i h x' (see module docstring).
+        qc = q + 1j * _H * q_dot
+        qd_dot = np.array([jet.w1, jet.w2, jet.w1 * jet.qd[1]])
+        qdc = jet.qd + 1j * _H * qd_dot
+        w1 = jet.w1 + 1j * _H * jet.w1_dot
+        w1_dot = jet.w1_dot + 1j * _H * jet.w1_ddot
+        w2 = jet.w2 + 1j * _H * jet.w2_dot
+
+        z = kinematic.tracking_errors(qc, qdc, w1, p.k3)
+        delta = kinematic.coupling(qc, z, w1, p.k3)
+        s = kinematic.consensus_state(z, delta)
+        received = None if self.history is None else self.history.received(t, s)
+        dis = self.graph.disagreement(s, received)
+        eta = kinematic.kinematic_law(z, s, dis, self.mu, p.k3, w1, w1_dot, w2, p.law)
+        nu_d = adaptive.desired_velocity(qc, eta)
+
+        nu_d_real, nu_d_dot = nu_d.real, nu_d.imag / _H
+        force, a_hat_dot = adaptive.adaptive_law(q, nu, nu_d_real, nu_d_dot, s.real, a_hat,
+                                                 self.K, self.Gamma, p.adapt,
+                                                 p.gain_frame)
+        tau = adaptive.wheel_torques(force, self.R, self.L)
+        return ControlOutput(
+            tau=tau, a_hat_dot=a_hat_dot, force=force, z=z.real, z_dot=z.imag / _H,
+            delta=delta.real, eta=eta.real, eta_dot=eta.imag / _H, nu_d=nu_d_real,
+            nu_d_dot=nu_d_dot, e_nu=nu - nu_d_real, broadcast=s,
+        )
+
+    def commit(self, t: float, output: ControlOutput) -> None:
+        """Record the broadcasts of an accepted step at time t (needed only with delays)."""
+        if self.history is not None:
+            self.history.push(t, output.broadcast)

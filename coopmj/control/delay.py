@@ -1,0 +1,78 @@
+"""History of broadcast values for the delayed-communication law (20)-(21), Theorem 2.
+
+Each robot i broadcasts s_i = (z1_i + Delta_i, z2_i) (with its time derivative carried as
+the imaginary part, see :mod:`coopmj.control.controller`); its neighbours use it delta_i
+seconds later. The buffer keeps just enough past to cover the largest delay and
+interpolates linearly between stored samples. Before t = delta_i the earliest value is used
+(math.md section 5).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["MessageHistory"]
+
+
+class MessageHistory:
+    """Past broadcasts of m robots, each received ``delays[i]`` seconds late."""
+
+    def __init__(self, delays: np.ndarray, width: int = 2, capacity: int = 1024):
+        self.delays = np.asarray(delays, dtype=float)
+        self._horizon = float(self.delays.max())
+        self._times = np.empty(capacity)
+        self._values = np.empty((capacity, len(self.delays), width), dtype=complex)
+        self._n = 0
+        self._senders = np.arange(len(self.delays))
+
+    def __len__(self) -> int:
+        return self._n
+
+    def push(self, t: float, values: np.ndarray) -> None:
+        """Store the broadcasts made at time t (times must not decrease)."""
+        if self._n and t <= self._times[self._n - 1]:
+            # A repeated time (e.g. a solver restart) replaces the last sample.
+            self._n -= 1
+        if self._n == len(self._times):
+            self._compact(t)
+        self._times[self._n] = t
+        self._values[self._n] = values
+        self._n += 1
+
+    def _compact(self, t: float) -> None:
+        # Keep one sample older than t - horizon so interpolation at the edge stays exact.
+        keep_from = max(0, int(np.searchsorted(self._times[: self._n], t - self._horizon)) - 1)
+        kept = self._n - keep_from
+        if kept > len(self._times) // 2:
+            grow = len(self._times) * 2
+            times, values = np.empty(grow), np.empty((grow,) + self._values.shape[1:], complex)
+            times[:kept], values[:kept] = self._times[keep_from : self._n], self._values[keep_from : self._n]
+            self._times, self._values = times, values
+        else:
+            self._times[:kept] = self._times[keep_from : self._n]
+            self._values[:kept] = self._values[keep_from : self._n]
+        self._n = kept
+
+    def received(self, t: float, current: np.ndarray) -> np.ndarray:
+        """What each sender's neighbours hold at time t: s_i(t - delta_i), shape like ``current``.
+
+        ``current`` (m, width) are the values at t itself, not yet stored; they close the
+        interpolation interval for delays shorter than the last stored step."""
+        query = t - self.delays
+        if self._n == 0:
+            return current.copy()
+        times = self._times[: self._n]
+        # Append (t, current) virtually as the newest sample.
+        idx = np.searchsorted(times, query, side="right")  # first stored sample after query
+        out = np.empty_like(current)
+        past = idx < self._n
+        lo = np.clip(idx - 1, 0, self._n - 1)
+        hi = np.minimum(idx, self._n - 1)
+        t_lo, t_hi = times[lo], np.where(past, times[hi], t)
+        v_lo = self._values[lo, self._senders]
+        v_hi = np.where(past[:, None], self._values[hi, self._senders], current)
+        span = t_hi - t_lo
+        frac = np.where(span > 0, (query - t_lo) / np.where(span > 0, span, 1.0), 1.0)
+        frac = np.clip(frac, 0.0, 1.0)[:, None]
+        out[:] = v_lo + frac * (v_hi - v_lo)
+        return out
