@@ -1,0 +1,137 @@
+"""``coopmj`` command line: validate, run, render, view, sweep."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+__all__ = ["main"]
+
+
+class _Refused(Exception):
+    """Bad input: printed as one line, exit status 2."""
+
+
+def _load(path: str):
+    from .scenario import ScenarioError, build, load_scenario
+
+    try:
+        scenario = load_scenario(path)
+    except ScenarioError as exc:
+        raise _Refused(f"{path}: {exc}") from None
+    return build(scenario)
+
+
+def _summary(metrics: dict) -> str:
+    rows = [
+        ("formation error, final [m]", metrics["formation_error_final"]),
+        ("formation error, last 10 % max [m]", metrics["formation_error_tail_max"]),
+        ("centroid error, final [m]", metrics["centroid_error_final"]),
+        ("heading error, final [rad]", metrics["heading_error_final"]),
+        ("Lyapunov V, initial -> final", f"{metrics['lyapunov_initial']:.4g} -> {metrics['lyapunov_final']:.4g}"),
+        ("peak wheel torque [N m]", metrics["torque_peak"]),
+    ]
+    for key, label in (("torque_saturation_fraction", "control steps at the torque limit"),
+                       ("wheel_slip_peak", "peak wheel slip [m/s]")):
+        if key in metrics:
+            rows.append((label, metrics[key]))
+    rows += [
+        ("simulated / wall time [s]", f"{metrics['sim_time_s']:.3g} / {metrics['wall_time_s']:.3g}"),
+        ("real-time factor", metrics["real_time_factor"]),
+    ]
+    width = max(len(r[0]) for r in rows)
+    lines = [f"{metrics['scenario']} ({metrics['plant']} plant, {metrics['robots']} robots)"]
+    lines += [f"  {label:<{width}}  {v:.4g}" if isinstance(v, float) else f"  {label:<{width}}  {v}"
+              for label, v in rows]
+    pr = metrics["per_robot"]
+    lines.append(f"  {'robot':>5} {'m true':>8} {'m_hat':>8} {'I true':>8} {'I_hat':>8}")
+    for j in range(metrics["robots"]):
+        if j == 10 and metrics["robots"] > 12:
+            lines.append(f"  ... {metrics['robots'] - 10} more in metrics.json")
+            break
+        lines.append(f"  {j:>5} {pr['mass_effective'][j]:8.3f} {pr['mass_estimate_final'][j]:8.3f} "
+                     f"{pr['inertia_effective'][j]:8.4f} {pr['inertia_estimate_final'][j]:8.4f}")
+    exp = metrics["expect"]
+    if exp is None:
+        lines.append("  expect: none")
+    else:
+        for key, c in exp["checks"].items():
+            lines.append(f"  expect {key} < {c['below']:g} for t >= {exp['after']:g} s: max {c['max_after']:.3g} "
+                         f"{'PASS' if c['passed'] else 'FAIL'}")
+    return "\n".join(lines)
+
+
+def _cmd_validate(args) -> int:
+    setup = _load(args.file)
+    g = setup.graph
+    s = setup.scenario
+    print(f"{args.file}: ok ({s.plant} plant, {setup.size} robots, {len(g.edges)} edges, "
+          f"lambda_2(L) = {g.algebraic_connectivity():.4g})")
+    lam = g.damped_min_eigenvalue(setup.params.mu)
+    if s.controller.law == "paper" and lam <= 1 / (4 * s.controller.k):
+        print(f"note: law 'paper' with lambda_min(L + diag(mu)) = {lam:.4g} <= 1/(4 k3) = "
+              f"{1 / (4 * s.controller.k):.4g}: V may rise (math.md section 3)", file=sys.stderr)
+    return 0
+
+
+def _run_dir(args, name: str) -> Path:
+    if args.out:
+        return Path(args.out)
+    return Path("runs") / f"{name}-{time.strftime('%Y%m%d-%H%M%S')}"
+
+
+def _cmd_run(args) -> int:
+    from .sim.output import write_run
+    from .sim.runner import simulate
+
+    setup = _load(args.file)
+    out = _run_dir(args, setup.scenario.name)
+    hook, finish = None, None
+    if args.video:
+        from .viz.render import video_hook
+
+        hook, finish = video_hook(setup, Path(args.video))
+    result = simulate(setup, progress=None if not args.quiet else False, on_sample=hook)
+    if finish is not None:
+        finish()
+    write_run(out, setup, result)
+    if not args.quiet:
+        print(_summary(result.metrics))
+    print(f"wrote {out}")
+    if result.diverged:
+        print(f"coopmj: run stopped: {result.diverged} (kept what was recorded)", file=sys.stderr)
+        return 1
+    return 0 if result.metrics["expect_passed"] in (None, True) else 1
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="coopmj", description=__doc__)
+    sub = p.add_subparsers(dest="command", required=True)
+    v = sub.add_parser("validate", help="check a scenario file and exit")
+    v.add_argument("file")
+    v.set_defaults(func=_cmd_validate)
+    r = sub.add_parser("run", help="run a scenario headless and write metrics and figures")
+    r.add_argument("file")
+    r.add_argument("--out", help="run directory (default runs/<name>-<timestamp>/)")
+    r.add_argument("--video", help="also render a video (MP4, or GIF by extension)")
+    r.add_argument("--quiet", action="store_true", help="no progress bar or summary")
+    r.set_defaults(func=_cmd_run)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except _Refused as exc:
+        print(f"coopmj: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("coopmj: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,49 @@
+"""The interface every plant offers the runner, viewer and renderer.
+
+A plant owns the closed loop: it holds the controller's own state (the estimates a_hat and
+the broadcast history) next to the physics, because how the two are advanced together is
+the plant's business (one ODE for the ideal model, zero-order hold over physics steps for
+MuJoCo). Consumers only call :meth:`Plant.advance` and read :class:`Snapshot` objects.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import numpy as np
+
+from ..control.controller import ControlOutput
+
+__all__ = ["Plant", "SimulationDiverged", "Snapshot"]
+
+
+class SimulationDiverged(RuntimeError):
+    """The simulation cannot go on (non-finite state, solver failure, physics warning)."""
+
+
+@dataclass(frozen=True)
+class Snapshot:
+    """The closed loop at time t, as the runner records it."""
+
+    t: float
+    pose: np.ndarray  # (m, 3) true poses, continuous heading
+    nu: np.ndarray  # (m, 2) true body velocities (v, omega)
+    a_hat: np.ndarray  # (m, 2) the controller's estimates (m_hat, I_hat)
+    control: ControlOutput  # the controller evaluated at t on what it measures
+    tau: np.ndarray  # (m, 2) torques applied to the wheels (after any limit)
+    params_true: np.ndarray  # (m, 2) (m, I) as the reduced model (6) sees them
+    extras: dict[str, np.ndarray] = field(default_factory=dict)  # plant-specific diagnostics
+
+
+class Plant(Protocol):
+    """A closed loop of robots and the controller."""
+
+    @property
+    def time(self) -> float: ...
+
+    def advance(self, t_end: float) -> None:
+        """Run the closed loop up to ``t_end``; raise :class:`SimulationDiverged` on failure."""
+
+    def snapshot(self) -> Snapshot:
+        """The state at :attr:`time`."""

@@ -1,0 +1,92 @@
+"""The paper's reduced model (6)-(7) as a plant: the "ideal" robots.
+
+    x' = v cos(theta), y' = v sin(theta), theta' = omega
+    m_j v' = (tau_r + tau_l) / R,   I_j omega' = L (tau_r - tau_l) / R
+
+The controller runs in continuous time, as in the paper: robots, estimates a_hat and the
+laws form one ODE integrated by a scipy adaptive Runge-Kutta solver (DOP853 by default).
+Its step control handles the fast first instants, where the law's gains are largest, and
+then lengthens the step. With communication delays the step is capped at the shortest
+positive delay so that every delayed value lies in the stored history (method of steps).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy import integrate
+
+from ..control.adaptive import body_forces
+from ..control.controller import CooperativeController
+from ..scenario.build import Setup
+from .base import SimulationDiverged, Snapshot
+
+__all__ = ["IdealPlant"]
+
+_SOLVERS = {"DOP853": integrate.DOP853, "RK45": integrate.RK45, "Radau": integrate.Radau,
+            "BDF": integrate.BDF, "LSODA": integrate.LSODA}
+
+
+class IdealPlant:
+    """m unicycles with the dynamics (6), true (m_j, I_j) known only here."""
+
+    def __init__(self, setup: Setup, controller: CooperativeController, horizon: float | None = None):
+        self.setup = setup
+        self.controller = controller
+        self._m = setup.size
+        self._params = np.column_stack([setup.mass_true, setup.inertia_true])
+        cfg = setup.scenario.integrator
+        y0 = np.concatenate([setup.pose0.ravel(), setup.nu0.ravel(), setup.a_hat0.ravel()])
+        positive = setup.delays[setup.delays > 0]
+        max_step = float(positive.min()) if positive.size else np.inf
+        self.evaluations = 0
+        self._solver = _SOLVERS[cfg.method](
+            self._rhs, 0.0, y0, t_bound=horizon or setup.scenario.duration,
+            rtol=cfg.rtol, atol=cfg.atol, max_step=max_step)
+        self._t, self._y = 0.0, y0
+        self._dense = None
+        self._commit(0.0, y0)
+
+    @property
+    def time(self) -> float:
+        return self._t
+
+    def _split(self, y: np.ndarray):
+        m = self._m
+        return y[: 3 * m].reshape(m, 3), y[3 * m : 5 * m].reshape(m, 2), y[5 * m :].reshape(m, 2)
+
+    def _rhs(self, t: float, y: np.ndarray) -> np.ndarray:
+        self.evaluations += 1
+        pose, nu, a_hat = self._split(y)
+        out = self.controller.evaluate(t, pose, nu, a_hat)
+        theta = pose[:, 2]
+        pose_dot = np.column_stack([nu[:, 0] * np.cos(theta), nu[:, 0] * np.sin(theta), nu[:, 1]])
+        nu_dot = body_forces(out.tau, self.controller.R, self.controller.L) / self._params
+        return np.concatenate([pose_dot.ravel(), nu_dot.ravel(), out.a_hat_dot.ravel()])
+
+    def _commit(self, t: float, y: np.ndarray) -> None:
+        if self.controller.history is not None:
+            pose, nu, a_hat = self._split(y)
+            self.controller.commit(t, self.controller.evaluate(t, pose, nu, a_hat))
+
+    def advance(self, t_end: float) -> None:
+        solver = self._solver
+        while solver.t < t_end - 1e-12:
+            if solver.status != "running":
+                raise SimulationDiverged(f"ideal plant: solver stopped at t = {solver.t:.6g} s "
+                                         f"before {t_end:.6g} s")
+            message = solver.step()
+            if solver.status == "failed" or not np.all(np.isfinite(solver.y)):
+                raise SimulationDiverged(f"ideal plant diverged at t = {solver.t:.6g} s: "
+                                         f"{message or 'non-finite state'}")
+            self._dense = solver.dense_output()
+            self._commit(solver.t, solver.y)
+        if self._dense is not None and t_end < solver.t:
+            self._y = self._dense(t_end)
+        else:
+            self._y = solver.y.copy()
+        self._t = t_end
+
+    def snapshot(self) -> Snapshot:
+        pose, nu, a_hat = (a.copy() for a in self._split(self._y))
+        out = self.controller.evaluate(self._t, pose, nu, a_hat)
+        return Snapshot(self._t, pose, nu, a_hat, out, out.tau, self._params)

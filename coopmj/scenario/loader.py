@@ -1,0 +1,169 @@
+"""YAML to typed scenario, refusing anything unexpected with the key path and what is allowed.
+
+The conversion is driven by the dataclasses' type hints in :mod:`coopmj.scenario.schema`;
+the checks that involve several fields or the paper's assumptions live in
+:mod:`coopmj.scenario.validate`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import types
+import typing
+from pathlib import Path
+from typing import Any, Literal, get_args, get_origin
+
+import yaml
+
+from .schema import Scenario
+
+__all__ = ["ScenarioError", "from_mapping", "load_scenario", "to_mapping"]
+
+
+class ScenarioError(ValueError):
+    """A scenario is refused. ``path`` is the dotted key path, e.g. ``robots.mass.spread``."""
+
+    def __init__(self, path: str, message: str):
+        super().__init__(f"{path}: {message}" if path else message)
+        self.path = path
+
+
+def load_scenario(source: str | Path | dict) -> Scenario:
+    """Read a scenario from a YAML file (or an already parsed mapping) and validate it fully.
+
+    Raises :class:`ScenarioError` naming the offending key; nothing runs before this passes.
+    """
+    from .validate import validate
+
+    if isinstance(source, dict):
+        data = source
+    else:
+        path = Path(source)
+        try:
+            text = path.read_text()
+        except OSError as exc:
+            raise ScenarioError("", f"cannot read {path}: {exc.strerror}") from None
+        try:
+            data = yaml.safe_load(text)
+        except yaml.YAMLError as exc:
+            mark = getattr(exc, "problem_mark", None)
+            where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+            raise ScenarioError("", f"not valid YAML{where}: {getattr(exc, 'problem', exc)}") from None
+    scenario = from_mapping(Scenario, data, "")
+    validate(scenario)
+    return scenario
+
+
+def _describe(tp: Any) -> str:
+    origin = get_origin(tp)
+    if origin is Literal:
+        return "one of " + ", ".join(repr(a) for a in get_args(tp))
+    if origin in (typing.Union, types.UnionType):
+        return " or ".join(_describe(a) for a in get_args(tp))
+    if origin is list:
+        return f"a list of {_describe(get_args(tp)[0])}"
+    if tp is type(None):
+        return "null"
+    if dataclasses.is_dataclass(tp):
+        return "a mapping"
+    return {float: "a number", int: "an integer", bool: "true or false", str: "a string"}.get(tp, str(tp))
+
+
+def _convert(tp: Any, value: Any, path: str) -> Any:
+    origin = get_origin(tp)
+    if dataclasses.is_dataclass(tp):
+        return from_mapping(tp, value, path)
+    if origin in (typing.Union, types.UnionType):
+        options = get_args(tp)
+        if value is None and type(None) in options:
+            return None
+        errors = []
+        for option in options:
+            if option is type(None):
+                continue
+            try:
+                return _convert(option, value, path)
+            except ScenarioError as exc:
+                errors.append(exc)
+        # A single real alternative reports its own, more precise error.
+        if len(errors) == 1:
+            raise errors[0]
+        raise ScenarioError(path, f"got {value!r}; allowed: {_describe(tp)}")
+    if origin is Literal:
+        if value not in get_args(tp):
+            raise ScenarioError(path, f"got {value!r}; allowed: {_describe(tp)}")
+        return value
+    if origin is list:
+        if not isinstance(value, list):
+            raise ScenarioError(path, f"got {value!r}; allowed: {_describe(tp)}")
+        (item,) = get_args(tp)
+        return [_convert(item, v, f"{path}[{i}]") for i, v in enumerate(value)]
+    if tp is bool:
+        if not isinstance(value, bool):
+            raise ScenarioError(path, f"got {value!r}; allowed: true or false")
+        return value
+    if tp is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ScenarioError(path, f"got {value!r}; allowed: an integer")
+        return value
+    if tp is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+            raise ScenarioError(path, f"got {value!r}; allowed: a finite number")
+        return float(value)
+    if tp is str:
+        if not isinstance(value, str) or not value:
+            raise ScenarioError(path, f"got {value!r}; allowed: a non-empty string")
+        return value
+    raise TypeError(f"unsupported field type {tp!r} at {path}")  # a schema bug, not user input
+
+
+def _check_bounds(f: dataclasses.Field, value: Any, path: str) -> None:
+    if value is None or not isinstance(value, (int, float)) or isinstance(value, bool):
+        return
+    meta = f.metadata
+    checks = [("gt", lambda a, b: a > b, ">"), ("ge", lambda a, b: a >= b, ">="),
+              ("lt", lambda a, b: a < b, "<"), ("le", lambda a, b: a <= b, "<=")]
+    for key, ok, sign in checks:
+        limit = meta.get(key)
+        if limit is not None and not ok(value, limit):
+            allowed = " and ".join(f"{s} {meta[k]:g}" for k, _, s in checks if meta.get(k) is not None)
+            raise ScenarioError(path, f"got {value:g}; allowed: {allowed}")
+
+
+def from_mapping(cls: type, data: Any, path: str) -> Any:
+    """Build dataclass ``cls`` from a YAML mapping, recursively, checking keys, types, ranges."""
+    where = path or "scenario"
+    if not isinstance(data, dict):
+        raise ScenarioError(path, f"expected a mapping, got {data!r}" if path
+                            else f"the file must hold a mapping at top level, got {type(data).__name__}")
+    hints = typing.get_type_hints(cls)
+    fields = {f.name: f for f in dataclasses.fields(cls)}
+    unknown = [k for k in data if k not in fields]
+    if unknown:
+        raise ScenarioError(_join(path, str(unknown[0])),
+                            f"unknown key in {where}; allowed: {', '.join(fields)}")
+    kwargs = {}
+    for name, f in fields.items():
+        sub = _join(path, name)
+        if name not in data:
+            if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
+                raise ScenarioError(sub, f"required key missing ({_describe(hints[name])})")
+            continue
+        value = _convert(hints[name], data[name], sub)
+        _check_bounds(f, value, sub)
+        kwargs[name] = value
+    return cls(**kwargs)
+
+
+def _join(path: str, key: str) -> str:
+    return f"{path}.{key}" if path else key
+
+
+def to_mapping(obj: Any) -> Any:
+    """A config object back to plain YAML-ready data, every default filled in."""
+    if dataclasses.is_dataclass(obj):
+        return {f.name: to_mapping(getattr(obj, f.name)) for f in dataclasses.fields(obj)}
+    if isinstance(obj, list):
+        return [to_mapping(v) for v in obj]
+    return obj

@@ -1,0 +1,33 @@
+"""Formation, heading and centroid errors (the goals (22)-(24) of the paper's section 4)."""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.spatial import ConvexHull, QhullError
+
+__all__ = ["centroid_error", "formation_error", "heading_error"]
+
+
+def formation_error(pose: np.ndarray, offsets: np.ndarray) -> float:
+    """max over pairs (l, j) of ||(x_l - x_j, y_l - y_j) - (p_l - p_j)||, eq. (22).
+
+    This is the diameter of the points e_j = (x_j, y_j) - p_j, so for many robots only the
+    convex hull's vertices are compared (O(m log m) instead of O(m^2))."""
+    e = pose[:, :2] - offsets
+    if len(e) > 64:
+        try:
+            e = e[ConvexHull(e).vertices]
+        except QhullError:  # all points (nearly) collinear or coincident: compare them all
+            pass
+    d = e[:, None, :] - e[None, :, :]
+    return float(np.sqrt(np.max(np.einsum("ijk,ijk->ij", d, d))))
+
+
+def heading_error(pose: np.ndarray) -> float:
+    """max over pairs |theta_l - theta_j|, eq. (23), on continuous headings."""
+    return float(pose[:, 2].max() - pose[:, 2].min())
+
+
+def centroid_error(pose: np.ndarray, reference_xy: np.ndarray) -> float:
+    """||mean_j (x_j, y_j) - (x_d, y_d)||, eq. (24)."""
+    return float(np.linalg.norm(pose[:, :2].mean(axis=0) - reference_xy))

@@ -1,0 +1,88 @@
+"""PNG figures of a run: paths with formations (the paper's Fig. 3), errors, estimates, V."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+__all__ = ["write_figures"]
+
+
+def _paths(a: dict, edges: np.ndarray, out: Path, name: str) -> None:
+    t, pose, ref = a["time"], a["pose"], a["reference"]
+    fig, ax = plt.subplots(figsize=(7, 7))
+    ax.plot(ref[:, 0], ref[:, 1], color="0.6", lw=1, ls="--", label="reference")
+    for j in range(pose.shape[1]):
+        ax.plot(pose[:, j, 0], pose[:, j, 1], lw=0.6, alpha=0.7)
+    centroid = pose[:, :, :2].mean(axis=1)
+    ax.plot(centroid[:, 0], centroid[:, 1], color="k", lw=1.5, label="centroid")
+    for frac in np.linspace(0, 1, 6):
+        k = min(len(t) - 1, int(round(frac * (len(t) - 1))))
+        xy = pose[k, :, :2]
+        for i, j in edges:
+            ax.plot(xy[[i, j], 0], xy[[i, j], 1], color="tab:blue", lw=0.8, alpha=0.8)
+        ax.scatter(xy[:, 0], xy[:, 1], s=12, color="tab:red", zorder=3)
+        ax.annotate(f"t={t[k]:.1f}s", xy.mean(axis=0), fontsize=7, ha="center")
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_title(f"{name}: paths, centroid and formation at several times")
+    ax.legend(loc="upper right", fontsize=8)
+    fig.savefig(out / "paths.png", dpi=120, bbox_inches="tight")
+    plt.close(fig)
+
+
+def _errors(a: dict, out: Path) -> None:
+    fig, ax = plt.subplots(figsize=(8, 4))
+    floor = 1e-12  # a log axis cannot show the exact zeros of t = 0
+    for key, label in (("formation_error", "formation [m]"), ("centroid_error", "centroid [m]"),
+                       ("heading_error", "heading [rad]")):
+        ax.semilogy(a["time"], np.maximum(a[key], floor), label=label)
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("error")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend()
+    fig.savefig(out / "errors.png", dpi=120, bbox_inches="tight")
+    plt.close(fig)
+
+
+def _estimates(a: dict, out: Path) -> None:
+    fig, axes = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    t = a["time"]
+    for col, (ax, label) in enumerate(zip(axes, ("mass [kg]", "yaw inertia [kg m^2]"))):
+        for j in range(a["estimates"].shape[1]):
+            line, = ax.plot(t, a["estimates"][:, j, col], lw=1)
+            ax.axhline(a["params_true"][-1, j, col], color=line.get_color(), ls="--", lw=0.8)
+        ax.set_ylabel(label)
+        ax.grid(True, alpha=0.3)
+    axes[0].set_title("estimates (solid) against the true effective values (dashed)")
+    axes[1].set_xlabel("t [s]")
+    fig.savefig(out / "estimates.png", dpi=120, bbox_inches="tight")
+    plt.close(fig)
+
+
+def _lyapunov(a: dict, out: Path) -> None:
+    fig, ax = plt.subplots(figsize=(8, 4))
+    ax.semilogy(a["time"], np.maximum(a["lyapunov"], 1e-300), label="V (Theorem 1)")
+    ax.semilogy(a["time"], np.maximum(a["lyapunov_kinematic"], 1e-300), label="1/2 sum |z|^2 (Lemma 3)")
+    ax.set_xlabel("t [s]")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend()
+    fig.savefig(out / "lyapunov.png", dpi=120, bbox_inches="tight")
+    plt.close(fig)
+
+
+def write_figures(arrays: dict, edges: np.ndarray, out: Path, name: str) -> list[str]:
+    """Write paths.png, errors.png, estimates.png and lyapunov.png into ``out``."""
+    if len(arrays["time"]) < 2:
+        return []
+    _paths(arrays, edges, out, name)
+    _errors(arrays, out)
+    _estimates(arrays, out)
+    _lyapunov(arrays, out)
+    return ["paths.png", "errors.png", "estimates.png", "lyapunov.png"]

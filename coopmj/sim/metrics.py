@@ -1,0 +1,79 @@
+"""Scalar results of a run (``metrics.json``) and the scenario's pass/fail ``expect``."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..scenario.build import Setup
+
+__all__ = ["compute_metrics", "evaluate_expect"]
+
+
+def evaluate_expect(setup: Setup, arrays: dict[str, np.ndarray], diverged: str | None) -> dict | None:
+    """Each bound of ``expect`` must hold at every recorded time t >= after (the max over the
+    window, not just the final value). A diverged or truncated run fails."""
+    e = setup.scenario.expect
+    if e is None:
+        return None
+    t = arrays["time"]
+    window = t >= e.after - 1e-12
+    complete = diverged is None and len(t) and t[-1] >= setup.scenario.duration - 1e-9
+    checks = {}
+    for key in ("formation_error", "centroid_error", "heading_error"):
+        bound = getattr(e, f"{key}_below")
+        if bound is None:
+            continue
+        worst = float(np.max(arrays[key][window])) if window.any() else float("nan")
+        checks[key] = {"max_after": worst, "below": bound, "passed": bool(complete and worst < bound)}
+    return {"after": e.after, "checks": checks, "passed": bool(complete and all(c["passed"] for c in checks.values()))}
+
+
+def _final(arrays, key):
+    return float(arrays[key][-1]) if len(arrays[key]) else float("nan")
+
+
+def compute_metrics(setup: Setup, arrays: dict[str, np.ndarray], wall_time: float,
+                    diverged: str | None, plant) -> dict:
+    t = arrays["time"]
+    sim_time = float(t[-1]) if len(t) else 0.0
+    tail = t >= 0.9 * setup.scenario.duration
+    expect = evaluate_expect(setup, arrays, diverged)
+    est = arrays["estimates"][-1] if len(t) else np.full((setup.size, 2), np.nan)
+    true = arrays["params_true"][-1] if len(t) else np.full((setup.size, 2), np.nan)
+    metrics = {
+        "scenario": setup.scenario.name,
+        "plant": setup.scenario.plant,
+        "robots": setup.size,
+        "completed": diverged is None,
+        "diverged": diverged,
+        "formation_error_initial": float(arrays["formation_error"][0]) if len(t) else float("nan"),
+        "formation_error_final": _final(arrays, "formation_error"),
+        "formation_error_tail_max": float(np.max(arrays["formation_error"][tail])) if tail.any() else float("nan"),
+        "heading_error_final": _final(arrays, "heading_error"),
+        "centroid_error_final": _final(arrays, "centroid_error"),
+        "centroid_error_tail_max": float(np.max(arrays["centroid_error"][tail])) if tail.any() else float("nan"),
+        "lyapunov_initial": float(arrays["lyapunov"][0]) if len(t) else float("nan"),
+        "lyapunov_final": _final(arrays, "lyapunov"),
+        "torque_peak": float(np.max(np.abs(arrays["torque"]))) if len(t) else float("nan"),
+        "expect": expect,
+        "expect_passed": None if expect is None else expect["passed"],
+        "sim_time_s": sim_time,
+        "wall_time_s": wall_time,
+        "real_time_factor": sim_time / wall_time if wall_time > 0 else float("inf"),
+        "lambda2": setup.graph.algebraic_connectivity(),
+        "lambda_min_L_plus_mu": setup.graph.damped_min_eigenvalue(setup.params.mu),
+        "per_robot": {
+            "mass_true": setup.mass_true.tolist(),
+            "inertia_true": setup.inertia_true.tolist(),
+            "mass_effective": true[:, 0].tolist(),
+            "inertia_effective": true[:, 1].tolist(),
+            "mass_estimate_final": est[:, 0].tolist(),
+            "inertia_estimate_final": est[:, 1].tolist(),
+            "mass_estimate_max_abs": np.max(np.abs(arrays["estimates"][..., 0]), axis=0).tolist() if len(t) else [],
+            "inertia_estimate_max_abs": np.max(np.abs(arrays["estimates"][..., 1]), axis=0).tolist() if len(t) else [],
+        },
+    }
+    extra = getattr(plant, "metrics", None)
+    if callable(extra):
+        metrics.update(extra(arrays))
+    return metrics

@@ -1,0 +1,35 @@
+"""The run directory: metrics.json, timeseries.npz, figures and the resolved scenario."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import yaml
+
+from ..scenario.build import Setup
+from ..scenario.loader import to_mapping
+from .figures import write_figures
+from .runner import RunResult
+
+__all__ = ["write_run"]
+
+
+def _clean(obj):
+    """JSON cannot hold NaN or infinity: write them as null."""
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    if isinstance(obj, dict):
+        return {k: _clean(v) for k, v in obj.items()}
+    if isinstance(obj, list):
+        return [_clean(v) for v in obj]
+    return obj
+
+
+def write_run(out: Path, setup: Setup, result: RunResult) -> None:
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "scenario.yaml").write_text(yaml.safe_dump(to_mapping(setup.scenario), sort_keys=False))
+    result.recorder.save(out / "timeseries.npz")
+    (out / "metrics.json").write_text(json.dumps(_clean(result.metrics), indent=2) + "\n")
+    write_figures(result.arrays, setup.graph.edges, out, setup.scenario.name)
