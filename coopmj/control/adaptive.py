@@ -34,6 +34,7 @@ __all__ = [
     "body_forces",
     "desired_velocity",
     "lyapunov_dynamic",
+    "velocity_loop",
     "wheel_torques",
 ]
 
@@ -60,6 +61,13 @@ def adaptive_law(q: np.ndarray, nu: np.ndarray, nu_d: np.ndarray, nu_d_dot: np.n
     F = -k_e + nu_d_dot * a_hat - _pt(q, lam)
     a_hat_dot = -Gamma * nu_d_dot * e_nu if adapt else np.zeros_like(a_hat)
     return F, a_hat_dot
+
+
+def velocity_loop(nu: np.ndarray, nu_d: np.ndarray, K: np.ndarray) -> np.ndarray:
+    """F = -K (nu - nu_d): a fixed-gain inner loop that makes the robots follow the kinematic
+    law's nu_d without a model (not in the paper: the ablation that shows what (18)-(19)
+    add)."""
+    return -K * (nu - nu_d)
 
 
 def _pt(q: np.ndarray, x: np.ndarray) -> np.ndarray:

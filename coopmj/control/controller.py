@@ -18,6 +18,7 @@ differenced over past samples.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Literal
 
 import numpy as np
 
@@ -50,6 +51,8 @@ class ControllerParams:
     """``body``: damping -K e_nu; ``chained``: -P^T K P e_nu as printed (see :mod:`.adaptive`)."""
     adapt: bool = True
     """False freezes a_hat at its initial value (the non-adaptive ablation)."""
+    dynamics: Literal["adaptive", "kinematic"] = "adaptive"
+    """``kinematic``: no law (18)-(19); nu_d is tracked by :func:`adaptive.velocity_loop`."""
 
 
 @dataclass(frozen=True)
@@ -120,9 +123,11 @@ class CooperativeController:
         nu_d = adaptive.desired_velocity(qc, eta)
 
         nu_d_real, nu_d_dot = nu_d.real, nu_d.imag / _H
-        force, a_hat_dot = adaptive.adaptive_law(q, nu, nu_d_real, nu_d_dot, s.real, a_hat,
-                                                 self.K, self.Gamma, p.adapt,
-                                                 p.gain_frame)
+        if p.dynamics == "kinematic":
+            force, a_hat_dot = adaptive.velocity_loop(nu, nu_d_real, self.K), np.zeros_like(a_hat)
+        else:
+            force, a_hat_dot = adaptive.adaptive_law(q, nu, nu_d_real, nu_d_dot, s.real, a_hat,
+                                                     self.K, self.Gamma, p.adapt, p.gain_frame)
         tau = adaptive.wheel_torques(force, self.R, self.L)
         return ControlOutput(
             tau=tau, a_hat_dot=a_hat_dot, force=force, z=z.real, z_dot=z.imag / _H,

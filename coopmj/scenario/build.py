@@ -98,5 +98,5 @@ def build(s: Scenario) -> Setup:
     c = s.controller
     params = ControllerParams(law=c.law, k3=c.k, mu=mu, K=np.asarray(c.K, float),
                               Gamma=np.asarray(c.Gamma, float), adapt=c.adapt,
-                              gain_frame=c.gain_frame)
+                              gain_frame=c.gain_frame, dynamics=c.dynamics)
     return Setup(s, graph, trajectory, offsets, mass, inertia, pose0, nu0, a_hat0, delays, params)

@@ -1,0 +1,163 @@
+"""MuJoCo physics in the loop: robots driven by wheel torques, state read from ``MjData``.
+
+Every ``control_dt`` the controller reads the robots' poses (continuous heading) and body
+velocities (optionally with Gaussian sensor noise), computes wheel torques through
+Bbar^-1, and those torques, clipped to the motor limit, are held over the physics steps of
+the control period (zero-order hold). The estimates a_hat follow (19) with the same hold.
+The true masses and inertias exist only inside the compiled model.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from ..control.controller import ControlOutput, CooperativeController
+from ..scenario.build import Setup
+from .base import SimulationDiverged, Snapshot
+from .scene import compose_scene, effective_parameters, floor_contacts, read_states, settle, wheel_slip
+
+__all__ = ["MujocoPlant", "SLIP_THRESHOLD"]
+
+SLIP_THRESHOLD = 0.02
+"""Wheel slip [m/s] above which traction counts as exceeded (rolling creep is ~1 mm/s)."""
+
+
+class MujocoPlant:
+    """m MJCF robots in one MuJoCo model with the cooperative controller in the loop."""
+
+    extra_shapes = {"wheel_slip": ("m", 2), "saturated": ("m", 2), "floor_contact": ("m",)}
+
+    def __init__(self, setup: Setup, controller: CooperativeController):
+        s = setup.scenario
+        m = setup.size
+        self.setup, self.controller = setup, controller
+        self.model, self.index = compose_scene(setup.mass_true, setup.inertia_true, setup.pose0)
+        self.model.opt.timestep = s.physics_dt
+        self.data = mujoco.MjData(self.model)
+        settle(self.model, self.data)
+        self._set_velocity(setup.nu0)
+        mujoco.mj_forward(self.model, self.data)
+        self.extra_shapes = {k: (m,) + v[1:] for k, v in type(self).extra_shapes.items()}
+        # What the reduced model (6) sees: wheel spin inertia adds to mass and inertia.
+        m_eff, i_eff = effective_parameters(self.model, self.index)
+        self._params = np.column_stack([m_eff, i_eff])
+        self._substeps = int(round(s.control_dt / s.physics_dt))
+        self._dt = s.control_dt
+        self._limit = s.robots.torque_limit
+        self._noise = s.sensing
+        self._rng = np.random.default_rng([s.seed, 1])
+        self._k = 0  # control steps taken; time = k * control_dt, no drift
+        self.a_hat = setup.a_hat0.copy()
+        pose, _ = read_states(self.model, self.data, self.index)
+        # Continuous heading on the branch of the initial pose (near theta_d(0)).
+        self._theta = setup.pose0[:, 2] + np.angle(np.exp(1j * (pose[:, 2] - setup.pose0[:, 2])))
+        self._raw_theta = pose[:, 2].copy()
+        self._cached: tuple | None = None
+        self._tau = np.zeros((m, 2))
+        self._saturated_steps = 0
+        self._saturated_wheel_steps = 0
+        self._slip_peak = 0.0
+        self._slip_over_steps = 0
+        self._warnings0 = self._warning_counts()
+
+    @property
+    def time(self) -> float:
+        return self._k * self._dt
+
+    def _set_velocity(self, nu: np.ndarray) -> None:
+        idx, d = self.index, self.data
+        theta = read_states(self.model, d, idx)[0][:, 2]
+        v, w = nu[:, 0], nu[:, 1]
+        qv = idx.qvel_idx
+        d.qvel[qv[:, 0]] = v * np.cos(theta)
+        d.qvel[qv[:, 1]] = v * np.sin(theta)
+        d.qvel[qv[:, 5]] = w
+        R, L = idx.geometry.wheel_radius, idx.geometry.half_axle
+        d.qvel[idx.wheel_qvel_adr[:, 0]] = (v + w * L) / R
+        d.qvel[idx.wheel_qvel_adr[:, 1]] = (v - w * L) / R
+
+    def _warning_counts(self) -> np.ndarray:
+        return np.array(self.data.warning.number).copy()
+
+    def true_state(self) -> tuple[np.ndarray, np.ndarray]:
+        """Poses with the continuous heading, and body velocities, as the engine has them."""
+        pose, nu = read_states(self.model, self.data, self.index)
+        # Unwrap: heading changes by far less than pi per control step.
+        self._theta = self._theta + np.angle(np.exp(1j * (pose[:, 2] - self._raw_theta)))
+        self._raw_theta = pose[:, 2]
+        pose[:, 2] = self._theta
+        return pose, nu
+
+    def _measure(self, pose: np.ndarray, nu: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        n = self._noise
+        if not (n.position or n.heading or n.velocity or n.yaw_rate):
+            return pose, nu
+        m = len(pose)
+        pose = pose + self._rng.normal(size=(m, 3)) * [n.position, n.position, n.heading]
+        nu = nu + self._rng.normal(size=(m, 2)) * [n.velocity, n.yaw_rate]
+        return pose, nu
+
+    def _control(self) -> tuple[ControlOutput, np.ndarray, np.ndarray]:
+        """The controller at the current control instant (evaluated once per instant)."""
+        if self._cached is not None and self._cached[0] == self._k:
+            return self._cached[1], self._cached[2], self._cached[3]
+        pose, nu = self.true_state()
+        out = self.controller.evaluate(self.time, *self._measure(pose, nu), self.a_hat)
+        self._cached = (self._k, out, pose, nu)
+        return out, pose, nu
+
+    def advance(self, t_end: float) -> None:
+        model, data, idx = self.model, self.data, self.index
+        while self.time < t_end - 1e-9:
+            out, _, _ = self._control()
+            self.controller.commit(self.time, out)
+            tau = out.tau
+            if self._limit is not None:
+                at_limit = np.abs(tau) >= self._limit
+                tau = np.clip(tau, -self._limit, self._limit)
+                self._saturated_steps += bool(at_limit.any())
+                self._saturated_wheel_steps += int(at_limit.sum())
+            self._tau = tau
+            data.ctrl[idx.actuator_id] = tau
+            for _ in range(self._substeps):
+                mujoco.mj_step(model, data)
+            self.a_hat = self.a_hat + self._dt * out.a_hat_dot
+            self._k += 1
+            warnings = self._warning_counts()
+            if np.any(warnings > self._warnings0) or not np.all(np.isfinite(data.qpos)):
+                names = [mujoco.mjtWarning(i).name for i in np.flatnonzero(warnings > self._warnings0)]
+                raise SimulationDiverged(f"MuJoCo physics went unstable at t = {self.time:.4g} s: "
+                                         f"{', '.join(names) or 'non-finite state'}")
+            slip = wheel_slip(model, data, idx)
+            peak = float(slip.max())
+            self._slip_peak = max(self._slip_peak, peak)
+            self._slip_over_steps += peak > SLIP_THRESHOLD
+
+    def snapshot(self) -> Snapshot:
+        out, pose, nu = self._control()
+        extras = {
+            "wheel_slip": wheel_slip(self.model, self.data, self.index),
+            "saturated": (np.abs(self._tau) >= self._limit) if self._limit is not None
+            else np.zeros_like(self._tau, dtype=bool),
+            "floor_contact": floor_contacts(self.model, self.data, self.index),
+        }
+        return Snapshot(self.time, pose.copy(), nu.copy(), self.a_hat.copy(), out, self._tau.copy(),
+                        self._params, extras)
+
+    def metrics(self, arrays: dict[str, np.ndarray]) -> dict:
+        """Physics honesty: torque limits, traction, chassis contacts."""
+        steps = max(self._k, 1)
+        wheels = steps * 2 * self.setup.size
+        return {
+            "torque_limit": self._limit,
+            "torque_saturation_fraction": self._saturated_steps / steps,
+            "torque_saturation_fraction_wheels": self._saturated_wheel_steps / wheels,
+            "wheel_slip_peak": self._slip_peak,
+            "wheel_slip_threshold": SLIP_THRESHOLD,
+            "traction_exceeded_fraction": self._slip_over_steps / steps,
+            "traction_exceeded": self._slip_over_steps > 0,
+            "chassis_floor_contact": bool(np.nan_to_num(arrays.get("floor_contact", np.zeros(1))).any()),
+            "physics_dt": self.model.opt.timestep,
+            "control_dt": self._dt,
+        }
