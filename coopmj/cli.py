@@ -118,6 +118,10 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--video", help="also render a video (MP4, or GIF by extension)")
     r.add_argument("--quiet", action="store_true", help="no progress bar or summary")
     r.set_defaults(func=_cmd_run)
+    from .viz.commands import add_render_parser, add_view_parser
+
+    add_render_parser(sub, _load, _Refused)
+    add_view_parser(sub, _load, _Refused)
     return p
 
 

@@ -93,7 +93,7 @@ class CooperativeController:
         self.L = np.broadcast_to(np.asarray(half_axle, dtype=float), (m,)).copy()
         self.trajectory = trajectory
         delays = None if delays is None else np.broadcast_to(np.asarray(delays, float), (m,))
-        self.history = MessageHistory(delays) if delays is not None and np.any(delays > 0) else None
+        self.history = MessageHistory(delays, _H) if delays is not None and np.any(delays > 0) else None
 
     @property
     def size(self) -> int:

@@ -3,7 +3,9 @@
 Each robot i broadcasts s_i = (z1_i + Delta_i, z2_i) (with its time derivative carried as
 the imaginary part, see :mod:`coopmj.control.controller`); its neighbours use it delta_i
 seconds later. The buffer keeps just enough past to cover the largest delay and
-interpolates linearly between stored samples. Before t = delta_i the earliest value is used
+interpolates between stored samples with cubic Hermite polynomials built from the values
+and their time derivatives, so the delayed signal stays smooth (an adaptive ODE solver
+then keeps long steps) and its derivative is that of the interpolant. Before t = delta_i the earliest value is used
 (math.md section 5).
 """
 
@@ -17,8 +19,11 @@ __all__ = ["MessageHistory"]
 class MessageHistory:
     """Past broadcasts of m robots, each received ``delays[i]`` seconds late."""
 
-    def __init__(self, delays: np.ndarray, width: int = 2, capacity: int = 1024):
+    def __init__(self, delays: np.ndarray, derivative_scale: float, width: int = 2,
+                 capacity: int = 1024):
+        """``derivative_scale`` h: a stored value x + i h x' carries its derivative x'."""
         self.delays = np.asarray(delays, dtype=float)
+        self._h = float(derivative_scale)
         self._horizon = float(self.delays.max())
         self._times = np.empty(capacity)
         self._values = np.empty((capacity, len(self.delays), width), dtype=complex)
@@ -72,7 +77,16 @@ class MessageHistory:
         v_lo = self._values[lo, self._senders]
         v_hi = np.where(past[:, None], self._values[hi, self._senders], current)
         span = t_hi - t_lo
-        frac = np.where(span > 0, (query - t_lo) / np.where(span > 0, span, 1.0), 1.0)
-        frac = np.clip(frac, 0.0, 1.0)[:, None]
-        out[:] = v_lo + frac * (v_hi - v_lo)
+        safe = np.where(span > 0, span, 1.0)
+        u = np.clip(np.where(span > 0, (query - t_lo) / safe, 1.0), 0.0, 1.0)[:, None]
+        dt = span[:, None]
+        x0, x1 = v_lo.real, v_hi.real
+        d0, d1 = v_lo.imag / self._h * dt, v_hi.imag / self._h * dt  # derivatives in u
+        u2, u3 = u * u, u * u * u
+        value = ((2 * u3 - 3 * u2 + 1) * x0 + (u3 - 2 * u2 + u) * d0
+                 + (-2 * u3 + 3 * u2) * x1 + (u3 - u2) * d1)
+        slope = ((6 * u2 - 6 * u) * x0 + (3 * u2 - 4 * u + 1) * d0
+                 + (-6 * u2 + 6 * u) * x1 + (3 * u2 - 2 * u) * d1)
+        rate = np.where(dt > 0, slope / np.where(dt > 0, dt, 1.0), v_hi.imag / self._h)
+        out[:] = value + 1j * self._h * rate
         return out

@@ -1,0 +1,1 @@
+"""Consumers of the simulation loop: the off-screen video renderer and the viser viewer."""

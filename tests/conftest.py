@@ -1,0 +1,32 @@
+"""Shared fixtures: small scenarios built in code, the shipped scenario folder."""
+
+from __future__ import annotations
+
+import copy
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+SCENARIOS = ROOT / "scenarios"
+
+SMALL = {
+    "name": "small",
+    "seed": 0,
+    "plant": "ideal",
+    "duration": 2.0,
+    "control_dt": 0.01,
+    "robots": {"count": 4, "mass": {"nominal": 4.0, "spread": 0.5},
+               "inertia": {"nominal": 0.08, "spread": 0.5},
+               "initial": {"position_spread": 0.3, "heading_spread": 0.1}},
+    "formation": {"shape": "polygon", "radius": 1.0},
+    "graph": {"topology": "ring"},
+    "trajectory": {"type": "circle", "radius": 4.0, "rate": 0.5},
+    "controller": {"K": [20.0, 2.0], "Gamma": [5.0, 0.5]},
+}
+
+
+@pytest.fixture
+def small():
+    """A fresh copy of a small, fast scenario mapping to modify per test."""
+    return copy.deepcopy(SMALL)
