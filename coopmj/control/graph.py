@@ -107,8 +107,8 @@ def make_graph(topology: str, size: int, weight: float = 1.0,
         for i, j, w in edges:
             key = (min(int(i), int(j)), max(int(i), int(j)))
             if key in seen and seen[key] != float(w):
-                raise GraphError(f"edge {key} is listed with weights {seen[key]:g} and {w:g}: "
-                                 f"communication is bidirectional, weights must be symmetric")
+                raise GraphError(f"edge {key} is listed with weights {seen[key]:g} and {w:g}; "
+                                 f"allowed: equal weights both ways (Assumption 1, b_ij = b_ji)")
             seen[key] = float(w)
         pairs = np.array(list(seen), dtype=int).reshape(-1, 2)
         return Graph(size, pairs, np.array(list(seen.values()), dtype=float))

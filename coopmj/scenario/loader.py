@@ -148,7 +148,7 @@ def from_mapping(cls: type, data: Any, path: str) -> Any:
         sub = _join(path, name)
         if name not in data:
             if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
-                raise ScenarioError(sub, f"required key missing ({_describe(hints[name])})")
+                raise ScenarioError(sub, f"required key missing; allowed: {_describe(hints[name])}")
             continue
         value = _convert(hints[name], data[name], sub)
         _check_bounds(f, value, sub)

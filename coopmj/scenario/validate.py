@@ -51,14 +51,16 @@ def validate(s: Scenario) -> None:
         _rows(s.robots.initial.poses, 3, m, "robots.initial.poses", "[x, y, theta]")
     if s.formation.shape == "custom":
         if s.formation.offsets is None:
-            raise ScenarioError("formation.offsets", "required when shape is custom: [[x, y], ...]")
+            raise ScenarioError("formation.offsets", "missing; allowed: [[x, y], ...] one per robot "
+                                "(required when shape is custom)")
         _rows(s.formation.offsets, 2, m, "formation.offsets", "[x, y]")
     elif s.formation.offsets is not None:
         raise ScenarioError("formation.offsets", f"only allowed with shape: custom (shape is {s.formation.shape})")
 
     if s.graph.topology == "custom":
         if not s.graph.edges:
-            raise ScenarioError("graph.edges", "required when topology is custom: [[i, j, weight], ...]")
+            raise ScenarioError("graph.edges", "missing; allowed: [[i, j, weight], ...] "
+                                "(required when topology is custom)")
         _rows(s.graph.edges, 3, None, "graph.edges", "[i, j, weight]")
         for k, (i, j, _) in enumerate(s.graph.edges):
             for end in (i, j):
