@@ -15,7 +15,7 @@ robots:
   mass: {nominal: 4.0, spread: 0.5}          # 2-6 kg
   inertia: {nominal: 0.08, spread: 0.5}      # 0.04-0.12 kg m^2
   initial: {position_spread: 0.5, heading_spread: 0.3, velocity: reference}
-  torque_limit: 1.0                          # N m per wheel: ~ traction of a 4 kg robot
+  torque_limit: 0.5                          # N m per wheel: traction limit of a 2 kg robot (mu g m R / 2)
 formation: {shape: polygon, radius: 1.0}
 graph: {topology: ring, weight: 0.1}
 trajectory: {type: circle, radius: 4.0, rate: 0.25, center: [0.0, 0.0]}

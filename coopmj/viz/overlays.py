@@ -1,0 +1,147 @@
+"""What the renderer and the viewer draw besides the robots, computed from poses and a setup.
+
+The desired slots are the reference position plus the formation offsets (world frame, as
+in the paper's goal (22)); graph edges join the robots that communicate; trails are short
+ring buffers of recent positions. :class:`PoseScene` is a MuJoCo scene for display only,
+posed from (m, 3) poses, for plants without a MuJoCo model and for replays.
+
+Pure numpy apart from :class:`PoseScene`, which imports mujoco when it is built.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..scenario.build import Setup
+
+__all__ = ["Overlay", "PoseScene", "Trails", "overlay", "palette", "reference_path",
+           "scene_bounds", "trail_seconds"]
+
+# Tableau-like colours: distinct on the dark floor and in the uPlot legend.
+_COLOURS = np.array([
+    [31, 119, 180], [255, 127, 14], [44, 160, 44], [214, 39, 40], [148, 103, 189],
+    [140, 86, 75], [227, 119, 194], [188, 189, 34], [23, 190, 207], [127, 127, 127],
+], dtype=np.uint8)
+
+
+def palette(m: int) -> np.ndarray:
+    """(m, 3) uint8 colour of each robot (cycling after ten)."""
+    return _COLOURS[np.arange(m) % len(_COLOURS)]
+
+
+@dataclass(frozen=True)
+class Overlay:
+    """Everything drawn on top of the robots at time ``t`` (positions in metres, xy)."""
+
+    t: float
+    positions: np.ndarray  # (m, 2) robot positions
+    reference: np.ndarray  # (3,) x_d, y_d, theta_d
+    slots: np.ndarray  # (m, 2) desired positions: reference + offsets
+    edges: np.ndarray  # (E, 2, 2) segments between communicating robots
+
+
+def overlay(setup: Setup, t: float, pose: np.ndarray) -> Overlay:
+    """The overlay of robots at ``pose`` (m, 3) at time ``t``."""
+    reference = np.asarray(setup.trajectory.jet(float(t)).pose, dtype=float)
+    xy = np.asarray(pose, dtype=float)[:, :2]
+    edges = setup.graph.edges
+    return Overlay(float(t), xy, reference, reference[:2] + setup.offsets,
+                   np.stack([xy[edges[:, 0]], xy[edges[:, 1]]], axis=1))
+
+
+def reference_path(setup: Setup, samples: int = 600) -> np.ndarray:
+    """(samples, 2) reference positions over the scenario's duration."""
+    t = np.linspace(0.0, setup.scenario.duration, samples)
+    return np.asarray(setup.trajectory.jet(t).pose)[:, :2]
+
+
+def scene_bounds(setup: Setup) -> tuple[np.ndarray, float]:
+    """Centre (2,) and half extent (m) of a square holding the reference path with the
+    formation around it and the initial poses."""
+    path = reference_path(setup, 300)
+    reach = float(np.max(np.linalg.norm(setup.offsets, axis=1), initial=0.0))
+    points = np.vstack([path - reach, path + reach, setup.pose0[:, :2]])
+    lo, hi = points.min(axis=0), points.max(axis=0)
+    return (lo + hi) / 2, float(max(np.max(hi - lo) / 2, 1.0))
+
+
+def trail_seconds(setup: Setup) -> float:
+    """Trail length: 5 s, at most a quarter of the run and half a turn of the reference (a
+    fast circle would otherwise close its trail into a ring)."""
+    t = np.linspace(0.0, setup.scenario.duration, 200)
+    turn_rate = float(np.max(np.abs(setup.trajectory.jet(t).w1), initial=0.0))
+    limit = np.pi / turn_rate if turn_rate > 1e-9 else np.inf
+    return float(min(5.0, 0.25 * setup.scenario.duration, limit))
+
+
+class Trails:
+    """Recent positions of m robots, at least ``spacing`` seconds apart, ``length`` kept."""
+
+    def __init__(self, m: int, seconds: float, length: int = 60):
+        self.length = max(2, int(length))
+        self.spacing = seconds / (self.length - 1)
+        self._buf = np.zeros((m, self.length, 2))
+        self.clear()
+
+    def clear(self) -> None:
+        self._count, self._head, self._last_t = 0, 0, -np.inf
+
+    def push(self, t: float, xy: np.ndarray) -> None:
+        """Add positions (m, 2) taken at ``t`` unless the last ones are too recent; a time
+        going backwards (reset, replay seek) restarts the trails."""
+        if t < self._last_t:
+            self.clear()
+        if t - self._last_t < self.spacing - 1e-12:
+            return
+        self._buf[:, self._head] = xy
+        self._head = (self._head + 1) % self.length
+        self._count = min(self._count + 1, self.length)
+        self._last_t = t
+
+    def points(self) -> np.ndarray:
+        """(m, k, 2) positions, oldest first (k <= length)."""
+        order = (self._head - self._count + np.arange(self._count)) % self.length
+        return self._buf[:, order]
+
+
+class PoseScene:
+    """The setup's robots in a MuJoCo scene for display only: posed, never stepped.
+
+    Built with :func:`coopmj.plants.scene.compose_scene` from the setup's masses and initial
+    poses, or around an existing ``model`` (a MuJoCo plant's) whose state is mirrored, so
+    that the plant's own ``MjData`` is never written by a consumer.
+    """
+
+    def __init__(self, setup: Setup, model=None, index=None):
+        import mujoco
+
+        from ..plants.scene import compose_scene
+
+        self._mujoco = mujoco
+        if model is None:
+            try:
+                model, index = compose_scene(setup.mass_true, setup.inertia_true, setup.pose0)
+            except ValueError:  # values the robot model cannot hold: any robot will do
+                m = setup.size
+                model, index = compose_scene(np.full(m, 4.0), np.full(m, 0.08), setup.pose0)
+        self.model, self.index = model, index
+        self.data = mujoco.MjData(model)
+        self._qpos = index.qpos_idx
+        self._height = model.qpos0[index.qpos_adr + 2].copy()
+        mujoco.mj_kinematics(model, self.data)
+
+    def set_poses(self, pose: np.ndarray) -> None:
+        """Place the robots at (m, 3) = (x, y, theta), upright on their wheels."""
+        pose = np.asarray(pose, dtype=float)
+        half = pose[:, 2] / 2
+        q = np.column_stack([pose[:, 0], pose[:, 1], self._height, np.cos(half),
+                             np.zeros_like(half), np.zeros_like(half), np.sin(half)])
+        self.data.qpos[self._qpos] = q
+        self._mujoco.mj_kinematics(self.model, self.data)
+
+    def mirror(self, data) -> None:
+        """Copy the full state (wheel angles, chassis tilt) of ``data`` of the same model."""
+        self.data.qpos[:] = data.qpos
+        self._mujoco.mj_kinematics(self.model, self.data)

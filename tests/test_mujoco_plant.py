@@ -1,0 +1,94 @@
+"""The MuJoCo plant: hidden parameters, determinism, honest physics reporting, divergence."""
+
+import copy
+
+import numpy as np
+import pytest
+
+from coopmj.plants.base import SimulationDiverged
+from coopmj.scenario import build, load_scenario
+from coopmj.sim.runner import make_plant, simulate
+
+
+@pytest.fixture
+def mj(small):
+    small.update(plant="mujoco", control_dt=0.01, physics_dt=0.002, duration=3.0)
+    small["robots"]["torque_limit"] = 0.5
+    small["controller"].update(mu=0.1, K=[10.0, 1.0])
+    small["graph"]["weight"] = 0.1
+    return small
+
+
+def test_true_parameters_are_hidden_from_the_controller(mj):
+    """Changing the true masses and inertias changes nothing the controller reads at t = 0:
+    measured poses, velocities, its estimates, and so its torques."""
+    light = make_plant(build(load_scenario(mj)))
+    heavy_cfg = copy.deepcopy(mj)
+    heavy_cfg["robots"]["mass"] = {"nominal": 9.0, "spread": 0.1}
+    heavy_cfg["robots"]["inertia"] = {"nominal": 0.3, "spread": 0.1}
+    heavy = make_plant(build(load_scenario(heavy_cfg)))
+    assert not np.allclose(light.snapshot().params_true, heavy.snapshot().params_true)
+    a, b = light.snapshot(), heavy.snapshot()
+    np.testing.assert_allclose(a.pose, b.pose, atol=1e-9)
+    np.testing.assert_allclose(a.nu, b.nu, atol=1e-9)
+    np.testing.assert_array_equal(a.a_hat, b.a_hat)
+    np.testing.assert_allclose(a.control.tau, b.control.tau, atol=1e-7)
+
+
+def test_fixed_seed_is_deterministic(mj):
+    first = simulate(build(load_scenario(mj)), progress=False).arrays
+    second = simulate(build(load_scenario(mj)), progress=False).arrays
+    for key in ("pose", "torque", "estimates", "formation_error"):
+        np.testing.assert_array_equal(first[key], second[key])
+
+
+def test_torque_limit_and_traction_are_reported(mj):
+    mj["robots"]["torque_limit"] = 0.02
+    limited = simulate(build(load_scenario(mj)), progress=False).metrics
+    assert limited["torque_saturation_fraction"] > 0.1
+    assert limited["torque_peak"] <= 0.02 + 1e-12
+    # Far beyond traction (about 0.5 N m for 2 kg robots), with stiff gains: wheels spin.
+    mj["robots"]["torque_limit"] = 20.0
+    mj["robots"]["mass"] = {"nominal": 2.0, "spread": 0.0}
+    mj["controller"].update(mu=1.0, K=[200.0, 20.0])
+    mj["graph"]["weight"] = 1.0
+    spun = simulate(build(load_scenario(mj)), progress=False).metrics
+    assert spun["traction_exceeded"] and spun["wheel_slip_peak"] > spun["wheel_slip_threshold"]
+
+
+def test_estimates_are_reported_against_effective_values(mj):
+    m = simulate(build(load_scenario(mj)), progress=False).metrics["per_robot"]
+    # The engine's effective mass includes the wheels' spin inertia: m + 2 I_w / R^2 > m.
+    assert all(e > t for e, t in zip(m["mass_effective"], m["mass_true"]))
+    assert len(m["mass_estimate_final"]) == len(m["mass_true"])
+
+
+def test_unstable_physics_stops_and_keeps_the_record(mj):
+    setup = build(load_scenario(mj))
+    plant = make_plant(setup)
+    plant.advance(0.5)
+    plant.data.qvel[0] = np.nan
+    with pytest.raises(SimulationDiverged, match="MuJoCo"):
+        plant.advance(0.6)
+
+
+def test_run_that_diverges_keeps_what_it_recorded(mj, tmp_path, monkeypatch):
+    """Physics blown up at t = 1 s: the run stops with a message, keeps 1 s of record, and
+    its files are written."""
+    import coopmj.sim.runner as runner
+    from coopmj.sim.output import write_run
+
+    setup = build(load_scenario(mj))
+    plants = []
+    monkeypatch.setattr(runner, "make_plant", lambda s, horizon=None: plants.append(make_plant(s)) or plants[-1])
+
+    def corrupt(snap, errors):
+        if snap.t >= 1.0:
+            plants[0].data.qvel[:] = np.inf
+
+    result = simulate(setup, progress=False, on_sample=corrupt)
+    assert result.diverged and "MuJoCo physics went unstable" in result.diverged
+    assert 0.99 <= result.arrays["time"][-1] < 1.02
+    assert result.metrics["expect_passed"] in (None, False)
+    write_run(tmp_path, setup, result)
+    assert (tmp_path / "metrics.json").exists() and (tmp_path / "timeseries.npz").exists()
