@@ -14,11 +14,11 @@ class _Refused(Exception):
     """Bad input: printed as one line, exit status 2."""
 
 
-def _load(path: str):
+def _load(path: str, overrides: list[str] | None = None):
     from .scenario import ScenarioError, build, load_scenario
 
     try:
-        scenario = load_scenario(path)
+        scenario = load_scenario(path, overrides)
     except ScenarioError as exc:
         raise _Refused(f"{path}: {exc}") from None
     return build(scenario)
@@ -86,7 +86,7 @@ def _cmd_run(args) -> int:
     from .sim.output import write_run
     from .sim.runner import simulate
 
-    setup = _load(args.file)
+    setup = _load(args.file, args.set)
     out = _run_dir(args, setup.scenario.name)
     hook, finish = None, None
     if args.video:
@@ -106,6 +106,29 @@ def _cmd_run(args) -> int:
     return 0 if result.metrics["expect_passed"] in (None, True) else 1
 
 
+def _cmd_compare(args) -> int:
+    from .sim.runner import simulate
+
+    jobs = [(f, []) for f in args.files] + [
+        (f, [kv for kv in v.split(";") if kv]) for v in args.variant for f in args.files]
+    setups = [(o, _load(f, o)) for f, o in jobs]  # refuse bad input before running any
+    columns = ["scenario", "variant", "formation error, last 10 % max [m]",
+               "centroid error, last 10 % max [m]", "formation error, final [m]",
+               "control steps at torque limit", "peak wheel slip [m/s]", "expect"]
+    print("| " + " | ".join(columns) + " |")
+    print("|" + "---|" * len(columns), flush=True)
+    for overrides, setup in setups:
+        m = simulate(setup, progress=None).metrics
+        sat, slip = m.get("torque_saturation_fraction"), m.get("wheel_slip_peak")
+        cells = [setup.scenario.name, "; ".join(overrides) or "-",
+                 f"{m['formation_error_tail_max']:.3g}", f"{m['centroid_error_tail_max']:.3g}",
+                 f"{m['formation_error_final']:.3g}", "-" if sat is None else f"{100 * sat:.2g} %",
+                 "-" if slip is None else f"{slip:.3g}",
+                 {None: "-", True: "pass", False: "fail"}[m["expect_passed"]]]
+        print("| " + " | ".join(cells) + " |", flush=True)
+    return 0
+
+
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="coopmj", description=__doc__)
     sub = p.add_subparsers(dest="command", required=True)
@@ -117,7 +140,14 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--out", help="run directory (default runs/<name>-<timestamp>/)")
     r.add_argument("--video", help="also render a video (MP4, or GIF by extension)")
     r.add_argument("--quiet", action="store_true", help="no progress bar or summary")
+    r.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a scenario value, e.g. --set controller.adapt=false (repeatable)")
     r.set_defaults(func=_cmd_run)
+    c = sub.add_parser("compare", help="run scenarios (and variants of them) and print a table")
+    c.add_argument("files", nargs="+")
+    c.add_argument("--variant", action="append", default=[], metavar="KEY=VALUE[;KEY=VALUE]",
+                   help="also run each file with these overrides (repeatable)")
+    c.set_defaults(func=_cmd_compare)
     from .viz.commands import add_render_parser, add_view_parser
 
     add_render_parser(sub, _load, _Refused)

@@ -18,7 +18,8 @@ import yaml
 
 from .schema import Scenario
 
-__all__ = ["ScenarioError", "from_mapping", "load_scenario", "to_mapping"]
+__all__ = ["ScenarioError", "apply_overrides", "from_mapping", "load_scenario", "read_mapping",
+           "to_mapping"]
 
 
 class ScenarioError(ValueError):
@@ -29,27 +30,56 @@ class ScenarioError(ValueError):
         self.path = path
 
 
-def load_scenario(source: str | Path | dict) -> Scenario:
-    """Read a scenario from a YAML file (or an already parsed mapping) and validate it fully.
+def read_mapping(path: str | Path) -> Any:
+    """The parsed YAML of a scenario file (``yaml.safe_load``), unchecked."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise ScenarioError("", f"cannot read {path}: {exc.strerror}") from None
+    try:
+        return yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+        raise ScenarioError("", f"not valid YAML{where}: {getattr(exc, 'problem', exc)}") from None
+
+
+def apply_overrides(data: dict, overrides: list[str]) -> dict:
+    """Set ``key.path=value`` items (values parsed as YAML) on a copy of scenario data."""
+    import copy
+
+    data = copy.deepcopy(data)
+    for item in overrides:
+        key, sep, text = item.partition("=")
+        if not sep or not key:
+            raise ScenarioError("", f"override {item!r}; allowed: key.path=value")
+        node = data
+        parts = key.split(".")
+        for part in parts[:-1]:
+            if not isinstance(node.get(part, {}), dict):
+                raise ScenarioError(key, f"{part} is not a mapping; cannot set {parts[-1]} in it")
+            node = node.setdefault(part, {})
+        try:
+            node[parts[-1]] = yaml.safe_load(text)
+        except yaml.YAMLError:
+            raise ScenarioError(key, f"value {text!r} is not valid YAML") from None
+    return data
+
+
+def load_scenario(source: str | Path | dict, overrides: list[str] | None = None) -> Scenario:
+    """Read a scenario from a YAML file (or an already parsed mapping), apply ``overrides``
+    (``key.path=value``), and validate it fully.
 
     Raises :class:`ScenarioError` naming the offending key; nothing runs before this passes.
     """
     from .validate import validate
 
-    if isinstance(source, dict):
-        data = source
-    else:
-        path = Path(source)
-        try:
-            text = path.read_text()
-        except OSError as exc:
-            raise ScenarioError("", f"cannot read {path}: {exc.strerror}") from None
-        try:
-            data = yaml.safe_load(text)
-        except yaml.YAMLError as exc:
-            mark = getattr(exc, "problem_mark", None)
-            where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
-            raise ScenarioError("", f"not valid YAML{where}: {getattr(exc, 'problem', exc)}") from None
+    data = source if isinstance(source, dict) else read_mapping(source)
+    if overrides:
+        if not isinstance(data, dict):
+            raise ScenarioError("", "the file must hold a mapping at top level")
+        data = apply_overrides(data, overrides)
     scenario = from_mapping(Scenario, data, "")
     validate(scenario)
     return scenario

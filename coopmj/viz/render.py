@@ -1,0 +1,268 @@
+"""Off-screen video of a scenario: MuJoCo's renderer with the formation drawn on top.
+
+:func:`render` owns its loop: it advances a fresh plant to each frame time (frame k shows
+t = k / fps, so one second of video is one simulated second) and draws it. With the MuJoCo
+plant the picture is the engine's full state (wheel spin, chassis tilt), mirrored into a
+display copy so the plant's ``MjData`` is only read; the ideal plant, which has no MuJoCo
+model, and :func:`video_hook` pose a display-only scene from the snapshots' poses.
+
+On top of the robots: desired slots (discs), reference point with its heading, graph edges,
+fading trails. Output is MP4 (libx264) unless the file name ends in ``.gif``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+from .gl import GLUnavailable, require_backend, select_backend
+
+select_backend()  # MUJOCO_GL is read once, by `import mujoco`: choose it first
+
+import imageio  # noqa: E402
+import mujoco  # noqa: E402
+import numpy as np  # noqa: E402
+from tqdm import tqdm  # noqa: E402
+
+from ..plants.base import SimulationDiverged, Snapshot  # noqa: E402
+from ..scenario.build import Setup  # noqa: E402
+from .overlays import PoseScene, Trails, overlay, palette, scene_bounds, trail_seconds  # noqa: E402
+
+__all__ = ["CAMERAS", "FrameRenderer", "GLUnavailable", "RenderResult", "frame_times", "render",
+           "video_hook"]
+
+CAMERAS = ("follow", "top")
+_G = mujoco.mjtGeom
+_IDENTITY = np.eye(3).ravel()
+
+
+def frame_times(duration: float, fps: float) -> np.ndarray:
+    """Times shown by the frames of a video of ``duration`` simulated seconds."""
+    return np.arange(int(math.floor(duration * fps + 1e-9)) + 1) / fps
+
+
+def _add(scene, gtype, size, pos, rgba, label: str = ""):
+    if scene.ngeom >= scene.maxgeom:  # a full scene is not an error: drop the extra
+        return
+    g = scene.geoms[scene.ngeom]
+    mujoco.mjv_initGeom(g, int(gtype), np.asarray(size, float), np.asarray(pos, float),
+                        _IDENTITY, np.asarray(rgba, np.float32))
+    g.label = label
+    scene.ngeom += 1
+
+
+def _connect(scene, gtype, width, p0, p1, rgba):
+    if scene.ngeom >= scene.maxgeom:
+        return
+    g = scene.geoms[scene.ngeom]
+    mujoco.mjv_initGeom(g, int(gtype), np.zeros(3), np.zeros(3), _IDENTITY,
+                        np.asarray(rgba, np.float32))
+    mujoco.mjv_connector(g, int(gtype), float(width), np.asarray(p0, float), np.asarray(p1, float))
+    scene.ngeom += 1
+
+
+class FrameRenderer:
+    """Frames of one display scene (``PoseScene``) with the overlays, from a camera."""
+
+    def __init__(self, setup: Setup, view: PoseScene, width: int = 640, height: int = 480,
+                 camera: str = "follow"):
+        if camera not in CAMERAS:
+            raise ValueError(f"camera must be one of {', '.join(CAMERAS)}, not {camera!r}")
+        model = view.model
+        glob = model.vis.global_
+        # The GL framebuffer is sized from the model when the renderer is made.
+        glob.offwidth, glob.offheight = max(glob.offwidth, width), max(glob.offheight, height)
+        self.setup, self.view, self.camera_name = setup, view, camera
+        m = setup.size
+        self._trails = Trails(m, trail_seconds(setup))
+        self._colours = np.column_stack([palette(m) / 255.0, np.ones(m)])
+        max_geom = model.ngeom + m * (self._trails.length + 4) + len(setup.graph.edges) + 64
+        self._renderer = mujoco.Renderer(model, height=height, width=width, max_geom=max_geom)
+        self._camera = self._make_camera(model, width / height)
+
+    def _make_camera(self, model, aspect: float) -> mujoco.MjvCamera:
+        cam = mujoco.MjvCamera()
+        mujoco.mjv_defaultFreeCamera(model, cam)
+        cam.type = mujoco.mjtCamera.mjCAMERA_FREE
+        centre, half = scene_bounds(self.setup)
+        if self.camera_name == "top":
+            # +x to the right and +y up in the image; fit the square in the narrower side.
+            tan = math.tan(math.radians(model.vis.global_.fovy) / 2) * min(1.0, aspect)
+            cam.lookat[:] = (centre[0], centre[1], 0.0)
+            cam.distance, cam.azimuth, cam.elevation = 1.1 * half / tan, 90.0, -90.0
+        else:
+            reach = float(np.max(np.linalg.norm(self.setup.offsets, axis=1), initial=0.0))
+            cam.distance = max(2.5, 3.2 * (reach + 0.5))
+            cam.azimuth, cam.elevation = 90.0, -32.0
+        return cam
+
+    def draw(self, t: float, pose: np.ndarray) -> np.ndarray:
+        """The (height, width, 3) uint8 frame of the display scene as posed now, with the
+        overlays of robots at ``pose`` (m, 3) at time ``t``."""
+        ov = overlay(self.setup, t, pose)
+        self._trails.push(t, ov.positions)
+        cam = self._camera
+        if self.camera_name == "follow":  # the centroid moves smoothly: no filter needed
+            cam.lookat[:] = (*ov.positions.mean(axis=0), 0.1)
+        r = self._renderer
+        r.update_scene(self.view.data, camera=cam)
+        # Shadows and floor reflection cost 60 % of the frame time on software GL.
+        r.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = 0
+        r.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = 0
+        self._decorate(r.scene, ov, 0.012 * cam.distance)
+        return r.render()
+
+    def _decorate(self, scene, ov, s: float) -> None:
+        """Overlays sized by ``s``, a length that looks the same at any camera distance."""
+        col = self._colours
+        for j, (x, y) in enumerate(ov.slots):
+            _add(scene, _G.mjGEOM_CYLINDER, [max(0.12, 1.5 * s), 0.002, 0], [x, y, 0.004],
+                 [*col[j, :3], 0.45], label=str(j))
+            px, py = ov.positions[j]
+            _add(scene, _G.mjGEOM_CYLINDER, [0.5 * s, 0.002, 0], [px, py, 0.008], col[j])
+        x, y, th = ov.reference
+        _add(scene, _G.mjGEOM_SPHERE, [0.6 * s, 0, 0], [x, y, 0.15], [1, 1, 1, 0.9],
+             label=f"t = {ov.t:.1f} s")
+        tip = [x + 5 * s * math.cos(th), y + 5 * s * math.sin(th), 0.15]
+        _connect(scene, _G.mjGEOM_ARROW, 0.25 * s, [x, y, 0.15], tip, [1, 1, 1, 0.9])
+        for a, b in ov.edges:
+            _connect(scene, _G.mjGEOM_LINE, 2, [*a, 0.12], [*b, 0.12], [1, 1, 1, 0.6])
+        pts = self._trails.points()
+        k = pts.shape[1]
+        for i in range(1, k):
+            alpha = 0.1 + 0.8 * i / k
+            for j in range(len(pts)):
+                _connect(scene, _G.mjGEOM_LINE, 2, [*pts[j, i - 1], 0.01], [*pts[j, i], 0.01],
+                         [*col[j, :3], alpha])
+
+    def close(self) -> None:
+        # Explicitly: osmesa's __del__ at interpreter exit prints a ctypes error.
+        self._renderer.close()
+
+
+class _Writer:
+    """MP4 through imageio-ffmpeg (libx264), or GIF through Pillow for a ``.gif`` name."""
+
+    def __init__(self, path: Path, fps: float):
+        path.parent.mkdir(parents=True, exist_ok=True)
+        self.path, self.fps, self.frames = path, fps, 0
+        self._gif = path.suffix.lower() == ".gif"
+        if self._gif:
+            self._images = []
+        else:
+            # Sizes that are not multiples of 16 are scaled up by imageio (with a warning):
+            # with macro_block_size=1 an odd size makes libx264 write an empty file silently.
+            self._w = imageio.get_writer(str(path), fps=fps, codec="libx264", quality=7,
+                                         macro_block_size=16, pixelformat="yuv420p",
+                                         ffmpeg_log_level="error")
+
+    def append(self, frame: np.ndarray) -> None:
+        if self._gif:
+            from PIL import Image
+
+            # Palette frames take a third of the memory of RGB ones until the file is written.
+            self._images.append(Image.fromarray(frame).quantize(
+                colors=255, method=Image.Quantize.FASTOCTREE, dither=Image.Dither.NONE))
+        else:
+            self._w.append_data(frame)
+        self.frames += 1
+
+    def close(self) -> None:
+        if self._gif:
+            if self._images:
+                # GIF stores delays in 10 ms steps; loop=0 repeats forever.
+                self._images[0].save(self.path, save_all=True, append_images=self._images[1:],
+                                     duration=round(1000 / self.fps), loop=0, optimize=False)
+            self._images = []
+        else:
+            self._w.close()
+        if self.frames and self.path.stat().st_size == 0:
+            raise RuntimeError(f"{self.path}: the encoder wrote an empty file")
+
+
+@dataclass(frozen=True)
+class RenderResult:
+    path: Path
+    frames: int
+    end_time: float  # simulated time of the last frame
+    diverged: str | None
+
+
+def _display(setup: Setup, plant) -> tuple[PoseScene, Callable[[Snapshot], None]]:
+    if hasattr(plant, "model") and hasattr(plant, "data"):
+        view = PoseScene(setup, plant.model, plant.index)
+        return view, lambda snap: view.mirror(plant.data)
+    view = PoseScene(setup)
+    return view, lambda snap: view.set_poses(snap.pose)
+
+
+def render(setup: Setup, out_path: Path | str, width: int = 640, height: int = 480,
+           fps: float = 30.0, camera: str = "follow", duration: float | None = None,
+           progress: bool | None = None) -> RenderResult:
+    """Simulate ``setup`` (its first ``duration`` seconds if given) and write a video of it.
+
+    Raises :class:`GLUnavailable` when no off-screen OpenGL works. A diverging simulation
+    ends the video early (the result says why)."""
+    from ..sim.runner import make_plant
+
+    require_backend()
+    out_path = Path(out_path)
+    end = setup.scenario.duration if duration is None else min(duration, setup.scenario.duration)
+    times = frame_times(end, fps)
+    plant = make_plant(setup)
+    view, sync = _display(setup, plant)
+    frames = FrameRenderer(setup, view, width, height, camera)
+    writer = _Writer(out_path, fps)
+    diverged, last = None, 0.0
+    try:
+        for t in tqdm(times, unit="frame", desc=out_path.name, leave=False,
+                      disable=None if progress is None else not progress):
+            try:
+                if t > plant.time:
+                    plant.advance(float(t))
+            except SimulationDiverged as exc:
+                diverged = str(exc)
+                break
+            snap = plant.snapshot()
+            sync(snap)
+            writer.append(frames.draw(snap.t, snap.pose))
+            last = snap.t
+    finally:
+        frames.close()
+        writer.close()
+    return RenderResult(out_path, writer.frames, last, diverged)
+
+
+def video_hook(setup: Setup, out_path: Path | str, width: int = 640, height: int = 480,
+               fps: float = 30.0, camera: str = "follow"):
+    """``(hook, finish)`` for ``simulate(setup, on_sample=hook)``: frames are drawn from the
+    recorded snapshots at the video's frame times (a snapshot is repeated when samples are
+    sparser than frames); ``finish()`` closes the file and returns the frame count."""
+    try:
+        require_backend()
+    except GLUnavailable as exc:
+        from ..cli import _Refused  # the CLI prints it as one line
+
+        raise _Refused(str(exc)) from None
+    view = PoseScene(setup)
+    frames = FrameRenderer(setup, view, width, height, camera)
+    writer = _Writer(Path(out_path), fps)
+    state = {"next": 0}
+
+    def hook(snap: Snapshot, errors: dict) -> None:
+        if state["next"] / fps > snap.t + 1e-9:
+            return
+        view.set_poses(snap.pose)
+        frame = frames.draw(snap.t, snap.pose)
+        while state["next"] / fps <= snap.t + 1e-9:
+            writer.append(frame)
+            state["next"] += 1
+
+    def finish() -> int:
+        frames.close()
+        writer.close()
+        return writer.frames
+
+    return hook, finish
