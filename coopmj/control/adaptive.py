@@ -22,6 +22,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ._arrays import stack_last
+
 from typing import Literal
 
 from .chained import body_to_chained_inputs, chained_to_body
@@ -72,18 +74,18 @@ def velocity_loop(nu: np.ndarray, nu_d: np.ndarray, K: np.ndarray) -> np.ndarray
 
 def _pt(q: np.ndarray, x: np.ndarray) -> np.ndarray:
     """P(q)^T x = (x2, x1 - q3 x2) (P is symmetric)."""
-    return np.stack([x[..., 1], x[..., 0] - q[..., 2] * x[..., 1]], axis=-1)
+    return stack_last(x[..., 1], x[..., 0] - q[..., 2] * x[..., 1])
 
 
 def wheel_torques(F: np.ndarray, R: np.ndarray, L: np.ndarray) -> np.ndarray:
     """tau = Bbar^-1 F, columns (right, left): tau_r,l = R (F_v / 2 +- F_w / (2 L))."""
     fv, fw = F[..., 0], F[..., 1]
-    return np.stack([R * (0.5 * fv + fw / (2 * L)), R * (0.5 * fv - fw / (2 * L))], axis=-1)
+    return stack_last(R * (0.5 * fv + fw / (2 * L)), R * (0.5 * fv - fw / (2 * L)))
 
 
 def body_forces(tau: np.ndarray, R: np.ndarray, L: np.ndarray) -> np.ndarray:
     """F = Bbar tau: forward force (tau_r + tau_l) / R and yaw torque L (tau_r - tau_l) / R."""
-    return np.stack([(tau[..., 0] + tau[..., 1]) / R, L * (tau[..., 0] - tau[..., 1]) / R], axis=-1)
+    return stack_last((tau[..., 0] + tau[..., 1]) / R, L * (tau[..., 0] - tau[..., 1]) / R)
 
 
 def lyapunov_dynamic(z: np.ndarray, e_nu: np.ndarray, a_tilde: np.ndarray, inertia: np.ndarray,

@@ -14,6 +14,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ._arrays import stack_last
+
 __all__ = [
     "body_to_chained_inputs",
     "chained_rates",
@@ -33,7 +35,7 @@ def to_chained(pose: np.ndarray, offsets: np.ndarray | None = None) -> np.ndarra
         x = x - offsets[..., 0]
         y = y - offsets[..., 1]
     c, s = np.cos(theta), np.sin(theta)
-    return np.stack([theta, x * c + y * s, x * s - y * c], axis=-1)
+    return stack_last(theta, x * c + y * s, x * s - y * c)
 
 
 def from_chained(q: np.ndarray, offsets: np.ndarray | None = None) -> np.ndarray:
@@ -46,20 +48,20 @@ def from_chained(q: np.ndarray, offsets: np.ndarray | None = None) -> np.ndarray
     if offsets is not None:
         x = x + offsets[..., 0]
         y = y + offsets[..., 1]
-    return np.stack([x, y, theta], axis=-1)
+    return stack_last(x, y, theta)
 
 
 def body_to_chained_inputs(q: np.ndarray, nu: np.ndarray) -> np.ndarray:
     """Body velocities nu = (v, omega) to chained inputs u = P(q) nu = (omega, v - omega q3)."""
     v, omega = nu[..., 0], nu[..., 1]
-    return np.stack([omega, v - omega * q[..., 2]], axis=-1)
+    return stack_last(omega, v - omega * q[..., 2])
 
 
 def chained_to_body(q: np.ndarray, u: np.ndarray) -> np.ndarray:
     """Chained inputs u to body velocities nu = P(q)^-1 u = (u2 + u1 q3, u1)."""
-    return np.stack([u[..., 1] + u[..., 0] * q[..., 2], u[..., 0]], axis=-1)
+    return stack_last(u[..., 1] + u[..., 0] * q[..., 2], u[..., 0])
 
 
 def chained_rates(q: np.ndarray, u: np.ndarray) -> np.ndarray:
     """Right-hand side of the chained form (7), n = 3: q' = (u1, u2, u1 q2)."""
-    return np.stack([u[..., 0], u[..., 1], u[..., 0] * q[..., 1]], axis=-1)
+    return stack_last(u[..., 0], u[..., 1], u[..., 0] * q[..., 1])

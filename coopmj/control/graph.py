@@ -83,7 +83,25 @@ class Graph:
         if s_received is None:
             s_received = s_own
         deg = self.degree.reshape((-1,) + (1,) * (s_own.ndim - 1))
-        return deg * s_own - self.adjacency @ s_received
+        return deg * s_own - self._neighbour_sum(s_received)
+
+    @cached_property
+    def _csr(self) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+        """Row starts, columns and weights of B; None if a robot has no neighbour (reduceat
+        cannot express an empty row)."""
+        a = self.adjacency
+        if len(a.indices) == 0 or np.any(np.diff(a.indptr) == 0):
+            return None
+        return a.indptr[:-1].copy(), a.indices.copy(), a.data.copy()
+
+    def _neighbour_sum(self, s: np.ndarray) -> np.ndarray:
+        """sum_i b_ji s_i per robot j: a CSR product by reduceat, linear in the edges and
+        without scipy.sparse's per-call overhead (which dominates for a few robots)."""
+        if self._csr is None:
+            return self.adjacency @ s
+        starts, cols, weights = self._csr
+        terms = s[cols] * weights.reshape((-1,) + (1,) * (s.ndim - 1))
+        return np.add.reduceat(terms, starts, axis=0)
 
 
 def _smallest_eigenvalues(matrix: sp.sparray, k: int) -> np.ndarray:

@@ -17,6 +17,8 @@ from typing import Literal
 
 import numpy as np
 
+from ._arrays import stack_last
+
 from .graph import Graph
 
 __all__ = [
@@ -37,7 +39,7 @@ def tracking_errors(q: np.ndarray, qd: np.ndarray, w1: np.ndarray, k3: float) ->
     z1 = q[..., 0] - qd[..., 0]
     z3 = q[..., 2] - qd[..., 2]
     z2 = q[..., 1] - qd[..., 1] + k3 * w1 * z3
-    return np.stack([z1, z2, z3], axis=-1)
+    return stack_last(z1, z2, z3)
 
 
 def coupling(q: np.ndarray, z: np.ndarray, w1: np.ndarray, k3: float) -> np.ndarray:
@@ -48,7 +50,7 @@ def coupling(q: np.ndarray, z: np.ndarray, w1: np.ndarray, k3: float) -> np.ndar
 def consensus_state(z: np.ndarray, delta: np.ndarray) -> np.ndarray:
     """The pair s_j = (z1_j + Delta_j, z2_j) that robot j sends to its neighbours; it is also
     Lambda_j of Theorem 1."""
-    return np.stack([z[..., 0] + delta, z[..., 1]], axis=-1)
+    return stack_last(z[..., 0] + delta, z[..., 1])
 
 
 def kinematic_law(z: np.ndarray, s: np.ndarray, disagreement: np.ndarray, mu: np.ndarray,
@@ -67,7 +69,7 @@ def kinematic_law(z: np.ndarray, s: np.ndarray, disagreement: np.ndarray, mu: np
             - k3 * w1 * (-k3 * w1 * w1 * z3 + w1 * z2) + w2)
     if law == "corrected":
         eta2 = eta2 - w1 * z3
-    return np.stack([eta1, eta2], axis=-1)
+    return stack_last(eta1, eta2)
 
 
 def z_dynamics(q: np.ndarray, z: np.ndarray, u: np.ndarray, k3: float,
@@ -82,7 +84,7 @@ def z_dynamics(q: np.ndarray, z: np.ndarray, u: np.ndarray, k3: float,
     du1 = u[..., 0] - w1
     dz3 = -k3 * w1 * w1 * z3 + w1 * z2 + du1 * e3
     dz2 = u[..., 1] - w2 + k3 * w1_dot * z3 + k3 * w1 * (w1 * z2 - k3 * w1 * w1 * z3) + k3 * w1 * du1 * e3
-    return np.stack([du1, dz2, dz3], axis=-1)
+    return stack_last(du1, dz2, dz3)
 
 
 def lyapunov_kinematic(z: np.ndarray) -> np.ndarray:

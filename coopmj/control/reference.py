@@ -14,6 +14,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ._arrays import stack_last
+
 from .chained import to_chained
 
 __all__ = [
@@ -56,7 +58,17 @@ class Trajectory:
 
     def jet(self, t: float | np.ndarray) -> ReferenceJet:
         """Reference pose, chained q_d and w1, w1', w1'', w2, w2' at time(s) t (eq. 8)."""
-        t = np.asarray(t, dtype=float)
+        if np.ndim(t) == 0:
+            # The controller and the recorder ask for the same instant: compute it once.
+            cached = getattr(self, "_cached", None)
+            if cached is not None and cached[0] == t:
+                return cached[1]
+            jet = self._jet(np.asarray(t, dtype=float))
+            self._cached = (t, jet)
+            return jet
+        return self._jet(np.asarray(t, dtype=float))
+
+    def _jet(self, t: np.ndarray) -> ReferenceJet:
         d = self.derivatives(t)
         (x, y), (x1, y1), (x2, y2), (x3, y3), (x4, y4) = d
         theta = self.heading(t)
@@ -74,7 +86,7 @@ class Trajectory:
         # Signed forward speed along theta_d (negative if the curve is driven backwards).
         speed = x1 * np.cos(theta) + y1 * np.sin(theta)
         speed_dot = np.sign(speed) * den1 / (2.0 * np.sqrt(den))
-        pose = np.stack([x, y, theta], axis=-1)
+        pose = stack_last(x, y, theta)
         qd = to_chained(pose)
         # q_d2' = v_d - w1 q_d3 (chained inputs), and q_d3' = w1 q_d2 (eq. 8).
         w2 = speed - w1 * qd[..., 2]
@@ -103,6 +115,19 @@ class Circle(Trajectory):
 
     def heading(self, t: np.ndarray) -> np.ndarray:
         return self.rate * t + (np.pi if self.rate * self.radius < 0 else 0.0)
+
+    def _jet(self, t: np.ndarray) -> ReferenceJet:
+        # Closed form of the generic jet (w1 constant, speed constant): the hot path of
+        # every circle scenario. The generic one is checked against it in the tests.
+        w = self.rate
+        theta = self.heading(t)
+        pose = stack_last(self.center[0] + self.radius * np.sin(w * t),
+                          self.center[1] - self.radius * np.cos(w * t), theta)
+        speed = abs(self.radius * w) + 0.0 * t
+        qd = to_chained(pose)
+        zero = 0.0 * t
+        return ReferenceJet(pose, speed, qd, w + zero, zero, zero, speed - w * qd[..., 2],
+                            -w * w * qd[..., 1])
 
 
 class Figure8(Trajectory):

@@ -120,8 +120,7 @@ class MujocoPlant:
                 self._saturated_wheel_steps += int(at_limit.sum())
             self._tau = tau
             data.ctrl[idx.actuator_id] = tau
-            for _ in range(self._substeps):
-                mujoco.mj_step(model, data)
+            mujoco.mj_step(model, data, nstep=self._substeps)
             self.a_hat = self.a_hat + self._dt * out.a_hat_dot
             self._k += 1
             warnings = self._warning_counts()

@@ -85,6 +85,8 @@ class SceneIndex:
     """(ngeom,) robot owning each geom, -1 for the arena's."""
     geom_role: np.ndarray
     """(ngeom,) ROLE_CHASSIS / ROLE_WHEEL / ROLE_CASTER for collidable robot geoms, else 0."""
+    wheel_y: np.ndarray
+    """(m, 2) lateral position of each wheel centre in its chassis frame (-L, +L)."""
 
 
 # --------------------------------------------------------------------------------------------
@@ -266,8 +268,11 @@ def _build_index(model: mujoco.MjModel, m: int) -> SceneIndex:
         arr = np.array(arr, dtype=np.int64)
         arr.flags.writeable = False
         index_arrays[name] = arr
+    wheel_y = model.body_pos[index_arrays["wheel_body"], 1].copy()
+    wheel_y.flags.writeable = False
     return SceneIndex(
         n_robots=m,
+        wheel_y=wheel_y,
         floor_geom=mujoco.mj_name2id(model, geom, _FLOOR),
         geometry=_geometry_of(model, prefix="robot0/"),
         **index_arrays,
@@ -361,13 +366,15 @@ def wheel_slip(model: mujoco.MjModel, data: mujoco.MjData, index: SceneIndex) ->
     """
     q = data.qpos[index.qpos_idx]
     qd = data.qvel[index.qvel_idx]
-    rot = _rotmats(q[:, 3:])
-    forward_speed = np.einsum("mk,mk->m", rot[:, :, 0], qd[:, :3])  # body-x component
-    w = qd[:, 3:]
+    w, x, y, z = q[:, 3], q[:, 4], q[:, 5], q[:, 6]
+    # The chassis' forward axis (first column of its rotation matrix), written out: this
+    # runs every control step.
+    forward_speed = ((1 - 2 * (y * y + z * z)) * qd[:, 0] + 2 * (x * y + w * z) * qd[:, 1]
+                     + 2 * (x * z - w * y) * qd[:, 2])
+    omega = qd[:, 3:]  # body frame
     # Wheel centres sit at (0, -+L, 0) in the chassis frame: omega x r adds -w_z * y.
-    wheel_y = model.body_pos[index.wheel_body, 1]  # (m, 2)
-    centre = forward_speed[:, None] - w[:, 2:3] * wheel_y
-    spin = data.qvel[index.wheel_qvel_adr] + w[:, 1:2]
+    centre = forward_speed[:, None] - omega[:, 2:3] * index.wheel_y
+    spin = data.qvel[index.wheel_qvel_adr] + omega[:, 1:2]
     return np.abs(centre - index.geometry.wheel_radius * spin)
 
 

@@ -156,13 +156,13 @@ class Scenario:
     plant: Literal["ideal", "mujoco"] = "ideal"
     duration: float = bound(gt=0.0)
     """Simulated time [s]."""
-    control_dt: float = bound(0.001, gt=0.0)
+    control_dt: float = bound(0.01, gt=0.0)
     """Control period [s] (MuJoCo: a multiple of physics_dt); the ideal plant runs the law in
     continuous time and records at this period."""
     physics_dt: float = bound(0.002, gt=0.0)
     """MuJoCo physics step [s]."""
     record_dt: float | None = bound(None, gt=0.0)
-    """Period of the recorded time series [s]; default max(control_dt, duration / 20000)."""
+    """Period of the recorded time series [s]; default max(control_dt, 0.02)."""
     robots: RobotsCfg
     formation: FormationCfg = field(default_factory=FormationCfg)
     graph: GraphCfg = field(default_factory=GraphCfg)

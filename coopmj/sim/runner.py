@@ -42,7 +42,7 @@ def make_plant(setup: Setup, horizon: float | None = None) -> Plant:
 
 def record_times(setup: Setup) -> np.ndarray:
     s = setup.scenario
-    dt = s.record_dt or max(s.control_dt, s.duration / 20000)
+    dt = s.record_dt or max(s.control_dt, 0.02)
     if s.plant == "mujoco":  # samples fall on control instants
         dt = s.control_dt * max(1, round(dt / s.control_dt))
     n = int(math.floor(s.duration / dt + 1e-9))

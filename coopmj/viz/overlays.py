@@ -52,8 +52,14 @@ def overlay(setup: Setup, t: float, pose: np.ndarray) -> Overlay:
 
 
 def reference_path(setup: Setup, samples: int = 600) -> np.ndarray:
-    """(samples, 2) reference positions over the scenario's duration."""
-    t = np.linspace(0.0, setup.scenario.duration, samples)
+    """(samples, 2) reference positions over the scenario's duration, or over one period of
+    a periodic reference (circle, figure eight) when the run is longer: later laps would
+    only be drawn on top of the first."""
+    end = setup.scenario.duration
+    rate = getattr(setup.trajectory, "rate", 0.0)
+    if rate:
+        end = min(end, 2 * np.pi / abs(rate))
+    t = np.linspace(0.0, end, samples)
     return np.asarray(setup.trajectory.jet(t).pose)[:, :2]
 
 
@@ -77,12 +83,15 @@ def trail_seconds(setup: Setup) -> float:
 
 
 class Trails:
-    """Recent positions of m robots, at least ``spacing`` seconds apart, ``length`` kept."""
+    """Positions of m robots over the last ``seconds``, at least ``seconds / (length - 1)``
+    apart, at most ``length`` of them."""
 
     def __init__(self, m: int, seconds: float, length: int = 60):
         self.length = max(2, int(length))
-        self.spacing = seconds / (self.length - 1)
+        self.seconds = float(seconds)
+        self.spacing = self.seconds / (self.length - 1)
         self._buf = np.zeros((m, self.length, 2))
+        self._times = np.zeros(self.length)
         self.clear()
 
     def clear(self) -> None:
@@ -96,13 +105,15 @@ class Trails:
         if t - self._last_t < self.spacing - 1e-12:
             return
         self._buf[:, self._head] = xy
+        self._times[self._head] = t
         self._head = (self._head + 1) % self.length
         self._count = min(self._count + 1, self.length)
         self._last_t = t
 
     def points(self) -> np.ndarray:
-        """(m, k, 2) positions, oldest first (k <= length)."""
+        """(m, k, 2) positions of the last ``seconds``, oldest first (k <= length)."""
         order = (self._head - self._count + np.arange(self._count)) % self.length
+        order = order[self._times[order] >= self._last_t - self.seconds - 1e-9]
         return self._buf[:, order]
 
 
@@ -131,6 +142,15 @@ class PoseScene:
         self._qpos = index.qpos_idx
         self._height = model.qpos0[index.qpos_adr + 2].copy()
         mujoco.mj_kinematics(model, self.data)
+
+    def colour_decks(self, rgba: np.ndarray) -> None:
+        """Paint robot j's top plate (geom ``robot{j}/deck``) with ``rgba[j]`` (floats 0-1),
+        so that a robot, its slot and its trail share a colour. Visual only."""
+        for j, colour in enumerate(np.asarray(rgba, dtype=float)):
+            gid = self._mujoco.mj_name2id(self.model, self._mujoco.mjtObj.mjOBJ_GEOM,
+                                          f"robot{j}/deck")
+            if gid >= 0:
+                self.model.geom_rgba[gid] = colour
 
     def set_poses(self, pose: np.ndarray) -> None:
         """Place the robots at (m, 3) = (x, y, theta), upright on their wheels."""

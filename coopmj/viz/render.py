@@ -6,8 +6,8 @@ plant the picture is the engine's full state (wheel spin, chassis tilt), mirrore
 display copy so the plant's ``MjData`` is only read; the ideal plant, which has no MuJoCo
 model, and :func:`video_hook` pose a display-only scene from the snapshots' poses.
 
-On top of the robots: desired slots (discs), reference point with its heading, graph edges,
-fading trails. Output is MP4 (libx264) unless the file name ends in ``.gif``.
+On top of the robots (each robot's deck, slot and trail share its colour): desired slots
+(discs), the reference path, point and heading, graph edges, fading trails. Output is MP4 (libx264) unless the file name ends in ``.gif``.
 """
 
 from __future__ import annotations
@@ -28,7 +28,15 @@ from tqdm import tqdm  # noqa: E402
 
 from ..plants.base import SimulationDiverged, Snapshot  # noqa: E402
 from ..scenario.build import Setup  # noqa: E402
-from .overlays import PoseScene, Trails, overlay, palette, scene_bounds, trail_seconds  # noqa: E402
+from .overlays import (  # noqa: E402
+    PoseScene,
+    Trails,
+    overlay,
+    palette,
+    reference_path,
+    scene_bounds,
+    trail_seconds,
+)
 
 __all__ = ["CAMERAS", "FrameRenderer", "GLUnavailable", "RenderResult", "frame_times", "render",
            "video_hook"]
@@ -78,7 +86,10 @@ class FrameRenderer:
         m = setup.size
         self._trails = Trails(m, trail_seconds(setup))
         self._colours = np.column_stack([palette(m) / 255.0, np.ones(m)])
-        max_geom = model.ngeom + m * (self._trails.length + 4) + len(setup.graph.edges) + 64
+        view.colour_decks(self._colours)
+        self._path = reference_path(setup, 121)
+        max_geom = (model.ngeom + m * (self._trails.length + 4) + len(setup.graph.edges)
+                    + len(self._path) + 64)
         self._renderer = mujoco.Renderer(model, height=height, width=width, max_geom=max_geom)
         self._camera = self._make_camera(model, width / height)
 
@@ -122,6 +133,10 @@ class FrameRenderer:
                  [*col[j, :3], 0.45], label=str(j))
             px, py = ov.positions[j]
             _add(scene, _G.mjGEOM_CYLINDER, [0.5 * s, 0.002, 0], [px, py, 0.008], col[j])
+        path = self._path
+        for i in range(1, len(path)):
+            _connect(scene, _G.mjGEOM_LINE, 1, [*path[i - 1], 0.006], [*path[i], 0.006],
+                     [1, 1, 1, 0.35])
         x, y, th = ov.reference
         _add(scene, _G.mjGEOM_SPHERE, [0.6 * s, 0, 0], [x, y, 0.15], [1, 1, 1, 0.9],
              label=f"t = {ov.t:.1f} s")

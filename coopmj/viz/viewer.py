@@ -1,0 +1,525 @@
+"""Browser viewer (viser): a scenario simulated live, or a run directory played back.
+
+One loop, in the main thread, owns the simulation (the plant and its ``MjData``). viser
+runs GUI callbacks on its own thread pool; they only put commands on a queue that the
+loop drains each tick, so no callback ever touches the simulation. The loop advances
+simulated time by speed x wall time within a per-tick budget (a slow plant runs slower
+than real time instead of piling up work), sends scene updates at ~30 Hz and plots and
+read-outs at ~4 Hz. It never waits on a client: viser replays the current scene and GUI to
+a client that connects, and drops superseded updates for a slow one.
+
+Scene: the robots (the MuJoCo model's geoms as batched meshes; a display-only composed
+scene for the ideal plant and for replays), the floor as a grid, desired slots, reference
+point and path, graph edges, trails and robot labels.
+"""
+
+from __future__ import annotations
+
+import queue
+import signal
+import sys
+import threading
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import trimesh
+
+from ..scenario.build import Setup
+from ..sim.errors import centroid_error, formation_error, heading_error
+from .mjviser import RobotMeshes
+from .overlays import PoseScene, Trails, overlay, palette, reference_path, scene_bounds, trail_seconds
+
+__all__ = ["LiveSource", "ReplaySource", "Viewer", "serve"]
+
+SCENE_HZ = 30.0
+PLOT_HZ = 4.0
+TICK_S = 1 / 60
+BUDGET_S = 0.03  # simulation time per tick: keeps the GUI responsive with slow plants
+PLOT_POINTS = 1000  # history points per series; older ones are thinned
+EPS = 1e-12  # log-scale plots cannot show zero
+
+
+@dataclass(frozen=True)
+class Frame:
+    """What the viewer shows of one instant."""
+
+    t: float
+    pose: np.ndarray  # (m, 3)
+    a_hat: np.ndarray  # (m, 2) estimates (m_hat, I_hat)
+    params_true: np.ndarray  # (m, 2) effective (m, I)
+    errors: tuple[float, float, float]  # formation, centroid, heading
+
+
+def _errors(setup: Setup, t: float, pose: np.ndarray) -> tuple[float, float, float]:
+    ref = setup.trajectory.jet(float(t)).pose
+    return (formation_error(pose, setup.offsets), centroid_error(pose, np.asarray(ref)[:2]),
+            heading_error(pose))
+
+
+class LiveSource:
+    """The scenario's plant, advanced on the loop's demand; reset makes a fresh one."""
+
+    live = True
+
+    def __init__(self, setup: Setup):
+        self.setup = setup
+        self.duration = setup.scenario.duration
+        self.step_dt = setup.scenario.control_dt
+        self.reset()
+
+    def reset(self) -> None:
+        from ..sim.runner import make_plant
+
+        self.plant = make_plant(self.setup)
+        self.diverged: str | None = None
+        if hasattr(self.plant, "model") and hasattr(self.plant, "data"):
+            self.view = PoseScene(self.setup, self.plant.model, self.plant.index)
+        else:
+            self.view = PoseScene(self.setup)
+
+    @property
+    def time(self) -> float:
+        return self.plant.time
+
+    def advance(self, dt: float, deadline: float, on_step) -> None:
+        """Up to ``dt`` simulated seconds, one control period at a time, until ``deadline``
+        (perf_counter); ``on_step()`` after each period."""
+        from ..plants.base import SimulationDiverged
+
+        target = min(self.duration, self.plant.time + dt)
+        try:
+            while self.plant.time < target - 1e-9 and time.perf_counter() < deadline:
+                self.plant.advance(min(target, self.plant.time + self.step_dt))
+                on_step()
+        except SimulationDiverged as exc:
+            self.diverged = str(exc)
+
+    def frame(self) -> Frame:
+        snap = self.plant.snapshot()
+        return Frame(snap.t, snap.pose, snap.a_hat, snap.params_true,
+                     _errors(self.setup, snap.t, snap.pose))
+
+    def pose_view(self, frame: Frame) -> None:
+        if hasattr(self.plant, "data"):
+            self.view.mirror(self.plant.data)  # full state, read only
+        else:
+            self.view.set_poses(frame.pose)
+
+
+class ReplaySource:
+    """A run's ``timeseries.npz`` looked up by time (the sample at or before it)."""
+
+    live = False
+
+    def __init__(self, setup: Setup, arrays: dict[str, np.ndarray]):
+        self.setup, self.a = setup, arrays
+        self.times = arrays["time"]
+        self.duration = float(self.times[-1])
+        self.step_dt = float(np.median(np.diff(self.times))) if len(self.times) > 1 else 1.0
+        self.view = PoseScene(setup)
+        self.diverged = None
+        self._k = 0
+
+    @property
+    def time(self) -> float:
+        return float(self.times[self._k])
+
+    def reset(self) -> None:
+        self._k = 0
+
+    def seek(self, t: float) -> None:
+        k = int(np.searchsorted(self.times, t + 1e-9, side="right")) - 1
+        self._k = min(max(k, 0), len(self.times) - 1)
+
+    def advance(self, dt: float, deadline: float, on_step) -> None:
+        # Step so that dt below one sample still progresses over several ticks.
+        self._t = max(getattr(self, "_t", 0.0), self.time) + dt
+        self.seek(min(self._t, self.duration))
+        on_step()
+
+    def frame(self) -> Frame:
+        a, k = self.a, self._k
+        return Frame(float(a["time"][k]), a["pose"][k], a["estimates"][k], a["params_true"][k],
+                     (float(a["formation_error"][k]), float(a["centroid_error"][k]),
+                      float(a["heading_error"][k])))
+
+    def pose_view(self, frame: Frame) -> None:
+        self.view.set_poses(frame.pose)
+
+
+class _History:
+    """Plot series sampled at least ``spacing`` simulated seconds apart, thinned by half
+    when full so a long run keeps its whole span in PLOT_POINTS points."""
+
+    def __init__(self, spacing: float):
+        self.spacing0 = spacing
+        self.clear()
+
+    def clear(self) -> None:
+        self.spacing, self.rows, self._last = self.spacing0, [], -np.inf
+
+    def add(self, frame: Frame) -> None:
+        if frame.t < self._last:
+            self.clear()
+        if frame.t - self._last < self.spacing - 1e-12:
+            return
+        self.rows.append(np.concatenate([[frame.t, *frame.errors[:2]], frame.a_hat[:, 0],
+                                         frame.params_true[:, 0], frame.a_hat[:, 1],
+                                         frame.params_true[:, 1]]))
+        self._last = frame.t
+        if len(self.rows) > PLOT_POINTS:
+            self.rows, self.spacing = self.rows[::2], 2 * self.spacing
+
+    def columns(self) -> np.ndarray:
+        return np.array(self.rows, dtype=np.float64).T
+
+
+class Viewer:
+    """The viser scene and GUI of one source, and the loop that drives them."""
+
+    def __init__(self, server, source, name: str):
+        self.server, self.src, self.setup = server, source, source.setup
+        self.commands: queue.Queue = queue.Queue()
+        self.playing, self.speed, self.follow = True, 1.0, True
+        self.status = "running"
+        m = self.setup.size
+        self._colours = palette(m)
+        self._trails = Trails(m, trail_seconds(self.setup))
+        spacing = max(self.setup.scenario.control_dt, self.src.duration / PLOT_POINTS)
+        self._history = _History(spacing)
+        self._rate = (time.perf_counter(), self.src.time, 1.0)  # for the real-time factor
+        self._clients = 0
+        self._build_scene()
+        self._build_gui(name)
+        self._set_initial_camera()
+
+    # ---------------------------------------------------------------- scene
+    def _build_scene(self) -> None:
+        sc, setup = self.server.scene, self.setup
+        centre, half = scene_bounds(setup)
+        size = 2 * half * 1.3
+        cell = float(10 ** np.floor(np.log10(size / 20)))  # 1-2-5 steps would be nicer; fine
+        sc.add_grid("/floor", width=size, height=size, position=(*centre, 0.0), cell_size=cell,
+                    section_size=5 * cell, plane_color=(235, 238, 242), plane_opacity=1.0)
+        path = reference_path(setup, 400)
+        path3 = np.column_stack([path, np.full(len(path), 0.005)])
+        sc.add_line_segments("/reference/path", np.stack([path3[:-1], path3[1:]], axis=1),
+                             colors=(120, 120, 120), thickness=2.0, thickness_units="screen")
+        self._ref = sc.add_icosphere("/reference/point", radius=0.08 * self._scale(),
+                                     color=(30, 30, 30))
+        self._heading = sc.add_line_segments("/reference/heading", np.zeros((1, 2, 3)),
+                                             colors=(30, 30, 30), thickness=3.0,
+                                             thickness_units="screen")
+        m = setup.size
+        disc = trimesh.creation.cylinder(radius=0.2 * self._scale(), height=0.004, sections=32)
+        self._slots = sc.add_batched_meshes_simple(
+            "/slots", disc.vertices, disc.faces, batched_wxyzs=np.tile([1.0, 0, 0, 0], (m, 1)),
+            batched_positions=np.zeros((m, 3)), batched_colors=self._colours, opacity=0.5,
+            lod="off", cast_shadow=False)
+        self._robots = RobotMeshes(self.server, self.src.view.model, self.src.view.index,
+                                   self._colours)
+        n_edges = len(setup.graph.edges)
+        self._edges = sc.add_line_segments("/graph", np.zeros((max(n_edges, 1), 2, 3)),
+                                           colors=(60, 60, 60), thickness=2.0,
+                                           thickness_units="screen", visible=n_edges > 0)
+        k = self._trails.length - 1
+        self._trail_colours = np.repeat(self._colours, k, axis=0)[:, None, :].repeat(2, axis=1)
+        self._trail = sc.add_line_segments("/trails", np.zeros((m * k, 2, 3)),
+                                           colors=self._trail_colours, thickness=2.0,
+                                           thickness_units="screen")
+        self._labels = [sc.add_label(f"/labels/{j}", f"robot {j}", font_screen_scale=0.8,
+                                     anchor="bottom-center") for j in range(m)]
+
+    def _scale(self) -> float:
+        """Marker size: robots are ~0.3 m, but a formation may span tens of metres."""
+        reach = float(np.max(np.linalg.norm(self.setup.offsets, axis=1), initial=1.0))
+        return max(1.0, reach / 5)
+
+    def _set_initial_camera(self) -> None:
+        c = self.setup.pose0[:, :2].mean(axis=0)
+        reach = float(np.max(np.linalg.norm(self.setup.offsets, axis=1), initial=0.0))
+        d = max(2.5, 3.0 * (reach + 0.5))
+        self.server.initial_camera.position = (c[0], c[1] - d, 0.7 * d)
+        self.server.initial_camera.look_at = (c[0], c[1], 0.1)
+
+    def _push_scene(self, frame: Frame, labels: bool) -> None:
+        self.src.pose_view(frame)
+        ov = overlay(self.setup, frame.t, frame.pose)
+        self._trails.push(frame.t, ov.positions)
+        z = np.full((self.setup.size, 1), 0.006)
+        with self.server.atomic():
+            self._robots.update(self.src.view.data)
+            self._slots.batched_positions = np.hstack([ov.slots, z])
+            x, y, th = ov.reference
+            self._ref.position = (x, y, 0.1)
+            s = 0.5 * self._scale()
+            self._heading.points = np.array(
+                [[[x, y, 0.1], [x + s * np.cos(th), y + s * np.sin(th), 0.1]]])
+            if len(ov.edges):
+                self._edges.points = np.concatenate([ov.edges, np.full(ov.edges.shape[:2] + (1,),
+                                                                        0.15)], axis=2)
+            self._trail.points = self._trail_segments()
+            if labels:
+                for j, lab in enumerate(self._labels):
+                    lab.position = (*ov.positions[j], 0.25)
+            if self.follow:
+                self._follow(ov.positions.mean(axis=0))
+
+    def _trail_segments(self) -> np.ndarray:
+        pts = self._trails.points()  # (m, k, 2)
+        m, k = pts.shape[:2]
+        n = self._trails.length - 1
+        seg = np.zeros((m, n, 2, 3))
+        if k >= 2:
+            seg[:, n - (k - 1):, 0, :2] = pts[:, :-1]
+            seg[:, n - (k - 1):, 1, :2] = pts[:, 1:]
+            # Unused segments collapse onto the oldest point: a fixed count keeps the
+            # client's buffers the same size.
+            seg[:, : n - (k - 1), :, :2] = pts[:, :1, None, :]
+        elif k == 1:
+            seg[:, :, :, :2] = pts[:, :1, None, :]
+        seg[..., 2] = 0.01
+        return seg.reshape(m * n, 2, 3).astype(np.float32)
+
+    def _follow(self, centre: np.ndarray) -> None:
+        """Translate every client's camera so it keeps looking at the formation's centroid;
+        its orbit (the offset from the look-at point) stays the user's."""
+        look = np.array([centre[0], centre[1], 0.1])
+        for client in self.server.get_clients().values():
+            try:
+                cam = client.camera
+                offset = np.asarray(cam.position) - np.asarray(cam.look_at)
+                if np.linalg.norm(np.asarray(cam.look_at) - look) > 1e-3:
+                    cam.position = look + offset  # viser moves look_at by the same amount
+            except Exception:  # a client that left between get_clients() and here
+                pass
+
+    # ---------------------------------------------------------------- GUI
+    def _build_gui(self, name: str) -> None:
+        gui, q, s = self.server.gui, self.commands, self.setup.scenario
+        kind = "live" if self.src.live else "replay"
+        gui.add_markdown(f"### {name}\n{kind}: {s.plant} plant, {self.setup.size} robots, "
+                         f"{self.src.duration:g} s")
+        with gui.add_folder("Simulation"):
+            self._play = gui.add_button("Pause", hint="play / pause (at the end: start over)")
+            reset = gui.add_button("Reset", hint="back to t = 0")
+            step = gui.add_button("Step", hint="pause and advance one control period"
+                                  if self.src.live else "pause and show the next sample")
+            speed = gui.add_slider("Speed", min=0.1, max=10.0, step=0.1, initial_value=1.0)
+            follow = gui.add_checkbox("Follow formation", initial_value=True)
+            self._time = gui.add_number("Time [s]", initial_value=0.0, step=0.01, disabled=True)
+            self._seek = None
+            if not self.src.live:
+                self._seek = gui.add_slider("Seek [s]", min=0.0, max=max(self.src.duration, 1e-3),
+                                            step=self.src.step_dt, initial_value=0.0)
+
+                @self._seek.on_update
+                def _(event) -> None:
+                    if event.client is not None:  # the loop's own updates come with None
+                        q.put(("seek", float(self._seek.value)))
+        self._readout = gui.add_markdown("")
+        self._plots = self._build_plots(gui)
+
+        self._play.on_click(lambda _: q.put(("toggle", None)))
+        reset.on_click(lambda _: q.put(("reset", None)))
+        step.on_click(lambda _: q.put(("step", None)))
+        speed.on_update(lambda _: q.put(("speed", float(speed.value))))
+        follow.on_update(lambda _: q.put(("follow", bool(follow.value))))
+        self.server.on_client_connect(lambda _: q.put(("clients", None)))
+        self.server.on_client_disconnect(lambda _: q.put(("clients", None)))
+
+    def _build_plots(self, gui) -> list:
+        m = self.setup.size
+        colours = [f"rgb({r},{g},{b})" for r, g, b in self._colours]
+        x = {"label": "t [s]"}
+        legend = {"show": m <= 6}
+
+        def est(symbol):
+            series = [x]
+            for j in range(m):
+                series.append({"label": f"{symbol}^{j}", "stroke": colours[j], "width": 2})
+            for j in range(m):
+                series.append({"label": f"{symbol}{j} true", "stroke": colours[j], "width": 1,
+                               "dash": (6, 4)})
+            return tuple(series)
+
+        empty = np.zeros(1)
+        plots = [gui.add_uplot(
+            data=(empty, empty + 1, empty + 1),
+            series=(x, {"label": "formation [m]", "stroke": "rgb(214,39,40)", "width": 2},
+                    {"label": "centroid [m]", "stroke": "rgb(31,119,180)", "width": 2}),
+            scales={"x": {"time": False, "auto": True}, "y": {"distr": 3, "log": 10}},
+            title="errors (log)", aspect=1.5)]
+        for symbol, title in (("m", "mass estimate vs true [kg]"),
+                              ("I", "inertia estimate vs true [kg m^2]")):
+            plots.append(gui.add_uplot(
+                data=(empty,) + (empty,) * (2 * m), series=est(symbol),
+                scales={"x": {"time": False, "auto": True}, "y": {"auto": True}},
+                title=title, aspect=1.5, legend=legend))
+        return plots
+
+    def _push_plots(self, frame: Frame) -> None:
+        cols = self._plot_columns(frame)
+        m = self.setup.size
+        t = cols[0]
+        errs = np.maximum(np.nan_to_num(cols[1:3], nan=EPS), EPS)
+        mass, inertia = cols[3:3 + 2 * m], cols[3 + 2 * m:3 + 4 * m]
+        f, c, h = frame.errors
+        now = time.perf_counter()
+        t0, s0, rate = self._rate
+        if now - t0 >= 1.0:
+            rate = (frame.t - s0) / (now - t0)
+            self._rate = (now, frame.t, rate)
+        with self.server.atomic():
+            self._plots[0].data = (t, errs[0], errs[1])
+            self._plots[1].data = (t, *mass)
+            self._plots[2].data = (t, *inertia)
+            self._time.value = round(frame.t, 2)
+            if self._seek is not None:
+                self._seek.value = float(np.clip(frame.t, 0.0, self._seek.max))
+            self._readout.content = (
+                f"**{self.status}** at t = {frame.t:.2f} s, {rate:.2f}x real time\n\n"
+                f"| error | now |\n|---|---|\n| formation | {f:.3g} m |\n"
+                f"| centroid | {c:.3g} m |\n| heading | {h:.3g} rad |")
+
+    def _plot_columns(self, frame: Frame) -> np.ndarray:
+        if self.src.live:
+            self._history.add(frame)
+            cols = self._history.columns()
+            if cols.shape[1] < 2:  # uPlot wants two points to draw a line
+                cols = np.repeat(cols, 2, axis=1)
+            return cols
+        a, k = self.src.a, self.src._k
+        n = len(a["time"])
+        idx = np.unique(np.linspace(0, n - 1, min(n, PLOT_POINTS)).astype(int))
+        idx = np.append(idx[idx < k], k) if k > 0 else np.array([0, 0])
+        return np.vstack([a["time"][idx], a["formation_error"][idx], a["centroid_error"][idx],
+                          a["estimates"][idx, :, 0].T, a["params_true"][idx, :, 0].T,
+                          a["estimates"][idx, :, 1].T, a["params_true"][idx, :, 1].T])
+
+    # ---------------------------------------------------------------- loop
+    def _drain(self) -> bool:
+        """Apply queued commands; True if the displayed state changed while paused."""
+        changed = False
+        while True:
+            try:
+                cmd, value = self.commands.get_nowait()
+            except queue.Empty:
+                return changed
+            if cmd == "toggle":
+                if not self.playing and (self._at_end() or self.src.diverged):
+                    self._reset()
+                self._set_playing(not self.playing)
+            elif cmd == "reset":
+                self._reset()
+                changed = True
+            elif cmd == "step":
+                self._set_playing(False)
+                if not self._at_end() and not self.src.diverged:
+                    self.src.advance(self.src.step_dt, np.inf, self._sample)
+                changed = True
+            elif cmd == "speed":
+                self.speed = value
+            elif cmd == "follow":
+                self.follow = value
+            elif cmd == "seek" and not self.src.live:
+                self.src.seek(value)
+                self.src._t = self.src.time
+                changed = True
+            elif cmd == "clients":
+                n = len(self.server.get_clients())
+                if n != self._clients:
+                    self._clients = n
+                    _say(f"coopmj view: {n} client{'s' if n != 1 else ''} connected")
+
+    def _reset(self) -> None:
+        self.src.reset()
+        if not self.src.live:
+            self.src._t = 0.0
+        self._trails.clear()
+        self._history.clear()
+        self._rate = (time.perf_counter(), 0.0, 1.0)
+
+    def _set_playing(self, playing: bool) -> None:
+        self.playing = playing
+        self._play.label = "Pause" if playing else "Play"
+        self.status = "running" if playing else "paused"
+
+    def _at_end(self) -> bool:
+        return self.src.time >= self.src.duration - 1e-9
+
+    def _sample(self) -> None:
+        if self.src.live:
+            self._history.add(self.src.frame())
+
+    def run(self, stop: threading.Event, max_seconds: float | None = None) -> None:
+        """Loop until ``stop`` is set (or ``max_seconds`` of wall time have passed)."""
+        start = last = time.perf_counter()
+        next_scene = next_plot = next_label = 0.0
+        while not stop.is_set():
+            now = time.perf_counter()
+            if max_seconds is not None and now - start >= max_seconds:
+                break
+            changed = self._drain()
+            if self.playing:
+                self.src.advance(self.speed * min(now - last, 0.25), now + BUDGET_S, self._sample)
+                if self.src.diverged:
+                    self._set_playing(False)
+                    self.status = f"diverged: {self.src.diverged}"
+                elif self._at_end():
+                    self._set_playing(False)
+                    self.status = "finished (Reset or Play to start over)"
+            last = now
+            if changed or now >= next_scene:
+                frame = self.src.frame()
+                self._push_scene(frame, labels=changed or now >= next_label)
+                next_scene = now + 1 / SCENE_HZ
+                if now >= next_label:
+                    next_label = now + 0.1
+                if changed or now >= next_plot:
+                    self._push_plots(frame)
+                    next_plot = now + 1 / PLOT_HZ
+            time.sleep(max(0.0, TICK_S - (time.perf_counter() - now)))
+
+
+_print_lock = threading.Lock()
+
+
+def _say(line: str) -> None:
+    with _print_lock:  # one write per line: lines from two threads must not interleave
+        sys.stdout.write(line + "\n")
+        sys.stdout.flush()
+
+
+def serve(setup: Setup, *, name: str, replay: dict[str, np.ndarray] | None = None,
+          host: str = "127.0.0.1", port: int = 8080, max_seconds: float | None = None) -> int:
+    """Serve the viewer until Ctrl-C (KeyboardInterrupt propagates, after a clean stop),
+    SIGTERM or ``max_seconds``; returns 0. ``replay``: the arrays of a run's
+    ``timeseries.npz`` to play back instead of simulating."""
+    import viser
+
+    source = LiveSource(setup) if replay is None else ReplaySource(setup, replay)
+    server = viser.ViserServer(host=host, port=port, label=f"coopmj: {name}", verbose=False)
+    stop = threading.Event()
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGTERM, lambda *_: stop.set())
+    try:
+        viewer = Viewer(server, source, name)
+        shown = "127.0.0.1" if host in ("", "0.0.0.0") else host
+        _say(f"coopmj view: {name} at http://{shown}:{server.get_port()}/ (Ctrl-C to stop)")
+        viewer.run(stop, max_seconds)
+    finally:
+        server.stop()
+    return 0
+
+
+def load_replay(run_dir: Path) -> tuple[Setup, dict[str, np.ndarray]]:
+    """The setup (from ``scenario.yaml``) and arrays (``timeseries.npz``) of a run directory."""
+    from ..scenario import build, load_scenario
+
+    setup = build(load_scenario(run_dir / "scenario.yaml"))
+    with np.load(run_dir / "timeseries.npz") as z:
+        arrays = {k: z[k] for k in z.files}
+    return setup, arrays
