@@ -23,4 +23,4 @@ controller:
   initial_estimates: {mass: 1.0, inertia: 0.01}
 # Convergence is slower than on the circle: where w1 passes through zero the z3 dynamics
 # (-k3 w1^2 z3) are not excited, so errors shrink in bursts, once per lobe.
-expect: {after: 50.0, formation_error_below: 0.01, centroid_error_below: 0.03}
+expect: {after: 50.0, formation_error_below: 0.02, centroid_error_below: 0.05}

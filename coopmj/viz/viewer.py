@@ -114,33 +114,34 @@ class ReplaySource:
     live = False
 
     def __init__(self, setup: Setup, arrays: dict[str, np.ndarray]):
-        self.setup, self.a = setup, arrays
+        self.setup, self.arrays = setup, arrays
         self.times = arrays["time"]
         self.duration = float(self.times[-1])
         self.step_dt = float(np.median(np.diff(self.times))) if len(self.times) > 1 else 1.0
         self.view = PoseScene(setup)
         self.diverged = None
-        self._k = 0
+        self.index = 0
+        self.clock = 0.0  # playback time; samples are looked up from it
 
     @property
     def time(self) -> float:
-        return float(self.times[self._k])
+        return float(self.times[self.index])
 
     def reset(self) -> None:
-        self._k = 0
+        self.seek(0.0)
 
     def seek(self, t: float) -> None:
-        k = int(np.searchsorted(self.times, t + 1e-9, side="right")) - 1
-        self._k = min(max(k, 0), len(self.times) - 1)
+        self.clock = float(np.clip(t, 0.0, self.duration))
+        k = int(np.searchsorted(self.times, self.clock + 1e-9, side="right")) - 1
+        self.index = min(max(k, 0), len(self.times) - 1)
 
     def advance(self, dt: float, deadline: float, on_step) -> None:
-        # Step so that dt below one sample still progresses over several ticks.
-        self._t = max(getattr(self, "_t", 0.0), self.time) + dt
-        self.seek(min(self._t, self.duration))
+        # The clock, not the sample time, accumulates: steps shorter than a sample add up.
+        self.seek(self.clock + dt)
         on_step()
 
     def frame(self) -> Frame:
-        a, k = self.a, self._k
+        a, k = self.arrays, self.index
         return Frame(float(a["time"][k]), a["pose"][k], a["estimates"][k], a["params_true"][k],
                      (float(a["formation_error"][k]), float(a["centroid_error"][k]),
                       float(a["heading_error"][k])))
@@ -160,10 +161,13 @@ class _History:
     def clear(self) -> None:
         self.spacing, self.rows, self._last = self.spacing0, [], -np.inf
 
+    def due(self, t: float) -> bool:
+        return t < self._last or t - self._last >= self.spacing - 1e-12
+
     def add(self, frame: Frame) -> None:
         if frame.t < self._last:
             self.clear()
-        if frame.t - self._last < self.spacing - 1e-12:
+        if not self.due(frame.t):
             return
         self.rows.append(np.concatenate([[frame.t, *frame.errors[:2]], frame.a_hat[:, 0],
                                          frame.params_true[:, 0], frame.a_hat[:, 1],
@@ -182,8 +186,11 @@ class Viewer:
     def __init__(self, server, source, name: str):
         self.server, self.src, self.setup = server, source, source.setup
         self.commands: queue.Queue = queue.Queue()
-        self.playing, self.speed, self.follow = True, 1.0, True
-        self.status = "running"
+        # Paused until the first browser connects, so nobody misses the start.
+        self.playing, self.speed, self.follow = False, 1.0, True
+        self.status = "waiting for a browser"
+        self._autoplay = True
+        self._shown = None  # time of the frame last sent
         m = self.setup.size
         self._colours = palette(m)
         self._trails = Trails(m, trail_seconds(self.setup))
@@ -303,7 +310,7 @@ class Viewer:
         gui.add_markdown(f"### {name}\n{kind}: {s.plant} plant, {self.setup.size} robots, "
                          f"{self.src.duration:g} s")
         with gui.add_folder("Simulation"):
-            self._play = gui.add_button("Pause", hint="play / pause (at the end: start over)")
+            self._play = gui.add_button("Play", hint="play / pause (at the end: start over)")
             reset = gui.add_button("Reset", hint="back to t = 0")
             step = gui.add_button("Step", hint="pause and advance one control period"
                                   if self.src.live else "pause and show the next sample")
@@ -391,7 +398,7 @@ class Viewer:
             if cols.shape[1] < 2:  # uPlot wants two points to draw a line
                 cols = np.repeat(cols, 2, axis=1)
             return cols
-        a, k = self.src.a, self.src._k
+        a, k = self.src.arrays, self.src.index
         n = len(a["time"])
         idx = np.unique(np.linspace(0, n - 1, min(n, PLOT_POINTS)).astype(int))
         idx = np.append(idx[idx < k], k) if k > 0 else np.array([0, 0])
@@ -411,7 +418,9 @@ class Viewer:
             if cmd == "toggle":
                 if not self.playing and (self._at_end() or self.src.diverged):
                     self._reset()
+                self._autoplay = False
                 self._set_playing(not self.playing)
+                changed = True
             elif cmd == "reset":
                 self._reset()
                 changed = True
@@ -426,18 +435,19 @@ class Viewer:
                 self.follow = value
             elif cmd == "seek" and not self.src.live:
                 self.src.seek(value)
-                self.src._t = self.src.time
                 changed = True
             elif cmd == "clients":
                 n = len(self.server.get_clients())
                 if n != self._clients:
                     self._clients = n
                     _say(f"coopmj view: {n} client{'s' if n != 1 else ''} connected")
+                if n and self._autoplay:
+                    self._autoplay = False
+                    self._set_playing(True)
+                    changed = True
 
     def _reset(self) -> None:
         self.src.reset()
-        if not self.src.live:
-            self.src._t = 0.0
         self._trails.clear()
         self._history.clear()
         self._rate = (time.perf_counter(), 0.0, 1.0)
@@ -451,7 +461,7 @@ class Viewer:
         return self.src.time >= self.src.duration - 1e-9
 
     def _sample(self) -> None:
-        if self.src.live:
+        if self.src.live and self._history.due(self.src.time):
             self._history.add(self.src.frame())
 
     def run(self, stop: threading.Event, max_seconds: float | None = None) -> None:
@@ -465,15 +475,15 @@ class Viewer:
             changed = self._drain()
             if self.playing:
                 self.src.advance(self.speed * min(now - last, 0.25), now + BUDGET_S, self._sample)
-                if self.src.diverged:
+                if self.src.diverged or self._at_end():
                     self._set_playing(False)
-                    self.status = f"diverged: {self.src.diverged}"
-                elif self._at_end():
-                    self._set_playing(False)
-                    self.status = "finished (Reset or Play to start over)"
+                    self.status = (f"diverged: {self.src.diverged}" if self.src.diverged
+                                   else "finished (Reset or Play to start over)")
+                    changed = True  # show the final state and status now
             last = now
-            if changed or now >= next_scene:
+            if changed or (now >= next_scene and self.src.time != self._shown):
                 frame = self.src.frame()
+                self._shown = frame.t
                 self._push_scene(frame, labels=changed or now >= next_label)
                 next_scene = now + 1 / SCENE_HZ
                 if now >= next_label:
@@ -507,8 +517,10 @@ def serve(setup: Setup, *, name: str, replay: dict[str, np.ndarray] | None = Non
         signal.signal(signal.SIGTERM, lambda *_: stop.set())
     try:
         viewer = Viewer(server, source, name)
-        shown = "127.0.0.1" if host in ("", "0.0.0.0") else host
-        _say(f"coopmj view: {name} at http://{shown}:{server.get_port()}/ (Ctrl-C to stop)")
+        everywhere = host in ("", "0.0.0.0", "::")
+        url = f"http://{'127.0.0.1' if everywhere else host}:{server.get_port()}/"
+        _say(f"coopmj view: {name} at {url}{' (all interfaces)' if everywhere else ''} "
+             f"(Ctrl-C to stop)")
         viewer.run(stop, max_seconds)
     finally:
         server.stop()
