@@ -152,6 +152,9 @@ def _parser() -> argparse.ArgumentParser:
 
     add_render_parser(sub, _load, _Refused)
     add_view_parser(sub, _load, _Refused)
+    from .sweep.cli import add_sweep_parser
+
+    add_sweep_parser(sub, _Refused)
     return p
 
 

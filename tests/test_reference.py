@@ -39,6 +39,8 @@ def test_circle_closed_form_equals_generic_jet():
         fast, generic = c.jet(t), Trajectory._jet(c, t)
         for name in ("pose", "speed", "qd", "w1", "w1_dot", "w1_ddot", "w2", "w2_dot"):
             np.testing.assert_allclose(getattr(fast, name), getattr(generic, name), atol=1e-9)
+            for k, tk in enumerate(t):  # the scalar path used in the control loop
+                np.testing.assert_allclose(getattr(c.jet(float(tk)), name), getattr(generic, name)[k], atol=1e-9)
 
 
 def test_paper_reference_in_chained_form():

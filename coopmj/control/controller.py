@@ -17,6 +17,7 @@ differenced over past samples.
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -81,7 +82,8 @@ class CooperativeController:
     per-sender communication delays delta_i (None or all zero: Theorem 1)."""
 
     def __init__(self, params: ControllerParams, graph: Graph, offsets: np.ndarray,
-                 wheel_radius, half_axle, trajectory: Trajectory, delays=None):
+                 wheel_radius, half_axle, trajectory: Trajectory, delays=None,
+                 compiled: bool | None = None):
         m = graph.size
         self.params = params
         self.graph = graph
@@ -94,6 +96,22 @@ class CooperativeController:
         self.trajectory = trajectory
         delays = None if delays is None else np.broadcast_to(np.asarray(delays, float), (m,))
         self.history = MessageHistory(delays, _H) if delays is not None and np.any(delays > 0) else None
+        # The compiled twin (numba) by default; COOPMJ_COMPILED=0 or compiled=False selects
+        # the numpy reference implementation.
+        if compiled is None:
+            compiled = os.environ.get("COOPMJ_COMPILED", "1") != "0"
+        self._kernels = _load_kernels() if compiled else None
+        if self._kernels is not None:
+            a = graph.adjacency
+            self._csr = (a.indptr[:-1].astype(np.int64), a.indices.astype(np.int64),
+                         a.data.astype(float), graph.degree.astype(float))
+            self._flags = (p := params).law == "corrected", p.gain_frame == "chained", \
+                p.dynamics == "kinematic", bool(p.adapt)
+
+    @property
+    def compiled(self) -> bool:
+        """Whether evaluations run in the compiled twin (:mod:`._compiled`)."""
+        return self._kernels is not None
 
     @property
     def size(self) -> int:
@@ -102,6 +120,8 @@ class CooperativeController:
     def evaluate(self, t: float, pose: np.ndarray, nu: np.ndarray, a_hat: np.ndarray) -> ControlOutput:
         """Torques (18) and update (19) at time t from poses (m, 3) with continuous headings,
         body velocities nu (m, 2) = (v, omega) and estimates a_hat (m, 2) = (m_hat, I_hat)."""
+        if self._kernels is not None:
+            return self._evaluate_compiled(t, pose, nu, a_hat)
         p = self.params
         jet = self.trajectory.jet(t)
         q = to_chained(pose, self.offsets)
@@ -135,7 +155,47 @@ class CooperativeController:
             nu_d_dot=nu_d_dot, e_nu=nu - nu_d_real, broadcast=s,
         )
 
+    def _evaluate_compiled(self, t: float, pose: np.ndarray, nu: np.ndarray,
+                           a_hat: np.ndarray) -> ControlOutput:
+        """:meth:`evaluate` through the numba kernels: the same quantities, robot by robot."""
+        local_terms, cooperative_law = self._kernels
+        p, m = self.params, self.size
+        j = self.trajectory.jet(t)
+        ref = np.array([j.qd[0], j.qd[1], j.qd[2], j.w1, j.w1_dot, j.w1_ddot, j.w2, j.w2_dot], float)
+        pose = np.ascontiguousarray(pose, dtype=float)
+        nu = np.ascontiguousarray(nu, dtype=float)
+        q3 = np.empty(m, complex)
+        z = np.empty((m, 3), complex)
+        delta = np.empty(m, complex)
+        s = np.empty((m, 2), complex)
+        local_terms(pose, nu, self.offsets, ref, p.k3, _H, q3, z, delta, s)
+        received = s if self.history is None else self.history.received(t, s)
+        eta = np.empty((m, 2), complex)
+        nu_d = np.empty((m, 2), complex)
+        force, tau, a_hat_dot = np.empty((m, 2)), np.empty((m, 2)), np.empty((m, 2))
+        corrected, chained_gain, kinematic, adapt = self._flags
+        starts, cols, weights, degree = self._csr
+        cooperative_law(nu, np.ascontiguousarray(a_hat, dtype=float), ref, p.k3, self.mu, self.K,
+                        self.Gamma, corrected, chained_gain, kinematic, adapt, self.R, self.L,
+                        starts, cols, weights, degree, q3, z, s, np.ascontiguousarray(received), _H,
+                        eta, nu_d, force, tau, a_hat_dot)
+        nu_d_real = nu_d.real
+        return ControlOutput(
+            tau=tau, a_hat_dot=a_hat_dot, force=force, z=z.real, z_dot=z.imag / _H,
+            delta=delta.real, eta=eta.real, eta_dot=eta.imag / _H, nu_d=nu_d_real,
+            nu_d_dot=nu_d.imag / _H, e_nu=nu - nu_d_real, broadcast=s,
+        )
+
     def commit(self, t: float, output: ControlOutput) -> None:
         """Record the broadcasts of an accepted step at time t (needed only with delays)."""
         if self.history is not None:
             self.history.push(t, output.broadcast)
+
+
+def _load_kernels():
+    """The numba kernels, or None where numba is not installed (numpy path then)."""
+    try:
+        from . import _compiled
+    except ImportError:  # pragma: no cover - numba is a dependency; keep working without it
+        return None
+    return _compiled.local_terms, _compiled.cooperative_law

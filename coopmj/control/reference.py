@@ -10,6 +10,7 @@ Every function broadcasts over ``t`` (a float or an array of times).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -120,6 +121,8 @@ class Circle(Trajectory):
         # Closed form of the generic jet (w1 constant, speed constant): the hot path of
         # every circle scenario. The generic one is checked against it in the tests.
         w = self.rate
+        if t.ndim == 0:
+            return self._jet_scalar(float(t))
         theta = self.heading(t)
         pose = stack_last(self.center[0] + self.radius * np.sin(w * t),
                           self.center[1] - self.radius * np.cos(w * t), theta)
@@ -128,6 +131,19 @@ class Circle(Trajectory):
         zero = 0.0 * t
         return ReferenceJet(pose, speed, qd, w + zero, zero, zero, speed - w * qd[..., 2],
                             -w * w * qd[..., 1])
+
+    def _jet_scalar(self, t: float) -> ReferenceJet:
+        # The same closed form with math on floats: numpy's per-call cost on 0-d arrays
+        # (about 30 us for the above) is most of a control step for a few robots.
+        w, r = self.rate, self.radius
+        x = self.center[0] + r * math.sin(w * t)
+        y = self.center[1] - r * math.cos(w * t)
+        theta = float(self.heading(t))
+        c, s = math.cos(theta), math.sin(theta)
+        qd = np.array([theta, x * c + y * s, x * s - y * c])
+        speed = abs(r * w)
+        return ReferenceJet(np.array([x, y, theta]), speed, qd, w, 0.0, 0.0,
+                            speed - w * qd[2], -w * w * qd[1])
 
 
 class Figure8(Trajectory):

@@ -15,7 +15,8 @@ import numpy as np
 from ..control.controller import ControlOutput, CooperativeController
 from ..scenario.build import Setup
 from .base import SimulationDiverged, Snapshot
-from .scene import compose_scene, effective_parameters, floor_contacts, read_states, settle, wheel_slip
+from ._compiled import read_robots
+from .scene import compose_scene, effective_parameters, floor_contacts, read_states, settle
 
 __all__ = ["MujocoPlant", "SLIP_THRESHOLD"]
 
@@ -53,6 +54,11 @@ class MujocoPlant:
         # Continuous heading on the branch of the initial pose (near theta_d(0)).
         self._theta = setup.pose0[:, 2] + np.angle(np.exp(1j * (pose[:, 2] - setup.pose0[:, 2])))
         self._raw_theta = pose[:, 2].copy()
+        self._pose, self._nu, self._slip = np.empty((m, 3)), np.empty((m, 2)), np.empty((m, 2))
+        self._read_args = (self.index.qpos_adr, self.index.qvel_adr, self.index.wheel_qvel_adr,
+                           np.ascontiguousarray(self.index.wheel_y, dtype=float),
+                           float(self.index.geometry.wheel_radius))
+        self._read()
         self._cached: tuple | None = None
         self._tau = np.zeros((m, 2))
         self._saturated_steps = 0
@@ -78,16 +84,17 @@ class MujocoPlant:
         d.qvel[idx.wheel_qvel_adr[:, 1]] = (v - w * L) / R
 
     def _warning_counts(self) -> np.ndarray:
-        return np.array(self.data.warning.number).copy()
+        return self.data.warning.number.copy()
+
+    def _read(self) -> None:
+        """Refresh poses (continuous heading), body velocities and wheel slip from MjData."""
+        qpos_adr, qvel_adr, wheel_adr, wheel_y, R = self._read_args
+        read_robots(self.data.qpos, self.data.qvel, qpos_adr, qvel_adr, wheel_adr, wheel_y, R,
+                    self._raw_theta, self._theta, self._pose, self._nu, self._slip)
 
     def true_state(self) -> tuple[np.ndarray, np.ndarray]:
         """Poses with the continuous heading, and body velocities, as the engine has them."""
-        pose, nu = read_states(self.model, self.data, self.index)
-        # Unwrap: heading changes by far less than pi per control step.
-        self._theta = self._theta + np.angle(np.exp(1j * (pose[:, 2] - self._raw_theta)))
-        self._raw_theta = pose[:, 2]
-        pose[:, 2] = self._theta
-        return pose, nu
+        return self._pose.copy(), self._nu.copy()
 
     def _measure(self, pose: np.ndarray, nu: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         n = self._noise
@@ -102,41 +109,43 @@ class MujocoPlant:
         """The controller at the current control instant (evaluated once per instant)."""
         if self._cached is not None and self._cached[0] == self._k:
             return self._cached[1], self._cached[2], self._cached[3]
-        pose, nu = self.true_state()
+        pose, nu = self._pose, self._nu
         out = self.controller.evaluate(self.time, *self._measure(pose, nu), self.a_hat)
         self._cached = (self._k, out, pose, nu)
         return out, pose, nu
 
     def advance(self, t_end: float) -> None:
-        model, data, idx = self.model, self.data, self.index
+        model, data, actuators = self.model, self.data, self.index.actuator_id
         while self.time < t_end - 1e-9:
             out, _, _ = self._control()
             self.controller.commit(self.time, out)
             tau = out.tau
             if self._limit is not None:
                 at_limit = np.abs(tau) >= self._limit
-                tau = np.clip(tau, -self._limit, self._limit)
-                self._saturated_steps += bool(at_limit.any())
-                self._saturated_wheel_steps += int(at_limit.sum())
+                if at_limit.any():
+                    tau = np.clip(tau, -self._limit, self._limit)
+                    self._saturated_steps += 1
+                    self._saturated_wheel_steps += int(at_limit.sum())
             self._tau = tau
-            data.ctrl[idx.actuator_id] = tau
+            data.ctrl[actuators] = tau
             mujoco.mj_step(model, data, nstep=self._substeps)
             self.a_hat = self.a_hat + self._dt * out.a_hat_dot
             self._k += 1
+            self._read()
             warnings = self._warning_counts()
-            if np.any(warnings > self._warnings0) or not np.all(np.isfinite(data.qpos)):
+            if np.any(warnings > self._warnings0) or not np.isfinite(self._pose).all():
                 names = [mujoco.mjtWarning(i).name for i in np.flatnonzero(warnings > self._warnings0)]
                 raise SimulationDiverged(f"MuJoCo physics went unstable at t = {self.time:.4g} s: "
                                          f"{', '.join(names) or 'non-finite state'}")
-            slip = wheel_slip(model, data, idx)
-            peak = float(slip.max())
-            self._slip_peak = max(self._slip_peak, peak)
-            self._slip_over_steps += peak > SLIP_THRESHOLD
+            peak = self._slip.max()
+            if peak > self._slip_peak:
+                self._slip_peak = float(peak)
+            self._slip_over_steps += int(peak > SLIP_THRESHOLD)
 
     def snapshot(self) -> Snapshot:
         out, pose, nu = self._control()
         extras = {
-            "wheel_slip": wheel_slip(self.model, self.data, self.index),
+            "wheel_slip": self._slip.copy(),
             "saturated": (np.abs(self._tau) >= self._limit) if self._limit is not None
             else np.zeros_like(self._tau, dtype=bool),
             "floor_contact": floor_contacts(self.model, self.data, self.index),

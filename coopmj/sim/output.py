@@ -6,6 +6,7 @@ import json
 import math
 from pathlib import Path
 
+import numpy as np
 import yaml
 
 from ..scenario.build import Setup
@@ -17,7 +18,9 @@ __all__ = ["write_run"]
 
 
 def _clean(obj):
-    """JSON cannot hold NaN or infinity: write them as null."""
+    """JSON cannot hold NaN or infinity (written as null) nor numpy scalars (made plain)."""
+    if isinstance(obj, np.generic):
+        obj = obj.item()
     if isinstance(obj, float) and not math.isfinite(obj):
         return None
     if isinstance(obj, dict):

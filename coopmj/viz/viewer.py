@@ -10,7 +10,9 @@ a client that connects, and drops superseded updates for a slow one.
 
 Scene: the robots (the MuJoCo model's geoms as batched meshes; a display-only composed
 scene for the ideal plant and for replays), the floor as a grid, desired slots, reference
-point and path, graph edges, trails and robot labels.
+point and path, graph edges, trails and robot labels, all under one ``/world`` frame:
+following the formation shifts that frame by minus the centroid, so the robots stay in view
+and the shift reaches a client in the same update as the robots' poses.
 """
 
 from __future__ import annotations
@@ -191,6 +193,7 @@ class Viewer:
         self.status = "waiting for a browser"
         self._autoplay = True
         self._shown = None  # time of the frame last sent
+        self._centre = self.setup.pose0[:, :2].mean(axis=0)
         m = self.setup.size
         self._colours = palette(m)
         self._trails = Trails(m, trail_seconds(self.setup))
@@ -205,38 +208,41 @@ class Viewer:
     # ---------------------------------------------------------------- scene
     def _build_scene(self) -> None:
         sc, setup = self.server.scene, self.setup
+        # Everything hangs under /world: following the formation moves this one frame, so
+        # the whole scene shifts in the same update (a camera moved per client would lag).
+        self._world = sc.add_frame("/world", show_axes=False)
         centre, half = scene_bounds(setup)
         size = 2 * half * 1.3
         cell = float(10 ** np.floor(np.log10(size / 20)))  # 1-2-5 steps would be nicer; fine
-        sc.add_grid("/floor", width=size, height=size, position=(*centre, 0.0), cell_size=cell,
+        sc.add_grid("/world/floor", width=size, height=size, position=(*centre, 0.0), cell_size=cell,
                     section_size=5 * cell, plane_color=(235, 238, 242), plane_opacity=1.0)
         path = reference_path(setup, 400)
         path3 = np.column_stack([path, np.full(len(path), 0.005)])
-        sc.add_line_segments("/reference/path", np.stack([path3[:-1], path3[1:]], axis=1),
+        sc.add_line_segments("/world/reference/path", np.stack([path3[:-1], path3[1:]], axis=1),
                              colors=(120, 120, 120), thickness=2.0, thickness_units="screen")
-        self._ref = sc.add_icosphere("/reference/point", radius=0.08 * self._scale(),
+        self._ref = sc.add_icosphere("/world/reference/point", radius=0.08 * self._scale(),
                                      color=(30, 30, 30))
-        self._heading = sc.add_line_segments("/reference/heading", np.zeros((1, 2, 3)),
+        self._heading = sc.add_line_segments("/world/reference/heading", np.zeros((1, 2, 3)),
                                              colors=(30, 30, 30), thickness=3.0,
                                              thickness_units="screen")
         m = setup.size
         disc = trimesh.creation.cylinder(radius=0.2 * self._scale(), height=0.004, sections=32)
         self._slots = sc.add_batched_meshes_simple(
-            "/slots", disc.vertices, disc.faces, batched_wxyzs=np.tile([1.0, 0, 0, 0], (m, 1)),
+            "/world/slots", disc.vertices, disc.faces, batched_wxyzs=np.tile([1.0, 0, 0, 0], (m, 1)),
             batched_positions=np.zeros((m, 3)), batched_colors=self._colours, opacity=0.5,
             lod="off", cast_shadow=False)
         self._robots = RobotMeshes(self.server, self.src.view.model, self.src.view.index,
-                                   self._colours)
+                                   self._colours, root="/world/robots")
         n_edges = len(setup.graph.edges)
-        self._edges = sc.add_line_segments("/graph", np.zeros((max(n_edges, 1), 2, 3)),
+        self._edges = sc.add_line_segments("/world/graph", np.zeros((max(n_edges, 1), 2, 3)),
                                            colors=(60, 60, 60), thickness=2.0,
                                            thickness_units="screen", visible=n_edges > 0)
         k = self._trails.length - 1
         self._trail_colours = np.repeat(self._colours, k, axis=0)[:, None, :].repeat(2, axis=1)
-        self._trail = sc.add_line_segments("/trails", np.zeros((m * k, 2, 3)),
+        self._trail = sc.add_line_segments("/world/trails", np.zeros((m * k, 2, 3)),
                                            colors=self._trail_colours, thickness=2.0,
                                            thickness_units="screen")
-        self._labels = [sc.add_label(f"/labels/{j}", f"robot {j}", font_screen_scale=0.8,
+        self._labels = [sc.add_label(f"/world/labels/{j}", f"robot {j}", font_screen_scale=0.8,
                                      anchor="bottom-center") for j in range(m)]
 
     def _scale(self) -> float:
@@ -245,11 +251,11 @@ class Viewer:
         return max(1.0, reach / 5)
 
     def _set_initial_camera(self) -> None:
-        c = self.setup.pose0[:, :2].mean(axis=0)
+        # Following, the formation's centroid sits at the origin of the view.
         reach = float(np.max(np.linalg.norm(self.setup.offsets, axis=1), initial=0.0))
         d = max(2.5, 3.0 * (reach + 0.5))
-        self.server.initial_camera.position = (c[0], c[1] - d, 0.7 * d)
-        self.server.initial_camera.look_at = (c[0], c[1], 0.1)
+        self.server.initial_camera.position = (0.0, -d, 0.7 * d)
+        self.server.initial_camera.look_at = (0.0, 0.0, 0.1)
 
     def _push_scene(self, frame: Frame, labels: bool) -> None:
         self.src.pose_view(frame)
@@ -271,8 +277,10 @@ class Viewer:
             if labels:
                 for j, lab in enumerate(self._labels):
                     lab.position = (*ov.positions[j], 0.25)
+            centre = ov.positions.mean(axis=0)
+            self._centre = centre
             if self.follow:
-                self._follow(ov.positions.mean(axis=0))
+                self._world.position = (-centre[0], -centre[1], 0.0)
 
     def _trail_segments(self) -> np.ndarray:
         pts = self._trails.points()  # (m, k, 2)
@@ -290,17 +298,19 @@ class Viewer:
         seg[..., 2] = 0.01
         return seg.reshape(m * n, 2, 3).astype(np.float32)
 
-    def _follow(self, centre: np.ndarray) -> None:
-        """Translate every client's camera so it keeps looking at the formation's centroid;
-        its orbit (the offset from the look-at point) stays the user's."""
-        look = np.array([centre[0], centre[1], 0.1])
+    def _set_follow(self, follow: bool) -> None:
+        """Switch following on or off without a jump: the scene's shift moves into every
+        client's camera (or out of it), so the view stays where it is."""
+        if follow == self.follow:
+            return
+        self.follow = follow
+        shift = np.array([*self._centre, 0.0])
+        self._world.position = -shift if follow else np.zeros(3)
         for client in self.server.get_clients().values():
             try:
                 cam = client.camera
-                offset = np.asarray(cam.position) - np.asarray(cam.look_at)
-                if np.linalg.norm(np.asarray(cam.look_at) - look) > 1e-3:
-                    cam.position = look + offset  # viser moves look_at by the same amount
-            except Exception:  # a client that left between get_clients() and here
+                cam.position = np.asarray(cam.position) + (-shift if follow else shift)
+            except Exception:  # pragma: no cover - a client that left meanwhile
                 pass
 
     # ---------------------------------------------------------------- GUI
@@ -432,7 +442,7 @@ class Viewer:
             elif cmd == "speed":
                 self.speed = value
             elif cmd == "follow":
-                self.follow = value
+                self._set_follow(value)
             elif cmd == "seek" and not self.src.live:
                 self.src.seek(value)
                 changed = True
@@ -484,7 +494,8 @@ class Viewer:
             if changed or (now >= next_scene and self.src.time != self._shown):
                 frame = self.src.frame()
                 self._shown = frame.t
-                self._push_scene(frame, labels=changed or now >= next_label)
+                few = self.setup.size <= 20  # labels are one node each: thin out many
+                self._push_scene(frame, labels=few or changed or now >= next_label)
                 next_scene = now + 1 / SCENE_HZ
                 if now >= next_label:
                     next_label = now + 0.1

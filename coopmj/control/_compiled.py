@@ -1,0 +1,119 @@
+"""Compiled twin of :meth:`CooperativeController.evaluate` (numba), for the control loop.
+
+The numpy modules (:mod:`.kinematic`, :mod:`.adaptive`, ...) are the readable reference
+implementation of laws (13)-(14), (18)-(19), (20)-(21); this file computes exactly the same
+thing robot by robot in two compiled passes, because with a few robots the per-call cost
+of ~100 small numpy operations (about 150 us) dwarfs MuJoCo's physics step. The tests check
+both paths agree to rounding at random states for every law option.
+
+Pass 1 (:func:`local_terms`) is what robot j computes from its own state: z_j, Delta_j and
+its broadcast s_j, all lifted to complex numbers x + i h x' (see :mod:`.controller`).
+Pass 2 (:func:`cooperative_law`) combines the broadcasts as received with the own terms.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+
+_JIT = dict(cache=True, nogil=True, fastmath=False)
+
+
+@numba.njit(**_JIT)
+def local_terms(pose, nu, offsets, ref, k3, h, q3_out, z_out, delta_out, s_out):
+    """Chained state (7), errors (9)-(10), Delta_j and s_j = (z1 + Delta, z2), complex-lifted.
+
+    ``ref`` = (q_d1, q_d2, q_d3, w1, w1', w1'', w2, w2')."""
+    qd1 = ref[0] + 1j * h * ref[3]
+    qd2 = ref[1] + 1j * h * ref[6]
+    qd3 = ref[2] + 1j * h * ref[3] * ref[1]
+    w1 = ref[3] + 1j * h * ref[4]
+    for j in range(pose.shape[0]):
+        X = pose[j, 0] - offsets[j, 0]
+        Y = pose[j, 1] - offsets[j, 1]
+        c, s = math.cos(pose[j, 2]), math.sin(pose[j, 2])
+        q2r = X * c + Y * s
+        q3r = X * s - Y * c
+        v, w = nu[j, 0], nu[j, 1]
+        q1 = pose[j, 2] + 1j * h * w
+        q2 = q2r + 1j * h * (v - w * q3r)
+        q3 = q3r + 1j * h * w * q2r
+        z1 = q1 - qd1
+        z3 = q3 - qd3
+        z2 = q2 - qd2 + k3 * w1 * z3
+        delta = (k3 * w1 * z2 + z3) * q2
+        q3_out[j] = q3
+        z_out[j, 0], z_out[j, 1], z_out[j, 2] = z1, z2, z3
+        delta_out[j] = delta
+        s_out[j, 0], s_out[j, 1] = z1 + delta, z2
+
+
+@numba.njit(**_JIT)
+def cooperative_law(nu, a_hat, ref, k3, mu, K, Gamma, corrected, chained_gain, kinematic, adapt,
+                    R, L, starts, cols, weights, degree, q3, z, s, received, h,
+                    eta_out, nu_d_out, force_out, tau_out, a_hat_dot_out):
+    """Laws (13)-(14) / (20)-(21) with ``received`` neighbour broadcasts, then (18)-(19)."""
+    w1 = ref[3] + 1j * h * ref[4]
+    w1_dot = ref[4] + 1j * h * ref[5]
+    w2 = ref[6] + 1j * h * ref[7]
+    m = nu.shape[0]
+    n_edges = cols.shape[0]
+    for j in range(m):
+        end = starts[j + 1] if j + 1 < m else n_edges
+        acc1 = 0j
+        acc2 = 0j
+        for k in range(starts[j], end):
+            acc1 += weights[k] * received[cols[k], 0]
+            acc2 += weights[k] * received[cols[k], 1]
+        dis1 = degree[j] * s[j, 0] - acc1
+        dis2 = degree[j] * s[j, 1] - acc2
+        z2, z3 = z[j, 1], z[j, 2]
+        eta1 = -dis1 - mu[j] * s[j, 0] + w1
+        eta2 = -dis2 - mu[j] * s[j, 1] - k3 * z3 * w1_dot - k3 * w1 * (-k3 * w1 * w1 * z3 + w1 * z2) + w2
+        if corrected:
+            eta2 = eta2 - w1 * z3
+        nu_d_v = eta2 + eta1 * q3[j]
+        nu_d_w = eta1
+        eta_out[j, 0], eta_out[j, 1] = eta1, eta2
+        nu_d_out[j, 0], nu_d_out[j, 1] = nu_d_v, nu_d_w
+        ndv_dot, ndw_dot = nu_d_v.imag / h, nu_d_w.imag / h
+        e_v = nu[j, 0] - nu_d_v.real
+        e_w = nu[j, 1] - nu_d_w.real
+        q3r = q3[j].real
+        if kinematic:
+            fv, fw = -K[0] * e_v, -K[1] * e_w
+            a_hat_dot_out[j, 0], a_hat_dot_out[j, 1] = 0.0, 0.0
+        else:
+            if chained_gain:
+                ke1, ke2 = K[0] * e_w, K[1] * (e_v - q3r * e_w)
+                kv, kw = ke2, ke1 - q3r * ke2
+            else:
+                kv, kw = K[0] * e_v, K[1] * e_w
+            lam1, lam2 = s[j, 0].real, s[j, 1].real
+            fv = -kv + ndv_dot * a_hat[j, 0] - lam2
+            fw = -kw + ndw_dot * a_hat[j, 1] - (lam1 - q3r * lam2)
+            if adapt:
+                a_hat_dot_out[j, 0] = -Gamma[0] * ndv_dot * e_v
+                a_hat_dot_out[j, 1] = -Gamma[1] * ndw_dot * e_w
+            else:
+                a_hat_dot_out[j, 0], a_hat_dot_out[j, 1] = 0.0, 0.0
+        force_out[j, 0], force_out[j, 1] = fv, fw
+        tau_out[j, 0] = R[j] * (0.5 * fv + fw / (2.0 * L[j]))
+        tau_out[j, 1] = R[j] * (0.5 * fv - fw / (2.0 * L[j]))
+
+
+def warm_up() -> None:
+    """Compile (or load from the on-disk cache) both kernels on a tiny problem."""
+    m = 2
+    pose, nu, off = np.zeros((m, 3)), np.ones((m, 2)), np.zeros((m, 2))
+    ref = np.ones(8)
+    q3, z, d, s = np.zeros(m, complex), np.zeros((m, 3), complex), np.zeros(m, complex), np.zeros((m, 2), complex)
+    local_terms(pose, nu, off, ref, 1.0, 1e-30, q3, z, d, s)
+    starts, cols, w = np.array([0, 1]), np.array([1, 0]), np.ones(2)
+    eta, nud = np.zeros((m, 2), complex), np.zeros((m, 2), complex)
+    f, tau, ad = np.zeros((m, 2)), np.zeros((m, 2)), np.zeros((m, 2))
+    cooperative_law(nu, np.ones((m, 2)), ref, 1.0, np.ones(m), np.ones(2), np.ones(2), True, False, False,
+                    True, np.ones(m), np.ones(m), starts, cols, w, np.ones(m), q3, z, s, s, 1e-30,
+                    eta, nud, f, tau, ad)

@@ -1,0 +1,39 @@
+"""Compiled read-out of the robots' state from ``MjData`` for the control loop (numba).
+
+Same quantities as :func:`.scene.read_states` and :func:`.scene.wheel_slip` (the readable
+reference, which the tests compare against), plus the heading unwrapping, in one pass over
+the robots instead of ~40 small numpy operations per control step.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+
+
+@numba.njit(cache=True, nogil=True)
+def read_robots(qpos, qvel, qpos_adr, qvel_adr, wheel_qvel_adr, wheel_y, R, raw_theta, theta,
+                pose_out, nu_out, slip_out):
+    """Poses with continuous heading (``theta`` and ``raw_theta`` updated in place), body
+    velocities (v, omega) and wheel slip |v_centre - R omega_wheel| of every robot."""
+    for j in range(qpos_adr.shape[0]):
+        a, b = qpos_adr[j], qvel_adr[j]
+        w, x, y, z = qpos[a + 3], qpos[a + 4], qpos[a + 5], qpos[a + 6]
+        hx, hy, hz = 1 - 2 * (y * y + z * z), 2 * (x * y + w * z), 2 * (x * z - w * y)
+        yaw = math.atan2(hy, hx)
+        # Unwrap: the heading moves by far less than pi per control step.
+        step = yaw - raw_theta[j]
+        step -= 2 * math.pi * math.floor((step + math.pi) / (2 * math.pi))
+        theta[j] += step
+        raw_theta[j] = yaw
+        vx, vy, vz = qvel[b], qvel[b + 1], qvel[b + 2]
+        wx, wy, wz = qvel[b + 3], qvel[b + 4], qvel[b + 5]
+        pose_out[j, 0], pose_out[j, 1], pose_out[j, 2] = qpos[a], qpos[a + 1], theta[j]
+        nu_out[j, 0] = (vx * hx + vy * hy) / math.hypot(hx, hy)
+        nu_out[j, 1] = 2 * (x * z - w * y) * wx + 2 * (y * z + w * x) * wy + (1 - 2 * (x * x + y * y)) * wz
+        forward = hx * vx + hy * vy + hz * vz
+        for k in range(2):
+            centre = forward - wz * wheel_y[j, k]
+            spin = qvel[wheel_qvel_adr[j, k]] + wy
+            slip_out[j, k] = abs(centre - R * spin)

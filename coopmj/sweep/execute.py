@@ -1,0 +1,204 @@
+"""Running the points: one process per run (a local pool or a Dask cluster), each finished
+point stored at once so an interrupted sweep resumes where it stopped.
+
+Storage: ``<out>/points/<key>.json`` per finished point, written to a temporary name and
+renamed (atomic), so a kill -9 loses at most the points that were running. ``key`` hashes
+the point's resolved scenario and thresholds: a point is "done" when its file exists and
+holds no ``error``; changing the spec's values changes the keys of the points it affects.
+``results.csv`` and ``results.parquet`` are rebuilt from these files after every run.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import signal
+import socket
+import time
+from collections.abc import Callable, Generator, Iterable, Iterator
+from pathlib import Path
+
+import numpy as np
+
+from .spec import Point
+
+__all__ = ["PointStore", "convergence_time", "flatten_metrics", "run_local", "run_dask",
+           "run_point"]
+
+ERRORS = {"formation_error_below": "formation_error", "centroid_error_below": "centroid_error"}
+COLUMN = {"formation_error_below": "convergence_time", "centroid_error_below": "centroid_convergence_time"}
+
+
+def convergence_time(time_s: np.ndarray, error: np.ndarray, threshold: float | None,
+                     complete: bool = True) -> float:
+    """The first recorded time after which ``error`` stays below ``threshold`` to the end of
+    the run: ``t_k`` with ``error[j] < threshold`` for all ``j >= k``. NaN if the last sample
+    is not below it, if there is no threshold, or if the run did not complete."""
+    if threshold is None or not complete or len(error) == 0:
+        return math.nan
+    above = np.flatnonzero(~(np.asarray(error) < threshold))  # NaN counts as above
+    if len(above) == 0:
+        return float(time_s[0])
+    last = above[-1]
+    return math.nan if last == len(error) - 1 else float(time_s[last + 1])
+
+
+def _stats(values: list) -> dict[str, float]:
+    arr = np.asarray(values, dtype=float)
+    if arr.size == 0 or not np.isfinite(arr).any():
+        return {"min": math.nan, "mean": math.nan, "max": math.nan}
+    return {"min": float(np.nanmin(arr)), "mean": float(np.nanmean(arr)), "max": float(np.nanmax(arr))}
+
+
+def flatten_metrics(metrics: dict) -> dict:
+    """``metrics.json`` as scalar columns.
+
+    Top-level scalars keep their names. ``expect`` becomes ``expect_after`` and
+    ``expect_<error>_max_after`` / ``_below`` / ``_passed`` per check (``expect_passed`` is
+    already top level). Each per-robot list becomes ``<name>_min`` / ``_mean`` / ``_max``,
+    and the whole ``per_robot`` mapping is also kept as a JSON string in ``per_robot_json``.
+    """
+    row = {}
+    for key, value in metrics.items():
+        if key == "expect":
+            if value is not None:
+                row["expect_after"] = value["after"]
+                for name, check in value["checks"].items():
+                    for field, v in check.items():
+                        row[f"expect_{name}_{field}"] = v
+        elif key == "per_robot":
+            for name, values in value.items():
+                for stat, v in _stats(values).items():
+                    row[f"{name}_{stat}"] = v
+            row["per_robot_json"] = json.dumps(value)
+        elif isinstance(value, (dict, list)):
+            row[f"{key}_json"] = json.dumps(value)  # none today; kept scalar if one appears
+        else:
+            row[key] = value
+    return row
+
+
+def run_point(point: Point) -> dict:
+    """Run one point (in a worker process) and return its table row. Never raises: a failure
+    is returned as a row with ``error`` set, so one bad point cannot stop the sweep."""
+    # Imported here so that a Dask worker only needs coopmj importable, nothing preloaded.
+    from ..scenario import build, load_scenario
+    from ..sim.runner import simulate
+
+    row = {"point": point.index, "key": point.key, **point.values}
+    try:
+        setup = build(load_scenario(point.scenario))
+        result = simulate(setup, progress=False)
+        a, m = result.arrays, result.metrics
+        complete = result.diverged is None and m["sim_time_s"] >= setup.scenario.duration - 1e-9
+        for key, threshold in point.thresholds.items():
+            row[f"{COLUMN[key]}_threshold"] = threshold
+            row[COLUMN[key]] = convergence_time(a["time"], a[ERRORS[key]], threshold, complete)
+        # Axis values win over a metric of the same name (e.g. an axis expect.after).
+        row.update({k: v for k, v in flatten_metrics(m).items() if k not in row})
+        row["error"] = None
+    except Exception as exc:  # noqa: BLE001 - reported in the table, the sweep goes on
+        row["error"] = f"{type(exc).__name__}: {exc}"
+    row["finished_at"] = time.time()
+    row["worker"] = f"{socket.gethostname()}:{os.getpid()}"
+    return row
+
+
+class PointStore:
+    """Finished points of one output folder, one JSON file each."""
+
+    def __init__(self, out: Path):
+        self.dir = Path(out) / "points"
+        self.dir.mkdir(parents=True, exist_ok=True)
+
+    def _file(self, key: str) -> Path:
+        return self.dir / f"{key}.json"
+
+    def load(self, key: str) -> dict | None:
+        try:
+            return json.loads(self._file(key).read_text())
+        except (OSError, ValueError):
+            return None  # absent, or a file cut short by a crash outside our atomic rename
+
+    def done(self, points: Iterable[Point]) -> set[str]:
+        """Keys of points with a stored row and no error (errors are retried)."""
+        return {p.key for p in points if (row := self.load(p.key)) is not None and not row.get("error")}
+
+    def write(self, row: dict) -> None:
+        target = self._file(row["key"])
+        tmp = target.with_suffix(f".tmp{os.getpid()}")
+        tmp.write_text(json.dumps(row) + "\n")
+        os.replace(tmp, target)  # atomic on POSIX: the file is whole or absent
+
+    def rows(self, points: Iterable[Point]) -> list[dict]:
+        """Stored rows of these points in grid order (points of other specs are ignored);
+        a row's point number is renumbered to this grid's."""
+        out = []
+        for p in points:
+            row = self.load(p.key)
+            if row is not None:
+                out.append({**row, "point": p.index, **p.values})
+        return out
+
+
+def _ignore_sigint() -> None:
+    # Ctrl-C goes to the whole process group; the parent alone decides what to stop, so the
+    # workers do not each print a traceback.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def run_local(points: list[Point], workers: int | None) -> Iterator[dict]:
+    """Rows as points finish, from a pool of ``workers`` processes (default: the cores)."""
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+
+    workers = workers or os.cpu_count() or 1
+    # spawn: fresh interpreters, as on a cluster; fork would copy tqdm's and MuJoCo's threads.
+    pool = ProcessPoolExecutor(max_workers=min(workers, len(points)) or 1,
+                               mp_context=multiprocessing.get_context("spawn"),
+                               initializer=_ignore_sigint)
+    try:
+        futures = [pool.submit(run_point, p) for p in points]
+        for future in as_completed(futures):
+            yield future.result()
+    finally:
+        pool.shutdown(wait=False, cancel_futures=True)
+        # On an interrupt the running points are abandoned: stop their processes now rather
+        # than waiting for them (ProcessPoolExecutor has no public terminate before 3.14).
+        terminate = getattr(pool, "terminate_workers", None)
+        if terminate is not None:
+            terminate()
+        else:
+            for proc in list((getattr(pool, "_processes", None) or {}).values()):
+                proc.terminate()
+
+
+def run_dask(points: list[Point], address: str) -> Iterator[dict]:
+    """Rows as points finish, from the Dask distributed scheduler at ``address``; the workers
+    need coopmj installed (each point travels as plain data, no files)."""
+    from distributed import Client, as_completed
+
+    with Client(address, set_as_default=False) as client:
+        futures = [client.submit(run_point, p, key=f"coopmj-point-{p.key}", pure=False)
+                   for p in points]
+        try:
+            for future in as_completed(futures):
+                yield future.result()
+        finally:
+            client.cancel(futures)
+
+
+def run_points(store: PointStore, runner: Generator[dict, None, None],
+               on_row: Callable[[dict], None] | None = None) -> list[dict]:
+    """Store each row as it arrives; return the rows of this run."""
+    rows = []
+    try:
+        for row in runner:
+            store.write(row)
+            rows.append(row)
+            if on_row is not None:
+                on_row(row)
+    finally:
+        runner.close()  # now, not at garbage collection: stops the pool on an interrupt
+    return rows
