@@ -60,3 +60,27 @@ def test_compiled_state_read_matches_scene_functions():
     np.testing.assert_allclose(pose[:, 2], pose_ref[:, 2] + 4 * np.pi, atol=1e-12)
     np.testing.assert_allclose(nu, nu_ref, atol=1e-12)
     np.testing.assert_allclose(slip, wheel_slip(model, data, index), atol=1e-12)
+
+
+def test_compiled_floor_contacts_match_scene_function():
+    from coopmj.plants._compiled import floor_contacts_into
+    from coopmj.plants.scene import floor_contacts
+
+    m = 3
+    poses = np.array([[0.0, 0.0, 0.0], [2.0, 0.0, 1.0], [4.0, 0.0, -1.0]])
+    model, index = compose_scene(np.full(m, 4.0), np.full(m, 0.08), poses)
+    data = mujoco.MjData(model)
+    # Robot 1 sunk into the floor (chassis contact), robot 2 lying on its side (hub contact).
+    q = index.qpos_adr
+    data.qpos[q[1] + 2] = 0.0
+    data.qpos[q[2] + 2] = 0.05
+    data.qpos[q[2] + 3:q[2] + 7] = [np.cos(np.pi / 4), np.sin(np.pi / 4), 0, 0]
+    mujoco.mj_forward(model, data)
+    want = floor_contacts(model, data, index)
+    got = np.zeros(m, dtype=bool)
+    joint = model.body_jntadr[model.geom_bodyid].astype(np.int64)
+    floor_contacts_into(data.ncon, data.contact.geom, data.contact.pos, index.floor_geom, index.geom_role,
+                        index.geom_robot, joint, data.xaxis, data.xanchor, index.geometry.wheel_radius,
+                        index.geometry.tread_half_width, got)
+    assert want.tolist() == [False, True, True]
+    np.testing.assert_array_equal(got, want)

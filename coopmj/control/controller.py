@@ -164,20 +164,19 @@ class CooperativeController:
         ref = np.array([j.qd[0], j.qd[1], j.qd[2], j.w1, j.w1_dot, j.w1_ddot, j.w2, j.w2_dot], float)
         pose = np.ascontiguousarray(pose, dtype=float)
         nu = np.ascontiguousarray(nu, dtype=float)
-        q3 = np.empty(m, complex)
-        z = np.empty((m, 3), complex)
-        delta = np.empty(m, complex)
-        s = np.empty((m, 2), complex)
+        # Two allocations per evaluation (one complex, one real), split into views: with a
+        # few robots each np.empty costs as much as a robot's whole law.
+        cbuf = np.empty((11, m), complex)
+        q3, delta, z, s, eta, nu_d = cbuf[0], cbuf[1], cbuf[2:5].T, cbuf[5:7].T, cbuf[7:9].T, cbuf[9:11].T
+        rbuf = np.empty((m, 6))
+        force, tau, a_hat_dot = rbuf[:, 0:2], rbuf[:, 2:4], rbuf[:, 4:6]
         local_terms(pose, nu, self.offsets, ref, p.k3, _H, q3, z, delta, s)
         received = s if self.history is None else self.history.received(t, s)
-        eta = np.empty((m, 2), complex)
-        nu_d = np.empty((m, 2), complex)
-        force, tau, a_hat_dot = np.empty((m, 2)), np.empty((m, 2)), np.empty((m, 2))
         corrected, chained_gain, kinematic, adapt = self._flags
         starts, cols, weights, degree = self._csr
         cooperative_law(nu, np.ascontiguousarray(a_hat, dtype=float), ref, p.k3, self.mu, self.K,
                         self.Gamma, corrected, chained_gain, kinematic, adapt, self.R, self.L,
-                        starts, cols, weights, degree, q3, z, s, np.ascontiguousarray(received), _H,
+                        starts, cols, weights, degree, q3, z, s, received, _H,
                         eta, nu_d, force, tau, a_hat_dot)
         nu_d_real = nu_d.real
         return ControlOutput(

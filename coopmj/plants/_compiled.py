@@ -37,3 +37,33 @@ def read_robots(qpos, qvel, qpos_adr, qvel_adr, wheel_qvel_adr, wheel_y, R, raw_
             centre = forward - wz * wheel_y[j, k]
             spin = qvel[wheel_qvel_adr[j, k]] + wy
             slip_out[j, k] = abs(centre - R * spin)
+
+
+@numba.njit(cache=True, nogil=True)
+def floor_contacts_into(ncon, pairs, points, floor, geom_role, geom_robot, geom_joint, xaxis,
+                        xanchor, R, tread, hit):
+    """:func:`.scene.floor_contacts`, accumulated into ``hit`` (m,) bool: a chassis geom on
+    the floor, or a wheel touching it off its tread (about the hinge axle: radial distance
+    below 0.9 R, or axial offset beyond the tread half width + 0.1 R)."""
+    tol = 0.1 * R
+    for c in range(ncon):
+        g0, g1 = pairs[c, 0], pairs[c, 1]
+        if g0 == floor:
+            g = g1
+        elif g1 == floor:
+            g = g0
+        else:
+            continue
+        role = geom_role[g]
+        if role == 1:  # ROLE_CHASSIS
+            hit[geom_robot[g]] = True
+        elif role == 2:  # ROLE_WHEEL
+            jnt = geom_joint[g]
+            rx = points[c, 0] - xanchor[jnt, 0]
+            ry = points[c, 1] - xanchor[jnt, 1]
+            rz = points[c, 2] - xanchor[jnt, 2]
+            axial = rx * xaxis[jnt, 0] + ry * xaxis[jnt, 1] + rz * xaxis[jnt, 2]
+            px, py, pz = rx - axial * xaxis[jnt, 0], ry - axial * xaxis[jnt, 1], rz - axial * xaxis[jnt, 2]
+            radial = math.sqrt(px * px + py * py + pz * pz)
+            if radial < R - tol or abs(axial) > tread + tol:
+                hit[geom_robot[g]] = True

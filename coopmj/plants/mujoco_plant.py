@@ -15,8 +15,8 @@ import numpy as np
 from ..control.controller import ControlOutput, CooperativeController
 from ..scenario.build import Setup
 from .base import SimulationDiverged, Snapshot
-from ._compiled import read_robots
-from .scene import compose_scene, effective_parameters, floor_contacts, read_states, settle
+from ._compiled import floor_contacts_into, read_robots
+from .scene import compose_scene, effective_parameters, read_states, settle
 
 __all__ = ["MujocoPlant", "SLIP_THRESHOLD"]
 
@@ -59,6 +59,13 @@ class MujocoPlant:
                            np.ascontiguousarray(self.index.wheel_y, dtype=float),
                            float(self.index.geometry.wheel_radius))
         self._read()
+        idx = self.index
+        self._contact_args = (idx.floor_geom, idx.geom_role, idx.geom_robot,
+                              self.model.body_jntadr[self.model.geom_bodyid].astype(np.int64),
+                              float(idx.geometry.wheel_radius), float(idx.geometry.tread_half_width))
+        self._contact = np.zeros(m, dtype=bool)  # since the last snapshot
+        self._contact_ever = np.zeros(m, dtype=bool)
+        self._check_contacts()
         self._cached: tuple | None = None
         self._tau = np.zeros((m, 2))
         self._saturated_steps = 0
@@ -91,6 +98,13 @@ class MujocoPlant:
         qpos_adr, qvel_adr, wheel_adr, wheel_y, R = self._read_args
         read_robots(self.data.qpos, self.data.qvel, qpos_adr, qvel_adr, wheel_adr, wheel_y, R,
                     self._raw_theta, self._theta, self._pose, self._nu, self._slip)
+
+    def _check_contacts(self) -> None:
+        """Chassis or wheel-hub contact with the floor, checked after every control step."""
+        d = self.data
+        floor, role, robot, joint, R, tread = self._contact_args
+        floor_contacts_into(d.ncon, d.contact.geom, d.contact.pos, floor, role, robot, joint,
+                            d.xaxis, d.xanchor, R, tread, self._contact)
 
     def true_state(self) -> tuple[np.ndarray, np.ndarray]:
         """Poses with the continuous heading, and body velocities, as the engine has them."""
@@ -132,6 +146,7 @@ class MujocoPlant:
             self.a_hat = self.a_hat + self._dt * out.a_hat_dot
             self._k += 1
             self._read()
+            self._check_contacts()
             warnings = self._warning_counts()
             if np.any(warnings > self._warnings0) or not np.isfinite(self._pose).all():
                 names = [mujoco.mjtWarning(i).name for i in np.flatnonzero(warnings > self._warnings0)]
@@ -148,8 +163,10 @@ class MujocoPlant:
             "wheel_slip": self._slip.copy(),
             "saturated": (np.abs(self._tau) >= self._limit) if self._limit is not None
             else np.zeros_like(self._tau, dtype=bool),
-            "floor_contact": floor_contacts(self.model, self.data, self.index),
+            "floor_contact": self._contact.copy(),
         }
+        self._contact_ever |= self._contact
+        self._contact[:] = False
         return Snapshot(self.time, pose.copy(), nu.copy(), self.a_hat.copy(), out, self._tau.copy(),
                         self._params, extras)
 
@@ -165,7 +182,7 @@ class MujocoPlant:
             "wheel_slip_threshold": SLIP_THRESHOLD,
             "traction_exceeded_fraction": self._slip_over_steps / steps,
             "traction_exceeded": self._slip_over_steps > 0,
-            "chassis_floor_contact": bool(np.nan_to_num(arrays.get("floor_contact", np.zeros(1))).any()),
+            "chassis_floor_contact": bool((self._contact_ever | self._contact).any()),
             "physics_dt": self.model.opt.timestep,
             "control_dt": self._dt,
         }

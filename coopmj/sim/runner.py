@@ -18,7 +18,7 @@ from ..control.controller import CooperativeController
 from ..plants.base import Plant, SimulationDiverged, Snapshot
 from ..scenario.build import Setup
 from .metrics import compute_metrics
-from .recorder import Recorder
+from .recorder import Recorder, sample_errors
 
 __all__ = ["RunResult", "make_plant", "record_times", "simulate"]
 
@@ -79,9 +79,9 @@ def simulate(setup: Setup, *, progress: bool | None = None,
             snap = plant.snapshot()
             if not (np.all(np.isfinite(snap.pose)) and np.all(np.isfinite(snap.control.tau))):
                 raise SimulationDiverged(f"non-finite state at t = {t:.6g} s")
-            errors = recorder.add(snap)
+            recorder.add(snap)
             if on_sample is not None:
-                on_sample(snap, errors)
+                on_sample(snap, sample_errors(snap, setup.offsets, setup.trajectory))
             if k % 50 == 0 or k == len(times) - 1:
                 bar.n = float(t)
                 bar.refresh()

@@ -1,0 +1,175 @@
+"""Closed-loop throughput against bare ``mj_step`` of the same compiled model.
+
+One process, one run: for 5, 20, 100 and 500 robots (ring graph) at the default rates
+(physics 2 ms, control 10 ms, record 20 ms), plus a denser graph and the ideal plant on
+paper_fig3.yaml, it measures simulated seconds per wall second and where the time goes:
+
+- physics: inside ``mj_step``;
+- controller: inside :meth:`CooperativeController.evaluate`;
+- logging: taking snapshots and recording them (errors, Lyapunov function, contacts);
+- other: the rest of the loop (state read-out, torque limits, estimate update).
+
+The shares are measured by wrapping those calls with ``perf_counter``, which adds well under
+a microsecond per call. Usage:  python benchmarks/throughput.py [--out results.json] [--quick]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import time
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+import coopmj.plants.mujoco_plant as mujoco_plant
+from coopmj.resources import scenarios_dir
+from coopmj.scenario import build, load_scenario
+from coopmj.scenario.loader import read_mapping
+from coopmj.sim.recorder import Recorder
+from coopmj.sim.runner import make_plant, record_times
+
+
+class _Timer:
+    def __init__(self):
+        self.total = 0.0
+        self.calls = 0
+
+    def wrap(self, fn):
+        def timed(*args, **kwargs):
+            start = time.perf_counter()
+            try:
+                return fn(*args, **kwargs)
+            finally:
+                self.total += time.perf_counter() - start
+                self.calls += 1
+        return timed
+
+
+class _TimedMujoco:
+    """Stands in for the ``mujoco`` module inside the plant, timing ``mj_step``."""
+
+    def __init__(self, timer: _Timer):
+        self.mj_step = timer.wrap(mujoco.mj_step)
+
+    def __getattr__(self, name):
+        return getattr(mujoco, name)
+
+
+def _grid_offsets(n: int, spacing: float) -> list[list[float]]:
+    side = int(np.ceil(np.sqrt(n)))
+    k = np.arange(n)
+    return (np.column_stack([k % side, k // side]) * spacing).tolist()
+
+
+def mujoco_scenario(n: int, duration: float, neighbours: int = 1) -> dict:
+    data = read_mapping(scenarios_dir() / "mujoco_circle.yaml")
+    data.update(name=f"bench-{n}", duration=duration)
+    data.pop("expect", None)
+    data["robots"]["count"] = n
+    data["robots"]["initial"] = {"position_spread": 0.05, "heading_spread": 0.02, "velocity": "reference"}
+    data["formation"] = {"shape": "custom", "offsets": _grid_offsets(n, 1.0)}
+    if neighbours == 1:
+        data["graph"] = {"topology": "ring", "weight": 0.1}
+    else:  # each robot linked to the next `neighbours` robots around a ring: E = n * neighbours
+        edges = [[i, (i + d) % n, 0.1] for i in range(n) for d in range(1, neighbours + 1)]
+        data["graph"] = {"topology": "custom", "edges": edges}
+    return data
+
+
+def bare_stepping(setup, duration: float) -> float:
+    """Simulated seconds per wall second of mj_step alone on the same compiled model."""
+    plant = make_plant(setup)  # the same composition, settled, robots moving
+    model, data = plant.model, plant.data
+    steps = int(round(duration / model.opt.timestep))
+    start = time.perf_counter()
+    for _ in range(steps):
+        mujoco.mj_step(model, data)
+    return duration / (time.perf_counter() - start)
+
+
+def closed_loop(setup) -> dict:
+    physics, control, logging = _Timer(), _Timer(), _Timer()
+    mujoco_plant.mujoco = _TimedMujoco(physics)
+    try:
+        plant = make_plant(setup)
+        plant.controller.evaluate = control.wrap(plant.controller.evaluate)
+        times = record_times(setup)
+        recorder = Recorder(len(times), setup.size, setup.offsets, setup.trajectory,
+                            setup.params.Gamma, getattr(plant, "extra_shapes", None))
+        record = logging.wrap(lambda: recorder.add(plant.snapshot()))
+        derive = logging.wrap(recorder.arrays)
+        physics.total = control.total = 0.0
+        start = time.perf_counter()
+        for k, t in enumerate(times):
+            if k:
+                plant.advance(float(t))
+            record()
+        derive()  # the derived series are part of the logging cost
+        wall = time.perf_counter() - start
+    finally:
+        mujoco_plant.mujoco = mujoco
+    sim = float(times[-1])
+    return {"sim_s": sim, "wall_s": wall, "throughput": sim / wall,
+            "physics_share": physics.total / wall, "controller_share": control.total / wall,
+            "logging_share": logging.total / wall,
+            "other_share": 1 - (physics.total + control.total + logging.total) / wall,
+            "controller_us_per_step": 1e6 * control.total / max(control.calls, 1)}
+
+
+def ideal_paper() -> dict:
+    setup = build(load_scenario(scenarios_dir() / "paper_fig3.yaml"))
+    from coopmj.sim.runner import simulate
+
+    start = time.perf_counter()
+    result = simulate(setup, progress=False)
+    wall = time.perf_counter() - start
+    return {"scenario": "paper_fig3 (ideal plant)", "sim_s": result.metrics["sim_time_s"], "wall_s": wall,
+            "throughput": result.metrics["sim_time_s"] / wall,
+            "formation_error_final": result.metrics["formation_error_final"]}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", default="benchmarks/results.json")
+    parser.add_argument("--quick", action="store_true", help="shorter runs (a smoke test)")
+    args = parser.parse_args()
+    cases = [(5, 1), (20, 1), (100, 1), (100, 10), (500, 1)]
+    rows = []
+    # Compile (or load) the numba kernels before timing anything.
+    closed_loop(build(load_scenario(mujoco_scenario(5, 0.1))))
+    for n, neighbours in cases:
+        duration = (2.0 if n <= 20 else 1.0 if n <= 100 else 0.4) * (0.2 if args.quick else 10.0)
+        setup = build(load_scenario(mujoco_scenario(n, duration, neighbours)))
+        bare = bare_stepping(setup, duration)
+        loop = closed_loop(setup)
+        row = {"robots": n, "edges": len(setup.graph.edges), **loop, "bare_throughput": bare,
+               "ratio_to_bare": loop["throughput"] / bare, "overhead": bare / loop["throughput"] - 1}
+        rows.append(row)
+        print(f"{n:>5} robots {row['edges']:>5} edges: {row['throughput']:8.2f} sim s/s, bare {bare:8.2f}, "
+              f"overhead {100 * row['overhead']:6.1f} %", flush=True)
+    ideal = None if args.quick else ideal_paper()
+    header = (f"| robots | edges | closed loop [sim s / s] | bare mj_step [sim s / s] | overhead | physics | "
+              f"controller | logging | other | controller per step [us] |")
+    lines = [header, "|" + "---|" * 10]
+    for r in rows:
+        lines.append(f"| {r['robots']} | {r['edges']} | {r['throughput']:.2f} | {r['bare_throughput']:.2f} | "
+                     f"{100 * r['overhead']:.1f} % | {100 * r['physics_share']:.1f} % | "
+                     f"{100 * r['controller_share']:.1f} % | {100 * r['logging_share']:.1f} % | "
+                     f"{100 * r['other_share']:.1f} % | {r['controller_us_per_step']:.1f} |")
+    print("\n".join(lines))
+    if ideal:
+        print(f"\nideal plant, paper_fig3.yaml: {ideal['sim_s']:.0f} s simulated in {ideal['wall_s']:.1f} s "
+              f"({ideal['throughput']:.2f} sim s / s), final formation error {ideal['formation_error_final']:.2e} m")
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps({"machine": {"python": platform.python_version(), "cpu": platform.processor(),
+                                           "mujoco": mujoco.__version__},
+                               "mujoco": rows, "ideal": ideal, "table": lines}, indent=2) + "\n")
+    print(f"wrote {out}")
+
+
+if __name__ == "__main__":
+    main()
