@@ -104,7 +104,7 @@ def test_resume_runs_only_missing_points(tmp_path, capsys):
 def test_resume_after_kill_9(tmp_path, capsys):
     # Six points in one worker; the whole process group is killed once two are stored.
     spec = _write_spec(tmp_path, axes={"seed": [0, 1, 2], "controller.initial_estimates.mass": [1.0, 4.0]},
-                       duration=2.0)
+                       duration=4.0)
     out = tmp_path / "out"
     proc = subprocess.Popen([sys.executable, "-m", "coopmj.cli", "sweep", str(spec), "--out", str(out),
                              "--workers", "1", "--quiet"], start_new_session=True,
@@ -158,6 +158,12 @@ def test_refused_spec_one_line_exit_2(tmp_path, capsys, what, change, named):
     assert not out.exists()  # refused before anything ran or was written
 
 
+def test_workers_and_scheduler_together_refused(tmp_path, capsys):
+    spec = _write_spec(tmp_path)
+    assert main(["sweep", str(spec), "--workers", "2", "--scheduler", "tcp://127.0.0.1:1"]) == 2
+    assert capsys.readouterr().err.count("\n") == 1
+
+
 def test_dask_local_cluster(tmp_path):
     from distributed import LocalCluster
 
@@ -176,7 +182,20 @@ def test_convergence_time_definition():
     assert convergence_time(t, np.array([1, 0.1, 1, 0.1, 0.1, 0.1]), 0.5) == 3.0
     assert convergence_time(t, np.full(6, 0.1), 0.5) == 0.0
     assert math.isnan(convergence_time(t, np.array([1, 0.1, 0.1, 0.1, 0.1, 1]), 0.5))  # left at the end
-    assert math.isnan(convergence_time(t, np.array([1, 0.1, np.nan, 0.1, 0.1, 0.1]), 0.5)) is False
     assert convergence_time(t, np.array([1, 0.1, np.nan, 0.1, 0.1, 0.1]), 0.5) == 3.0  # NaN is not below
     assert math.isnan(convergence_time(t, np.full(6, 0.1), None))
     assert math.isnan(convergence_time(t, np.full(6, 0.1), 0.5, complete=False))
+
+
+def test_failed_point_is_a_row_and_is_retried(tmp_path):
+    from coopmj.sweep.execute import PointStore, run_point
+    from coopmj.sweep.spec import Point
+
+    bad = Point(index=0, key="0123456789abcdef", values={"seed": 0}, coords=(0,),
+                scenario={"name": "broken"}, thresholds={})
+    row = run_point(bad)  # never raises: the sweep goes on and the table says why
+    assert row["error"].startswith("ScenarioError") and row["seed"] == 0
+    store = PointStore(tmp_path)
+    store.write(row)
+    assert store.rows([bad])[0]["error"] == row["error"]
+    assert store.done([bad]) == set()  # so the next run tries it again

@@ -3,6 +3,13 @@ process on a local pool or a Dask cluster and stored as it finishes (:mod:`.exec
 tidy table with a summary and a figure (:mod:`.summary`), the ``coopmj sweep`` command
 (:mod:`.cli`)."""
 
-from .spec import Point, Spec, SpecError, load_spec
-
 __all__ = ["Point", "Spec", "SpecError", "load_spec"]
+
+
+def __getattr__(name: str):
+    # Lazy: ``coopmj --help`` imports .cli, which must not pull in the scenario stack.
+    if name in __all__:
+        from . import spec
+
+        return getattr(spec, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

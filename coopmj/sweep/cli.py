@@ -10,12 +10,18 @@ import yaml
 
 __all__ = ["add_sweep_parser"]
 
+DESCRIPTION = (
+    "Run every point of a sweep spec (a base scenario plus axes, see coopmj/sweep/spec.py) in "
+    "its own process, store each as it finishes, and write results.csv, results.parquet, "
+    "summary.json and summary.png. Points already stored in the output folder are not run "
+    "again, so an interrupted sweep resumes with the same command.")
+
 
 def add_sweep_parser(sub, refused: type[Exception]) -> None:
     """Register ``sweep`` on the ``coopmj`` subparsers; ``refused`` is the CLI's one-line,
     exit-2 error."""
     p = sub.add_parser("sweep", help="run a parameter sweep (resumable) and summarise it",
-                       description=__doc__ + " Points already in the output folder are not run again.")
+                       description=DESCRIPTION)
     p.add_argument("spec", help="sweep spec (YAML): base scenario, axes, ...")
     p.add_argument("--out", help="output folder (default runs/sweeps/<name>/)")
     p.add_argument("--workers", type=_positive, metavar="N",
@@ -58,7 +64,7 @@ def _cmd_sweep(args, refused) -> int:
     except SpecError as exc:
         raise refused(f"{args.spec}: {exc}") from None
 
-    from .execute import PointStore, run_dask, run_local, run_points
+    from .execute import PointStore, connect, run_dask, run_local, run_points
 
     out = Path(args.out) if args.out else Path("runs") / "sweeps" / spec.name
     if args.dry_run:
@@ -67,26 +73,47 @@ def _cmd_sweep(args, refused) -> int:
         print(f"{args.spec}: ok, {len(spec.points)} points over {', '.join(spec.axis_keys)}; "
               f"{len(done)} already done in {out}")
         return 0
+    client = None
+    if args.scheduler:
+        try:
+            client = connect(args.scheduler)
+        except (OSError, ValueError) as exc:
+            raise refused(f"--scheduler {args.scheduler}: cannot connect: {exc}") from None
     store = PointStore(out)
     (out / "spec.yaml").write_text(spec.text)
     (out / "base.yaml").write_text(yaml.safe_dump(spec.base_scenario, sort_keys=False))
     done = store.done(spec.points)
     todo = [p for p in spec.points if p.key not in done]
-    where = f"Dask scheduler {args.scheduler}" if args.scheduler else "local processes"
+    where = f"Dask scheduler {args.scheduler}" if client else "local processes"
     print(f"sweep {spec.name}: {len(spec.points)} points, {len(done)} already done in {out}, "
           f"running {len(todo)} on {where}", flush=True)
+
+    from concurrent.futures.process import BrokenProcessPool
 
     from tqdm import tqdm
 
     bar = tqdm(total=len(spec.points), initial=len(done), unit="point", desc=spec.name,
                disable=True if args.quiet else None, file=sys.stderr)
+    stopped = None
     try:
+        runner = run_dask(todo, client) if client else run_local(todo, args.workers)
         if todo:
-            runner = run_dask(todo, args.scheduler) if args.scheduler else run_local(todo, args.workers)
             run_points(store, runner, on_row=lambda _row: bar.update())
+        elif client:
+            client.close()
+    except KeyboardInterrupt:
+        stopped = "interrupted"
+    except BrokenProcessPool:
+        stopped = "stopped: a worker process died (out of memory? a crash in MuJoCo?)"
     finally:
         bar.close()
-        rows, summary = _finish(spec, store, out)  # also after an interrupt: the table so far
+        rows, summary = _finish(spec, store, out)  # also when stopped: the table so far
+    if stopped:
+        print(f"coopmj: sweep {stopped}; {summary['finished']} of {summary['points']} points stored "
+              f"in {out}, the same command resumes", file=sys.stderr)
+        if stopped == "interrupted":
+            raise KeyboardInterrupt
+        return 1
     print(_text(summary), flush=True)
     failed = [r for r in rows if r.get("error")]
     for r in failed[:5]:

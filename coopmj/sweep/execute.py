@@ -15,6 +15,7 @@ import math
 import os
 import signal
 import socket
+import threading
 import time
 from collections.abc import Callable, Generator, Iterable, Iterator
 from pathlib import Path
@@ -23,8 +24,8 @@ import numpy as np
 
 from .spec import Point
 
-__all__ = ["PointStore", "convergence_time", "flatten_metrics", "run_local", "run_dask",
-           "run_point"]
+__all__ = ["PointStore", "connect", "convergence_time", "flatten_metrics", "run_dask",
+           "run_local", "run_point", "run_points"]
 
 ERRORS = {"formation_error_below": "formation_error", "centroid_error_below": "centroid_error"}
 COLUMN = {"formation_error_below": "convergence_time", "centroid_error_below": "centroid_convergence_time"}
@@ -142,10 +143,19 @@ class PointStore:
         return out
 
 
-def _ignore_sigint() -> None:
+def _init_worker() -> None:
     # Ctrl-C goes to the whole process group; the parent alone decides what to stop, so the
     # workers do not each print a traceback.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    # A pool worker whose parent was killed (kill -9) would wait for work forever: leave then.
+    parent = os.getppid()
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(1.0)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="coopmj-parent-watch", daemon=True).start()
 
 
 def run_local(points: list[Point], workers: int | None) -> Iterator[dict]:
@@ -157,7 +167,7 @@ def run_local(points: list[Point], workers: int | None) -> Iterator[dict]:
     # spawn: fresh interpreters, as on a cluster; fork would copy tqdm's and MuJoCo's threads.
     pool = ProcessPoolExecutor(max_workers=min(workers, len(points)) or 1,
                                mp_context=multiprocessing.get_context("spawn"),
-                               initializer=_ignore_sigint)
+                               initializer=_init_worker)
     try:
         futures = [pool.submit(run_point, p) for p in points]
         for future in as_completed(futures):
@@ -174,19 +184,27 @@ def run_local(points: list[Point], workers: int | None) -> Iterator[dict]:
                 proc.terminate()
 
 
-def run_dask(points: list[Point], address: str) -> Iterator[dict]:
-    """Rows as points finish, from the Dask distributed scheduler at ``address``; the workers
-    need coopmj installed (each point travels as plain data, no files)."""
-    from distributed import Client, as_completed
+def connect(address: str, timeout: float = 20.0):
+    """A Dask client of the scheduler at ``address`` (raises OSError if none answers)."""
+    from distributed import Client
 
-    with Client(address, set_as_default=False) as client:
+    # Not the default client: nothing else in the process should pick up this cluster.
+    return Client(address, set_as_default=False, timeout=timeout)
+
+
+def run_dask(points: list[Point], client) -> Iterator[dict]:
+    """Rows as points finish, from the workers of a Dask ``client``; the workers need coopmj
+    installed (each point travels as plain data, no files). Closes the client at the end."""
+    from distributed import as_completed
+
+    with client:
         futures = [client.submit(run_point, p, key=f"coopmj-point-{p.key}", pure=False)
                    for p in points]
         try:
-            for future in as_completed(futures):
+            for future in as_completed(futures, loop=client.loop):  # this client's loop
                 yield future.result()
         finally:
-            client.cancel(futures)
+            client.cancel([f for f in futures if not f.done()])  # only on an interrupt
 
 
 def run_points(store: PointStore, runner: Generator[dict, None, None],

@@ -210,7 +210,8 @@ def write_figure(rows: list[dict], summary: dict, out: Path) -> None:
     for i, r in enumerate(g["cells"]):
         for j, c in enumerate(r):
             ax.text(j, i, f"{_pct(c[field])}\n{_sec(c['convergence_time_median_s'])}",
-                    ha="center", va="center", fontsize=8)
+                    ha="center", va="center", fontsize=8,
+                    bbox={"boxstyle": "round", "facecolor": "white", "alpha": 0.6, "lw": 0})
     ax.set_yticks(range(len(g["row_values"])), g["row_values"])
     ax.set_ylabel(g["rows"])
     cols = g["column_values"] or ["all"]
