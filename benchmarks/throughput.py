@@ -151,8 +151,8 @@ def main() -> None:
         print(f"{n:>5} robots {row['edges']:>5} edges: {row['throughput']:8.2f} sim s/s, bare {bare:8.2f}, "
               f"overhead {100 * row['overhead']:6.1f} %", flush=True)
     ideal = None if args.quick else ideal_paper()
-    header = (f"| robots | edges | closed loop [sim s / s] | bare mj_step [sim s / s] | overhead | physics | "
-              f"controller | logging | other | controller per step [us] |")
+    header = ("| robots | edges | closed loop [sim s / s] | bare mj_step [sim s / s] | overhead | physics | "
+              "controller | logging | other | controller per step [us] |")
     lines = [header, "|" + "---|" * 10]
     for r in rows:
         lines.append(f"| {r['robots']} | {r['edges']} | {r['throughput']:.2f} | {r['bare_throughput']:.2f} | "

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from coopmj.control import ControllerParams, CooperativeController, Circle, Figure8, make_graph
+from coopmj.control import Circle, ControllerParams, CooperativeController, Figure8, make_graph
 from coopmj.control.chained import body_to_chained_inputs, to_chained
 from coopmj.control.kinematic import z_dynamics
 from coopmj.scenario import build, load_scenario

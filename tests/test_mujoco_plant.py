@@ -59,7 +59,7 @@ def test_torque_limit_and_traction_are_reported(mj):
 def test_estimates_are_reported_against_effective_values(mj):
     m = simulate(build(load_scenario(mj)), progress=False).metrics["per_robot"]
     # The engine's effective mass includes the wheels' spin inertia: m + 2 I_w / R^2 > m.
-    assert all(e > t for e, t in zip(m["mass_effective"], m["mass_true"]))
+    assert all(e > t for e, t in zip(m["mass_effective"], m["mass_true"], strict=True))
     assert len(m["mass_estimate_final"]) == len(m["mass_true"])
 
 

@@ -4,7 +4,16 @@ and the communication graphs' Assumption 1."""
 import numpy as np
 import pytest
 
-from coopmj.control import AssumptionError, Circle, Figure8, GraphError, Line, Trajectory, check_assumption2, make_graph
+from coopmj.control import (
+    AssumptionError,
+    Circle,
+    Figure8,
+    GraphError,
+    Line,
+    Trajectory,
+    check_assumption2,
+    make_graph,
+)
 
 TRAJECTORIES = [Circle(40.0, 2.0), Circle(4.0, -0.25, (1.0, 2.0)), Figure8(5.0, 0.3, (2.0, -1.0))]
 

@@ -11,7 +11,7 @@ Importing this package never imports mujoco or viser.
 - :mod:`.controller`: all of it composed, with the exact eta'
 """
 
-from .controller import ControlOutput, ControllerParams, CooperativeController
+from .controller import ControllerParams, ControlOutput, CooperativeController
 from .graph import Graph, GraphError, make_graph
 from .reference import AssumptionError, Circle, Figure8, Line, Trajectory, check_assumption2
 

@@ -20,12 +20,11 @@ through unchanged, with e_nu^T K e_nu in place of (u - eta)^T K (u - eta) in V'
 
 from __future__ import annotations
 
+from typing import Literal
+
 import numpy as np
 
 from ._arrays import stack_last
-
-from typing import Literal
-
 from .chained import body_to_chained_inputs, chained_to_body
 
 GainFrame = Literal["body", "chained"]

@@ -19,8 +19,6 @@ import numpy as np
 
 from ._arrays import stack_last
 
-from .graph import Graph
-
 __all__ = [
     "KinematicLaw",
     "consensus_state",

@@ -16,7 +16,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from ._arrays import stack_last
-
 from .chained import to_chained
 
 __all__ = [

@@ -14,8 +14,8 @@ import numpy as np
 
 from ..control.controller import ControlOutput, CooperativeController
 from ..scenario.build import Setup
-from .base import SimulationDiverged, Snapshot
 from ._compiled import floor_contacts_into, read_robots
+from .base import SimulationDiverged, Snapshot
 from .scene import compose_scene, effective_parameters, read_states, settle
 
 __all__ = ["MujocoPlant", "SLIP_THRESHOLD"]

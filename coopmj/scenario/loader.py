@@ -154,7 +154,7 @@ def _check_bounds(f: dataclasses.Field, value: Any, path: str) -> None:
     meta = f.metadata
     checks = [("gt", lambda a, b: a > b, ">"), ("ge", lambda a, b: a >= b, ">="),
               ("lt", lambda a, b: a < b, "<"), ("le", lambda a, b: a <= b, "<=")]
-    for key, ok, sign in checks:
+    for key, ok, _ in checks:
         limit = meta.get(key)
         if limit is not None and not ok(value, limit):
             allowed = " and ".join(f"{s} {meta[k]:g}" for k, _, s in checks if meta.get(k) is not None)

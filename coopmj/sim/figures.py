@@ -54,7 +54,7 @@ def _errors(a: dict, out: Path) -> None:
 def _estimates(a: dict, out: Path) -> None:
     fig, axes = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
     t = a["time"]
-    for col, (ax, label) in enumerate(zip(axes, ("mass [kg]", "yaw inertia [kg m^2]"))):
+    for col, (ax, label) in enumerate(zip(axes, ("mass [kg]", "yaw inertia [kg m^2]"), strict=True)):
         for j in range(a["estimates"].shape[1]):
             line, = ax.plot(t, a["estimates"][:, j, col], lw=1)
             ax.axhline(a["params_true"][-1, j, col], color=line.get_color(), ls="--", lw=0.8)
