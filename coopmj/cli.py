@@ -46,7 +46,7 @@ def _summary(metrics: dict) -> str:
     lines += [f"  {label:<{width}}  {v:.4g}" if isinstance(v, float) else f"  {label:<{width}}  {v}"
               for label, v in rows]
     pr = metrics["per_robot"]
-    lines.append(f"  {'robot':>5} {'m true':>8} {'m_hat':>8} {'I true':>8} {'I_hat':>8}")
+    lines.append(f"  {'robot':>5} {'m_eff':>8} {'m_hat':>8} {'I_eff':>8} {'I_hat':>8}")
     for j in range(metrics["robots"]):
         if j == 10 and metrics["robots"] > 12:
             lines.append(f"  ... {metrics['robots'] - 10} more in metrics.json")

@@ -30,3 +30,10 @@ SMALL = {
 def small():
     """A fresh copy of a small, fast scenario mapping to modify per test."""
     return copy.deepcopy(SMALL)
+
+
+@pytest.fixture(autouse=True)
+def _mujoco_log_in_tmp(tmp_path, monkeypatch):
+    """MuJoCo appends its warnings to MUJOCO_LOG.TXT in the working directory: keep that in
+    the test's temporary folder, not in the checkout."""
+    monkeypatch.chdir(tmp_path)

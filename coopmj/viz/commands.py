@@ -20,11 +20,13 @@ def add_render_parser(sub, load, refused) -> None:
     p = sub.add_parser(
         "render", help="simulate a scenario and render it to a video (MP4, or GIF by extension)",
         description="Simulate a scenario and render it off-screen with MuJoCo (EGL, or OSMesa "
-                    "as a fallback). One second of video shows one simulated second.")
+                    "as a fallback). At --speed 1 a second of video shows a simulated second.")
     p.add_argument("file", help="scenario YAML file")
     p.add_argument("--out", help="video file, .mp4 (libx264) or .gif "
                                  "(default: <scenario name>.mp4 in the current directory)")
-    p.add_argument("--width", type=int, default=640, help="frame width in pixels (default 640)")
+    p.add_argument("--width", type=int, default=640,
+                   help="frame width in pixels (default 640; MP4 frames are scaled up to a "
+                        "multiple of 16)")
     p.add_argument("--height", type=int, default=480, help="frame height in pixels (default 480)")
     p.add_argument("--fps", type=float, default=30.0,
                    help="frames per second (default 30; GIF delays are 10 ms steps: use 10, 20, "
@@ -34,6 +36,8 @@ def add_render_parser(sub, load, refused) -> None:
                         "view of the whole path)")
     p.add_argument("--duration", type=float, metavar="SECONDS",
                    help="render only the first SECONDS of the scenario")
+    p.add_argument("--speed", type=float, default=1.0,
+                   help="simulated seconds per second of video (default 1; 4: time-lapse)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=lambda args: _cmd_render(args, load, refused))
 
@@ -46,6 +50,8 @@ def _cmd_render(args, load, refused) -> int:
             raise refused(f"{flag} must be between 16 and 8192 pixels, not {value}")
     if not 0 < args.fps <= 240:
         raise refused(f"--fps must be in (0, 240], not {args.fps:g}")
+    if not 0 < args.speed <= 1000:
+        raise refused(f"--speed must be in (0, 1000], not {args.speed:g}")
     if args.duration is not None and not args.duration > 0:
         raise refused(f"--duration must be positive, not {args.duration:g}")
     setup = load(args.file)
@@ -62,7 +68,7 @@ def _cmd_render(args, load, refused) -> int:
     from .render import render
 
     result = render(setup, out, width=args.width, height=args.height, fps=args.fps,
-                    camera=args.camera, duration=args.duration,
+                    camera=args.camera, duration=args.duration, speed=args.speed,
                     progress=False if args.quiet else None)
     print(f"wrote {result.path} ({result.frames} frames, {args.width}x{args.height}, "
           f"{args.fps:g} fps, t = 0-{result.end_time:g} s)")

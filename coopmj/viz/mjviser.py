@@ -1,9 +1,13 @@
-"""MuJoCo geoms as viser meshes: each part of the robot model becomes one batched mesh
-with one instance per robot, posed from the parts' bodies (``xpos``, ``xquat``).
+"""The viewer's 3D scene in viser: MuJoCo robots as batched meshes, and the overlays.
 
-One batched update per part costs about as much as one node update, whatever the number of
-robots, where a node per geom would cost ~50 us each per tick. Mesh vertices are moved into
-the body frame once, so a tick only copies body poses. Needs no OpenGL.
+:class:`RobotMeshes`: each part of the robot model becomes one batched mesh with one
+instance per robot, posed from the part's body (``xpos``, ``xquat``). One batched update
+per part costs about as much as one node update, whatever the number of robots, where a
+node per geom would cost ~50 us each per tick. Mesh vertices are moved into the body frame
+once, so a tick only copies body poses.
+
+:class:`FormationScene`: the robots plus the floor (a grid), reference path and point,
+desired slots, graph edges, trails and labels. Needs no OpenGL.
 """
 
 from __future__ import annotations
@@ -12,7 +16,10 @@ import mujoco
 import numpy as np
 import trimesh
 
-__all__ = ["RobotMeshes", "geom_mesh", "geom_rgba"]
+from ..scenario.build import Setup
+from .overlays import PoseScene, Trails, overlay, reference_path, scene_bounds, trail_seconds
+
+__all__ = ["FormationScene", "RobotMeshes", "geom_mesh", "geom_rgba"]
 
 _G = mujoco.mjtGeom
 _DEFAULT_RGBA = np.array([0.5, 0.5, 0.5, 1.0], np.float32)
@@ -93,9 +100,109 @@ class RobotMeshes:
                 flat_shading=bool(model.geom_type[gid] in (_G.mjGEOM_BOX, _G.mjGEOM_MESH)))
             self._parts.append((handle, bodies))
 
-    def update(self, data: mujoco.MjData) -> None:
-        """Pose every part from ``data`` (after ``mj_kinematics``); call inside
-        ``server.atomic()`` so a client applies all parts of a tick together."""
+    def update(self, data: mujoco.MjData, offset=(0.0, 0.0, 0.0)) -> None:
+        """Pose every part from ``data`` (after ``mj_kinematics``), positions minus
+        ``offset``; call inside ``server.atomic()`` so a client applies all parts of a tick
+        together."""
+        offset = np.asarray(offset, dtype=float)
         for handle, bodies in self._parts:
-            handle.batched_positions = data.xpos[bodies]
+            handle.batched_positions = data.xpos[bodies] - offset
             handle.batched_wxyzs = data.xquat[bodies]
+
+
+class FormationScene:
+    """The robots of ``view`` and the overlays of ``setup`` as viser nodes.
+
+    Following the formation, the view's origin is its centroid: moving things are sent
+    relative to it and the static ones (floor, path) hang under ``/world``, shifted by minus
+    the centroid. Moving only a parent frame over children that move the other way would
+    show them jumping apart on a slow client, which applies the two kinds of update in
+    different frames; this way nothing that moves fast is summed on the client.
+    """
+
+    def __init__(self, server, setup: Setup, view: PoseScene, colours: np.ndarray):
+        self.server, self.setup = server, setup
+        sc, m = server.scene, setup.size
+        self.trails = Trails(m, trail_seconds(setup))
+        self._world = sc.add_frame("/world", show_axes=False)
+        centre, half = scene_bounds(setup)
+        cell = float(10 ** np.floor(np.log10(2.6 * half / 20)))
+        # Infinite and fading with distance: a following view never reaches the edge.
+        sc.add_grid("/world/floor", position=(*centre, 0.0), cell_size=cell,
+                    section_size=5 * cell, infinite_grid=True, fade_distance=10 * half,
+                    plane_color=(235, 238, 242), plane_opacity=1.0)
+        path = reference_path(setup, 400)
+        path3 = np.column_stack([path, np.full(len(path), 0.005)])
+        sc.add_line_segments("/world/path", np.stack([path3[:-1], path3[1:]], axis=1),
+                             colors=(120, 120, 120), thickness=2.0, thickness_units="screen")
+        scale = self._scale()
+        self._ref = sc.add_icosphere("/reference/point", radius=0.08 * scale, color=(30, 30, 30))
+        self._heading = sc.add_line_segments("/reference/heading", np.zeros((1, 2, 3)),
+                                             colors=(30, 30, 30), thickness=3.0,
+                                             thickness_units="screen")
+        disc = trimesh.creation.cylinder(radius=0.2 * scale, height=0.004, sections=32)
+        self._slots = sc.add_batched_meshes_simple(
+            "/slots", disc.vertices, disc.faces, batched_wxyzs=np.tile([1.0, 0, 0, 0], (m, 1)),
+            batched_positions=np.zeros((m, 3)), batched_colors=colours, opacity=0.5,
+            lod="off", cast_shadow=False)
+        self._robots = RobotMeshes(server, view.model, view.index, colours, root="/robots")
+        n_edges = len(setup.graph.edges)
+        self._edges = sc.add_line_segments("/graph", np.zeros((max(n_edges, 1), 2, 3)),
+                                           colors=(60, 60, 60), thickness=2.0,
+                                           thickness_units="screen", visible=n_edges > 0)
+        k = self.trails.length - 1
+        trail_colours = np.repeat(colours, k, axis=0)[:, None, :].repeat(2, axis=1)
+        self._trail = sc.add_line_segments("/trails", np.zeros((m * k, 2, 3)),
+                                           colors=trail_colours, thickness=2.0,
+                                           thickness_units="screen")
+        self._labels = [sc.add_label(f"/labels/{j}", f"robot {j}", font_screen_scale=0.8,
+                                     anchor="bottom-center") for j in range(m)]
+
+    def _scale(self) -> float:
+        """Marker size: robots are ~0.3 m, but a formation may span tens of metres."""
+        reach = float(np.max(np.linalg.norm(self.setup.offsets, axis=1), initial=1.0))
+        return max(1.0, reach / 5)
+
+    def update(self, t: float, pose: np.ndarray, data: mujoco.MjData, *, follow: bool,
+               labels: bool = True) -> np.ndarray:
+        """Show robots posed in ``data`` and the overlays of ``pose`` (m, 3) at ``t``, all in
+        one client-side update; returns the formation's centroid (2,)."""
+        ov = overlay(self.setup, t, pose)
+        self.trails.push(t, ov.positions)
+        centre = ov.positions.mean(axis=0)
+        o = centre if follow else np.zeros(2)  # origin of the view
+        m = self.setup.size
+        with self.server.atomic():
+            self._world.position = (-o[0], -o[1], 0.0)
+            self._robots.update(data, offset=(*o, 0.0))
+            self._slots.batched_positions = np.column_stack([ov.slots - o, np.full(m, 0.006)])
+            x, y = ov.reference[:2] - o
+            th, s = ov.reference[2], 0.5 * self._scale()
+            self._ref.position = (x, y, 0.1)
+            self._heading.points = np.array(
+                [[[x, y, 0.1], [x + s * np.cos(th), y + s * np.sin(th), 0.1]]])
+            if len(ov.edges):
+                edges = ov.edges - o
+                self._edges.points = np.concatenate(
+                    [edges, np.full(edges.shape[:2] + (1,), 0.15)], axis=2)
+            self._trail.points = self._trail_segments(o)
+            if labels:
+                for j, label in enumerate(self._labels):
+                    label.position = (*(ov.positions[j] - o), 0.25)
+        return centre
+
+    def _trail_segments(self, origin: np.ndarray) -> np.ndarray:
+        pts = self.trails.points() - origin  # (m, k, 2)
+        m, k = pts.shape[:2]
+        n = self.trails.length - 1
+        seg = np.zeros((m, n, 2, 3))
+        if k >= 2:
+            seg[:, n - (k - 1):, 0, :2] = pts[:, :-1]
+            seg[:, n - (k - 1):, 1, :2] = pts[:, 1:]
+            # Unused segments collapse onto the oldest point: a fixed count keeps the
+            # client's buffers the same size.
+            seg[:, : n - (k - 1), :, :2] = pts[:, :1, None, :]
+        elif k == 1:
+            seg[:, :, :, :2] = pts[:, :1, None, :]
+        seg[..., 2] = 0.01
+        return seg.reshape(m * n, 2, 3).astype(np.float32)

@@ -1,13 +1,14 @@
 """Off-screen video of a scenario: MuJoCo's renderer with the formation drawn on top.
 
 :func:`render` owns its loop: it advances a fresh plant to each frame time (frame k shows
-t = k / fps, so one second of video is one simulated second) and draws it. With the MuJoCo
-plant the picture is the engine's full state (wheel spin, chassis tilt), mirrored into a
-display copy so the plant's ``MjData`` is only read; the ideal plant, which has no MuJoCo
-model, and :func:`video_hook` pose a display-only scene from the snapshots' poses.
+t = k speed / fps; at speed 1 a second of video is a simulated second) and draws it. With
+the MuJoCo plant the picture is the engine's full state (wheel spin, chassis tilt), mirrored
+into a display copy so the plant's ``MjData`` is only read; the ideal plant, which has no
+MuJoCo model, and :func:`video_hook` pose a display-only scene from the snapshots' poses.
 
-On top of the robots (each robot's deck, slot and trail share its colour): desired slots
-(discs), the reference path, point and heading, graph edges, fading trails. Output is MP4 (libx264) unless the file name ends in ``.gif``.
+On top of the robots (a robot's deck, slot and trail share its colour): desired slots
+(discs), the reference path, point and heading, graph edges, fading trails, the clock.
+Output is MP4 (libx264) unless the file name ends in ``.gif`` (Pillow).
 """
 
 from __future__ import annotations
@@ -46,9 +47,11 @@ _G = mujoco.mjtGeom
 _IDENTITY = np.eye(3).ravel()
 
 
-def frame_times(duration: float, fps: float) -> np.ndarray:
-    """Times shown by the frames of a video of ``duration`` simulated seconds."""
-    return np.arange(int(math.floor(duration * fps + 1e-9)) + 1) / fps
+def frame_times(duration: float, fps: float, speed: float = 1.0) -> np.ndarray:
+    """Simulated times shown by the frames of a video of ``duration`` simulated seconds,
+    ``speed`` simulated seconds per second of video."""
+    step = speed / fps
+    return np.arange(int(math.floor(duration / step + 1e-9)) + 1) * step
 
 
 def _add(scene, gtype, size, pos, rgba, label: str = ""):
@@ -91,7 +94,8 @@ class FrameRenderer:
         max_geom = (model.ngeom + m * (self._trails.length + 4) + len(setup.graph.edges)
                     + len(self._path) + 64)
         self._renderer = mujoco.Renderer(model, height=height, width=width, max_geom=max_geom)
-        self._camera = self._make_camera(model, width / height)
+        self._aspect, self._height = width / height, height
+        self._camera = self._make_camera(model, self._aspect)
 
     def _make_camera(self, model, aspect: float) -> mujoco.MjvCamera:
         cam = mujoco.MjvCamera()
@@ -102,10 +106,10 @@ class FrameRenderer:
             # +x to the right and +y up in the image; fit the square in the narrower side.
             tan = math.tan(math.radians(model.vis.global_.fovy) / 2) * min(1.0, aspect)
             cam.lookat[:] = (centre[0], centre[1], 0.0)
-            cam.distance, cam.azimuth, cam.elevation = 1.1 * half / tan, 90.0, -90.0
+            cam.distance, cam.azimuth, cam.elevation = 1.2 * half / tan, 90.0, -90.0
         else:
             reach = float(np.max(np.linalg.norm(self.setup.offsets, axis=1), initial=0.0))
-            cam.distance = max(2.5, 3.2 * (reach + 0.5))
+            cam.distance = max(2.0, 2.8 * (reach + 0.5))
             cam.azimuth, cam.elevation = 90.0, -32.0
         return cam
 
@@ -138,7 +142,10 @@ class FrameRenderer:
             _connect(scene, _G.mjGEOM_LINE, 1, [*path[i - 1], 0.006], [*path[i], 0.006],
                      [1, 1, 1, 0.35])
         x, y, th = ov.reference
-        _add(scene, _G.mjGEOM_SPHERE, [0.6 * s, 0, 0], [x, y, 0.15], [1, 1, 1, 0.9],
+        _add(scene, _G.mjGEOM_SPHERE, [0.6 * s, 0, 0], [x, y, 0.15], [1, 1, 1, 0.9])
+        # MuJoCo draws text only as a geom's label: pin an invisible one to the view's
+        # top-left corner so the clock never covers the robots.
+        _add(scene, _G.mjGEOM_SPHERE, [1e-3, 0, 0], self._corner(scene), [0, 0, 0, 0],
              label=f"t = {ov.t:.1f} s")
         tip = [x + 5 * s * math.cos(th), y + 5 * s * math.sin(th), 0.15]
         _connect(scene, _G.mjGEOM_ARROW, 0.25 * s, [x, y, 0.15], tip, [1, 1, 1, 0.9])
@@ -151,6 +158,17 @@ class FrameRenderer:
             for j in range(len(pts)):
                 _connect(scene, _G.mjGEOM_LINE, 2, [*pts[j, i - 1], 0.01], [*pts[j, i], 0.01],
                          [*col[j, :3], alpha])
+
+    def _corner(self, scene) -> np.ndarray:
+        """A point near the top-left corner of the image, at the look-at distance."""
+        cam = scene.camera[0]  # the left eye's GL camera, set by update_scene
+        forward, up = np.asarray(cam.forward), np.asarray(cam.up)
+        right = np.cross(forward, up)
+        d = self._camera.distance
+        half_h = d * math.tan(math.radians(self.view.model.vis.global_.fovy) / 2)
+        half_w = half_h * self._aspect
+        below = 1 - 44 / self._height  # MuJoCo's label font is ~20 px tall at any size
+        return np.asarray(cam.pos) + d * forward + below * half_h * up - 0.95 * half_w * right
 
     def close(self) -> None:
         # Explicitly: osmesa's __del__ at interpreter exit prints a ctypes error.
@@ -179,7 +197,7 @@ class _Writer:
 
             # Palette frames take a third of the memory of RGB ones until the file is written.
             self._images.append(Image.fromarray(frame).quantize(
-                colors=255, method=Image.Quantize.FASTOCTREE, dither=Image.Dither.NONE))
+                colors=128, method=Image.Quantize.FASTOCTREE, dither=Image.Dither.NONE))
         else:
             self._w.append_data(frame)
         self.frames += 1
@@ -215,8 +233,9 @@ def _display(setup: Setup, plant) -> tuple[PoseScene, Callable[[Snapshot], None]
 
 def render(setup: Setup, out_path: Path | str, width: int = 640, height: int = 480,
            fps: float = 30.0, camera: str = "follow", duration: float | None = None,
-           progress: bool | None = None) -> RenderResult:
-    """Simulate ``setup`` (its first ``duration`` seconds if given) and write a video of it.
+           speed: float = 1.0, progress: bool | None = None) -> RenderResult:
+    """Simulate ``setup`` (its first ``duration`` seconds if given) and write a video of it,
+    ``speed`` simulated seconds per second of video.
 
     Raises :class:`GLUnavailable` when no off-screen OpenGL works. A diverging simulation
     ends the video early (the result says why)."""
@@ -225,7 +244,7 @@ def render(setup: Setup, out_path: Path | str, width: int = 640, height: int = 4
     require_backend()
     out_path = Path(out_path)
     end = setup.scenario.duration if duration is None else min(duration, setup.scenario.duration)
-    times = frame_times(end, fps)
+    times = frame_times(end, fps, speed)
     plant = make_plant(setup)
     view, sync = _display(setup, plant)
     frames = FrameRenderer(setup, view, width, height, camera)
@@ -251,7 +270,7 @@ def render(setup: Setup, out_path: Path | str, width: int = 640, height: int = 4
 
 
 def video_hook(setup: Setup, out_path: Path | str, width: int = 640, height: int = 480,
-               fps: float = 30.0, camera: str = "follow"):
+               fps: float = 30.0, camera: str = "follow", speed: float = 1.0):
     """``(hook, finish)`` for ``simulate(setup, on_sample=hook)``: frames are drawn from the
     recorded snapshots at the video's frame times (a snapshot is repeated when samples are
     sparser than frames); ``finish()`` closes the file and returns the frame count."""
@@ -265,13 +284,14 @@ def video_hook(setup: Setup, out_path: Path | str, width: int = 640, height: int
     frames = FrameRenderer(setup, view, width, height, camera)
     writer = _Writer(Path(out_path), fps)
     state = {"next": 0}
+    step = speed / fps  # simulated seconds between frames
 
     def hook(snap: Snapshot, errors: dict) -> None:
-        if state["next"] / fps > snap.t + 1e-9:
+        if state["next"] * step > snap.t + 1e-9:
             return
         view.set_poses(snap.pose)
         frame = frames.draw(snap.t, snap.pose)
-        while state["next"] / fps <= snap.t + 1e-9:
+        while state["next"] * step <= snap.t + 1e-9:
             writer.append(frame)
             state["next"] += 1
 

@@ -8,11 +8,8 @@ than real time instead of piling up work), sends scene updates at ~30 Hz and plo
 read-outs at ~4 Hz. It never waits on a client: viser replays the current scene and GUI to
 a client that connects, and drops superseded updates for a slow one.
 
-Scene: the robots (the MuJoCo model's geoms as batched meshes; a display-only composed
-scene for the ideal plant and for replays), the floor as a grid, desired slots, reference
-point and path, graph edges, trails and robot labels, all under one ``/world`` frame:
-following the formation shifts that frame by minus the centroid, so the robots stay in view
-and the shift reaches a client in the same update as the robots' poses.
+The 3D scene is :class:`coopmj.viz.mjviser.FormationScene`; this module holds the
+sources (live plant, recorded run), the GUI panel and plots, and the loop.
 """
 
 from __future__ import annotations
@@ -26,12 +23,11 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-import trimesh
 
 from ..scenario.build import Setup
 from ..sim.errors import centroid_error, formation_error, heading_error
-from .mjviser import RobotMeshes
-from .overlays import PoseScene, Trails, overlay, palette, reference_path, scene_bounds, trail_seconds
+from .mjviser import FormationScene
+from .overlays import PoseScene, palette
 
 __all__ = ["LiveSource", "ReplaySource", "Viewer", "serve"]
 
@@ -194,124 +190,43 @@ class Viewer:
         self._autoplay = True
         self._shown = None  # time of the frame last sent
         self._centre = self.setup.pose0[:, :2].mean(axis=0)
-        m = self.setup.size
-        self._colours = palette(m)
-        self._trails = Trails(m, trail_seconds(self.setup))
+        self._colours = palette(self.setup.size)
         spacing = max(self.setup.scenario.control_dt, self.src.duration / PLOT_POINTS)
         self._history = _History(spacing)
         self._rate = (time.perf_counter(), self.src.time, 1.0)  # for the real-time factor
         self._clients = 0
-        self._build_scene()
+        self.scene = FormationScene(server, self.setup, self.src.view, self._colours)
         self._build_gui(name)
         self._set_initial_camera()
 
-    # ---------------------------------------------------------------- scene
-    def _build_scene(self) -> None:
-        sc, setup = self.server.scene, self.setup
-        # Everything hangs under /world: following the formation moves this one frame, so
-        # the whole scene shifts in the same update (a camera moved per client would lag).
-        self._world = sc.add_frame("/world", show_axes=False)
-        centre, half = scene_bounds(setup)
-        size = 2 * half * 1.3
-        cell = float(10 ** np.floor(np.log10(size / 20)))  # 1-2-5 steps would be nicer; fine
-        sc.add_grid("/world/floor", width=size, height=size, position=(*centre, 0.0), cell_size=cell,
-                    section_size=5 * cell, plane_color=(235, 238, 242), plane_opacity=1.0)
-        path = reference_path(setup, 400)
-        path3 = np.column_stack([path, np.full(len(path), 0.005)])
-        sc.add_line_segments("/world/reference/path", np.stack([path3[:-1], path3[1:]], axis=1),
-                             colors=(120, 120, 120), thickness=2.0, thickness_units="screen")
-        self._ref = sc.add_icosphere("/world/reference/point", radius=0.08 * self._scale(),
-                                     color=(30, 30, 30))
-        self._heading = sc.add_line_segments("/world/reference/heading", np.zeros((1, 2, 3)),
-                                             colors=(30, 30, 30), thickness=3.0,
-                                             thickness_units="screen")
-        m = setup.size
-        disc = trimesh.creation.cylinder(radius=0.2 * self._scale(), height=0.004, sections=32)
-        self._slots = sc.add_batched_meshes_simple(
-            "/world/slots", disc.vertices, disc.faces, batched_wxyzs=np.tile([1.0, 0, 0, 0], (m, 1)),
-            batched_positions=np.zeros((m, 3)), batched_colors=self._colours, opacity=0.5,
-            lod="off", cast_shadow=False)
-        self._robots = RobotMeshes(self.server, self.src.view.model, self.src.view.index,
-                                   self._colours, root="/world/robots")
-        n_edges = len(setup.graph.edges)
-        self._edges = sc.add_line_segments("/world/graph", np.zeros((max(n_edges, 1), 2, 3)),
-                                           colors=(60, 60, 60), thickness=2.0,
-                                           thickness_units="screen", visible=n_edges > 0)
-        k = self._trails.length - 1
-        self._trail_colours = np.repeat(self._colours, k, axis=0)[:, None, :].repeat(2, axis=1)
-        self._trail = sc.add_line_segments("/world/trails", np.zeros((m * k, 2, 3)),
-                                           colors=self._trail_colours, thickness=2.0,
-                                           thickness_units="screen")
-        self._labels = [sc.add_label(f"/world/labels/{j}", f"robot {j}", font_screen_scale=0.8,
-                                     anchor="bottom-center") for j in range(m)]
-
-    def _scale(self) -> float:
-        """Marker size: robots are ~0.3 m, but a formation may span tens of metres."""
-        reach = float(np.max(np.linalg.norm(self.setup.offsets, axis=1), initial=1.0))
-        return max(1.0, reach / 5)
-
     def _set_initial_camera(self) -> None:
-        # Following, the formation's centroid sits at the origin of the view.
+        """The view of new clients (and of "Reset View"): the formation from the south.
+        Following, the formation's centroid sits at the origin of the view."""
         reach = float(np.max(np.linalg.norm(self.setup.offsets, axis=1), initial=0.0))
         d = max(2.5, 3.0 * (reach + 0.5))
-        self.server.initial_camera.position = (0.0, -d, 0.7 * d)
-        self.server.initial_camera.look_at = (0.0, 0.0, 0.1)
+        c = np.zeros(2) if self.follow else self._centre
+        self.server.initial_camera.position = (c[0], c[1] - d, 0.7 * d)
+        self.server.initial_camera.look_at = (c[0], c[1], 0.1)
 
     def _push_scene(self, frame: Frame, labels: bool) -> None:
         self.src.pose_view(frame)
-        ov = overlay(self.setup, frame.t, frame.pose)
-        self._trails.push(frame.t, ov.positions)
-        z = np.full((self.setup.size, 1), 0.006)
-        with self.server.atomic():
-            self._robots.update(self.src.view.data)
-            self._slots.batched_positions = np.hstack([ov.slots, z])
-            x, y, th = ov.reference
-            self._ref.position = (x, y, 0.1)
-            s = 0.5 * self._scale()
-            self._heading.points = np.array(
-                [[[x, y, 0.1], [x + s * np.cos(th), y + s * np.sin(th), 0.1]]])
-            if len(ov.edges):
-                self._edges.points = np.concatenate([ov.edges, np.full(ov.edges.shape[:2] + (1,),
-                                                                        0.15)], axis=2)
-            self._trail.points = self._trail_segments()
-            if labels:
-                for j, lab in enumerate(self._labels):
-                    lab.position = (*ov.positions[j], 0.25)
-            centre = ov.positions.mean(axis=0)
-            self._centre = centre
-            if self.follow:
-                self._world.position = (-centre[0], -centre[1], 0.0)
-
-    def _trail_segments(self) -> np.ndarray:
-        pts = self._trails.points()  # (m, k, 2)
-        m, k = pts.shape[:2]
-        n = self._trails.length - 1
-        seg = np.zeros((m, n, 2, 3))
-        if k >= 2:
-            seg[:, n - (k - 1):, 0, :2] = pts[:, :-1]
-            seg[:, n - (k - 1):, 1, :2] = pts[:, 1:]
-            # Unused segments collapse onto the oldest point: a fixed count keeps the
-            # client's buffers the same size.
-            seg[:, : n - (k - 1), :, :2] = pts[:, :1, None, :]
-        elif k == 1:
-            seg[:, :, :, :2] = pts[:, :1, None, :]
-        seg[..., 2] = 0.01
-        return seg.reshape(m * n, 2, 3).astype(np.float32)
+        self._centre = self.scene.update(frame.t, frame.pose, self.src.view.data,
+                                         follow=self.follow, labels=labels)
 
     def _set_follow(self, follow: bool) -> None:
-        """Switch following on or off without a jump: the scene's shift moves into every
-        client's camera (or out of it), so the view stays where it is."""
+        """Switch following on or off without a jump: the view's origin moves by the
+        centroid, and so does every client's camera."""
         if follow == self.follow:
             return
         self.follow = follow
-        shift = np.array([*self._centre, 0.0])
-        self._world.position = -shift if follow else np.zeros(3)
+        shift = np.array([*self._centre, 0.0]) * (-1 if follow else 1)
         for client in self.server.get_clients().values():
             try:
                 cam = client.camera
-                cam.position = np.asarray(cam.position) + (-shift if follow else shift)
+                cam.position = np.asarray(cam.position) + shift  # look_at moves along
             except Exception:  # pragma: no cover - a client that left meanwhile
                 pass
+        self._set_initial_camera()
 
     # ---------------------------------------------------------------- GUI
     def _build_gui(self, name: str) -> None:
@@ -356,7 +271,7 @@ class Viewer:
         def est(symbol):
             series = [x]
             for j in range(m):
-                series.append({"label": f"{symbol}^{j}", "stroke": colours[j], "width": 2})
+                series.append({"label": f"{symbol}\u0302{j}", "stroke": colours[j], "width": 2})
             for j in range(m):
                 series.append({"label": f"{symbol}{j} true", "stroke": colours[j], "width": 1,
                                "dash": (6, 4)})
@@ -378,7 +293,7 @@ class Viewer:
         return plots
 
     def _push_plots(self, frame: Frame) -> None:
-        cols = self._plot_columns(frame)
+        cols = self._plot_columns(frame).astype(np.float32)  # half the bytes per update
         m = self.setup.size
         t = cols[0]
         errs = np.maximum(np.nan_to_num(cols[1:3], nan=EPS), EPS)
@@ -389,6 +304,8 @@ class Viewer:
         if now - t0 >= 1.0:
             rate = (frame.t - s0) / (now - t0)
             self._rate = (now, frame.t, rate)
+        if not self.follow:  # moves only the target of new clients and "Reset View"
+            self._set_initial_camera()
         with self.server.atomic():
             self._plots[0].data = (t, errs[0], errs[1])
             self._plots[1].data = (t, *mass)
@@ -438,6 +355,7 @@ class Viewer:
                 self._set_playing(False)
                 if not self._at_end() and not self.src.diverged:
                     self.src.advance(self.src.step_dt, np.inf, self._sample)
+                    self._stop_at_end()
                 changed = True
             elif cmd == "speed":
                 self.speed = value
@@ -458,7 +376,7 @@ class Viewer:
 
     def _reset(self) -> None:
         self.src.reset()
-        self._trails.clear()
+        self.scene.trails.clear()
         self._history.clear()
         self._rate = (time.perf_counter(), 0.0, 1.0)
 
@@ -469,6 +387,15 @@ class Viewer:
 
     def _at_end(self) -> bool:
         return self.src.time >= self.src.duration - 1e-9
+
+    def _stop_at_end(self) -> bool:
+        """Pause when the run is over (its duration, or divergence); True if it is."""
+        if not (self.src.diverged or self._at_end()):
+            return False
+        self._set_playing(False)
+        self.status = (f"diverged: {self.src.diverged}" if self.src.diverged
+                       else "finished (Reset or Play to start over)")
+        return True
 
     def _sample(self) -> None:
         if self.src.live and self._history.due(self.src.time):
@@ -485,10 +412,7 @@ class Viewer:
             changed = self._drain()
             if self.playing:
                 self.src.advance(self.speed * min(now - last, 0.25), now + BUDGET_S, self._sample)
-                if self.src.diverged or self._at_end():
-                    self._set_playing(False)
-                    self.status = (f"diverged: {self.src.diverged}" if self.src.diverged
-                                   else "finished (Reset or Play to start over)")
+                if self._stop_at_end():
                     changed = True  # show the final state and status now
             last = now
             if changed or (now >= next_scene and self.src.time != self._shown):
@@ -524,8 +448,8 @@ def serve(setup: Setup, *, name: str, replay: dict[str, np.ndarray] | None = Non
     source = LiveSource(setup) if replay is None else ReplaySource(setup, replay)
     server = viser.ViserServer(host=host, port=port, label=f"coopmj: {name}", verbose=False)
     stop = threading.Event()
-    if threading.current_thread() is threading.main_thread():
-        signal.signal(signal.SIGTERM, lambda *_: stop.set())
+    main = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGTERM, lambda *_: stop.set()) if main else None
     try:
         viewer = Viewer(server, source, name)
         everywhere = host in ("", "0.0.0.0", "::")
@@ -535,6 +459,8 @@ def serve(setup: Setup, *, name: str, replay: dict[str, np.ndarray] | None = Non
         viewer.run(stop, max_seconds)
     finally:
         server.stop()
+        if main:
+            signal.signal(signal.SIGTERM, previous)
     return 0
 
 
