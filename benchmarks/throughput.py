@@ -10,7 +10,7 @@ paper_fig3.yaml, it measures simulated seconds per wall second and where the tim
 - other: the rest of the loop (state read-out, torque limits, estimate update).
 
 The shares are measured by wrapping those calls with ``perf_counter``, which adds well under
-a microsecond per call. Usage:  python benchmarks/throughput.py [--out results.json] [--quick]
+a microsecond per call. Usage:  python benchmarks/throughput.py [--out results.json] [--quick] [--robots 5 20 ...]
 """
 
 from __future__ import annotations
@@ -135,8 +135,11 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", default="benchmarks/results.json")
     parser.add_argument("--quick", action="store_true", help="shorter runs (a smoke test)")
+    parser.add_argument("--robots", type=int, nargs="+", default=[5, 20, 100, 500],
+                        help="robot counts (ring graph); 100 also runs with 10 neighbours each")
+    parser.add_argument("--no-ideal", action="store_true", help="skip the ideal-plant run")
     args = parser.parse_args()
-    cases = [(5, 1), (20, 1), (100, 1), (100, 10), (500, 1)]
+    cases = [(n, k) for n in args.robots for k in ((1, 10) if n == 100 else (1,))]
     rows = []
     # Compile (or load) the numba kernels before timing anything.
     closed_loop(build(load_scenario(mujoco_scenario(5, 0.1))))
@@ -150,7 +153,7 @@ def main() -> None:
         rows.append(row)
         print(f"{n:>5} robots {row['edges']:>5} edges: {row['throughput']:8.2f} sim s/s, bare {bare:8.2f}, "
               f"overhead {100 * row['overhead']:6.1f} %", flush=True)
-    ideal = None if args.quick else ideal_paper()
+    ideal = None if args.no_ideal else ideal_paper()
     header = ("| robots | edges | closed loop [sim s / s] | bare mj_step [sim s / s] | overhead | physics | "
               "controller | logging | other | controller per step [us] |")
     lines = [header, "|" + "---|" * 10]
