@@ -10,7 +10,7 @@ paper_fig3.yaml, it measures simulated seconds per wall second and where the tim
 - other: the rest of the loop (state read-out, torque limits, estimate update).
 
 The shares are measured by wrapping those calls with ``perf_counter``, which adds well under
-a microsecond per call. Usage:  python benchmarks/throughput.py [--out results.json] [--quick] [--robots 5 20 ...]
+a microsecond per call. Each case runs three times and the fastest run is reported. Usage:  python benchmarks/throughput.py [--out results.json] [--quick] [--robots 5 20 ...]
 """
 
 from __future__ import annotations
@@ -138,6 +138,7 @@ def main() -> None:
     parser.add_argument("--robots", type=int, nargs="+", default=[5, 20, 100, 500],
                         help="robot counts (ring graph); 100 also runs with 10 neighbours each")
     parser.add_argument("--no-ideal", action="store_true", help="skip the ideal-plant run")
+    parser.add_argument("--repeat", type=int, default=3, help="runs per case; the best is reported")
     args = parser.parse_args()
     cases = [(n, k) for n in args.robots for k in ((1, 10) if n == 100 else (1,))]
     rows = []
@@ -146,8 +147,9 @@ def main() -> None:
     for n, neighbours in cases:
         duration = (2.0 if n <= 20 else 1.0 if n <= 100 else 0.4) * (0.2 if args.quick else 10.0)
         setup = build(load_scenario(mujoco_scenario(n, duration, neighbours)))
-        bare = bare_stepping(setup, duration)
-        loop = closed_loop(setup)
+        # Best of three, as timeit does: the machine's noise only ever adds time.
+        bare = max(bare_stepping(setup, duration) for _ in range(args.repeat))
+        loop = max((closed_loop(setup) for _ in range(args.repeat)), key=lambda r: r["throughput"])
         row = {"robots": n, "edges": len(setup.graph.edges), **loop, "bare_throughput": bare,
                "ratio_to_bare": loop["throughput"] / bare, "overhead": bare / loop["throughput"] - 1}
         rows.append(row)

@@ -99,3 +99,10 @@ def test_neighbour_sum_is_the_sparse_product():
         g = make_graph(topology, 9, weight=0.7)
         s = rng.normal(size=(9, 2)) + 1j * rng.normal(size=(9, 2))
         np.testing.assert_allclose(g.disagreement(s), g.laplacian() @ s)
+
+
+def test_circle_chained_reference_closed_form():
+    """The control loop's per-step reference read equals the generic jet's."""
+    for c in (Circle(40.0, 2.0), Circle(4.0, -0.25, (1.0, 2.0)), Circle(-3.0, 0.5, (2.0, -1.0))):
+        for t in (0.0, 1.3, 7.7):
+            np.testing.assert_allclose(c.chained_reference(t), Trajectory.chained_reference(c, t), atol=1e-9)

@@ -104,16 +104,53 @@ def cooperative_law(nu, a_hat, ref, k3, mu, K, Gamma, corrected, chained_gain, k
         tau_out[j, 1] = R[j] * (0.5 * fv - fw / (2.0 * L[j]))
 
 
+# The real output buffer (m, 23) filled by :func:`finish_law` has the column layout of
+# controller._COLUMNS: tau, a_hat_dot, force, z, z_dot, delta, eta, eta_dot, nu_d, nu_d_dot, e_nu.
+WIDTH = 23
+
+
+@numba.njit(**_JIT)
+def finish_law(nu, a_hat, ref, k3, mu, K, Gamma, corrected, chained_gain, kinematic, adapt, R, L,
+               starts, cols, weights, degree, q3, z, delta, s, received, h, out):
+    """:func:`cooperative_law` on the received broadcasts, everything written into ``out``
+    (the column layout of ``controller._COLUMNS``): values from the real parts, time
+    derivatives from the imaginary ones."""
+    m = nu.shape[0]
+    eta = np.empty((m, 2), np.complex128)
+    nu_d = np.empty((m, 2), np.complex128)
+    cooperative_law(nu, a_hat, ref, k3, mu, K, Gamma, corrected, chained_gain, kinematic, adapt,
+                    R, L, starts, cols, weights, degree, q3, z, s, received, h,
+                    eta, nu_d, out[:, 4:6], out[:, 0:2], out[:, 2:4])
+    for j in range(m):
+        for i in range(3):
+            out[j, 6 + i] = z[j, i].real
+            out[j, 9 + i] = z[j, i].imag / h
+        out[j, 12] = delta[j].real
+        for i in range(2):
+            out[j, 13 + i] = eta[j, i].real
+            out[j, 15 + i] = eta[j, i].imag / h
+            out[j, 17 + i] = nu_d[j, i].real
+            out[j, 19 + i] = nu_d[j, i].imag / h
+            out[j, 21 + i] = nu[j, i] - nu_d[j, i].real
+
+
+@numba.njit(**_JIT)
+def evaluate_current(pose, nu, a_hat, offsets, ref, k3, mu, K, Gamma, corrected, chained_gain,
+                     kinematic, adapt, R, L, starts, cols, weights, degree, h, out, s):
+    """Both passes in one call when every broadcast is received at once (Theorem 1)."""
+    m = pose.shape[0]
+    q3 = np.empty(m, np.complex128)
+    z = np.empty((m, 3), np.complex128)
+    delta = np.empty(m, np.complex128)
+    local_terms(pose, nu, offsets, ref, k3, h, q3, z, delta, s)
+    finish_law(nu, a_hat, ref, k3, mu, K, Gamma, corrected, chained_gain, kinematic, adapt, R, L,
+               starts, cols, weights, degree, q3, z, delta, s, s, h, out)
+
+
 def warm_up() -> None:
-    """Compile (or load from the on-disk cache) both kernels on a tiny problem."""
+    """Compile (or load from the on-disk cache) the kernels on a tiny problem."""
     m = 2
-    pose, nu, off = np.zeros((m, 3)), np.ones((m, 2)), np.zeros((m, 2))
-    ref = np.ones(8)
-    q3, z, d, s = np.zeros(m, complex), np.zeros((m, 3), complex), np.zeros(m, complex), np.zeros((m, 2), complex)
-    local_terms(pose, nu, off, ref, 1.0, 1e-30, q3, z, d, s)
-    starts, cols, w = np.array([0, 1]), np.array([1, 0]), np.ones(2)
-    eta, nud = np.zeros((m, 2), complex), np.zeros((m, 2), complex)
-    f, tau, ad = np.zeros((m, 2)), np.zeros((m, 2)), np.zeros((m, 2))
-    cooperative_law(nu, np.ones((m, 2)), ref, 1.0, np.ones(m), np.ones(2), np.ones(2), True, False, False,
-                    True, np.ones(m), np.ones(m), starts, cols, w, np.ones(m), q3, z, s, s, 1e-30,
-                    eta, nud, f, tau, ad)
+    args = (np.zeros((m, 3)), np.ones((m, 2)), np.ones((m, 2)), np.zeros((m, 2)), np.ones(8), 1.0,
+            np.ones(m), np.ones(2), np.ones(2), True, False, False, True, np.ones(m), np.ones(m),
+            np.array([0, 1]), np.array([1, 0]), np.ones(2), np.ones(m), 1e-30)
+    evaluate_current(*args, np.empty((m, WIDTH)), np.empty((m, 2), np.complex128))

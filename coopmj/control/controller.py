@@ -56,22 +56,49 @@ class ControllerParams:
     """``kinematic``: no law (18)-(19); nu_d is tracked by :func:`adaptive.velocity_loop`."""
 
 
-@dataclass(frozen=True)
-class ControlOutput:
-    """One evaluation of the controller for all m robots."""
+_COLUMNS = {"tau": (0, 2), "a_hat_dot": (2, 4), "force": (4, 6), "z": (6, 9), "z_dot": (9, 12),
+            "delta": (12, 13), "eta": (13, 15), "eta_dot": (15, 17), "nu_d": (17, 19),
+            "nu_d_dot": (19, 21), "e_nu": (21, 23)}
+_WIDTH = 23
 
-    tau: np.ndarray  # (m, 2) wheel torques (right, left) [N m]
-    a_hat_dot: np.ndarray  # (m, 2) update law (19)
-    force: np.ndarray  # (m, 2) Bbar tau = (forward force [N], yaw torque [N m])
-    z: np.ndarray  # (m, 3) tracking errors (9)
-    z_dot: np.ndarray  # (m, 3) their exact time derivative
-    delta: np.ndarray  # (m,) Delta_j
-    eta: np.ndarray  # (m, 2) kinematic law (13)-(14) / (20)-(21)
-    eta_dot: np.ndarray  # (m, 2)
-    nu_d: np.ndarray  # (m, 2) desired body velocity P^-1 eta
-    nu_d_dot: np.ndarray  # (m, 2)
-    e_nu: np.ndarray  # (m, 2) velocity error nu - nu_d
-    broadcast: np.ndarray  # (m, 2) complex: s_j + i h s_j', what robot j sends
+
+def _column(name: str, doc: str) -> property:
+    a, b = _COLUMNS[name]
+    index = a if b == a + 1 else slice(a, b)
+    return property(lambda self: self.values[:, index], doc=doc)
+
+
+class ControlOutput:
+    """One evaluation of the controller for all m robots.
+
+    All real outputs live in one (m, 23) array (one allocation per control step, which
+    matters with a few robots); the named fields are views into it."""
+
+    __slots__ = ("values", "broadcast")
+
+    def __init__(self, values: np.ndarray, broadcast: np.ndarray):
+        self.values = values
+        self.broadcast = broadcast  # (m, 2) complex: s_j + i h s_j', what robot j sends
+
+    @classmethod
+    def from_fields(cls, broadcast: np.ndarray, **fields: np.ndarray) -> ControlOutput:
+        m = broadcast.shape[0]
+        values = np.empty((m, _WIDTH))
+        for name, (a, b) in _COLUMNS.items():
+            values[:, a:b] = np.reshape(fields[name], (m, b - a))
+        return cls(values, broadcast)
+
+    tau = _column("tau", "(m, 2) wheel torques (right, left) [N m]")
+    a_hat_dot = _column("a_hat_dot", "(m, 2) update law (19)")
+    force = _column("force", "(m, 2) Bbar tau = (forward force [N], yaw torque [N m])")
+    z = _column("z", "(m, 3) tracking errors (9)")
+    z_dot = _column("z_dot", "(m, 3) their exact time derivative")
+    delta = _column("delta", "(m,) Delta_j")
+    eta = _column("eta", "(m, 2) kinematic law (13)-(14) / (20)-(21)")
+    eta_dot = _column("eta_dot", "(m, 2) its exact time derivative")
+    nu_d = _column("nu_d", "(m, 2) desired body velocity P^-1 eta")
+    nu_d_dot = _column("nu_d_dot", "(m, 2) its exact time derivative")
+    e_nu = _column("e_nu", "(m, 2) velocity error nu - nu_d")
 
 
 class CooperativeController:
@@ -149,41 +176,36 @@ class CooperativeController:
             force, a_hat_dot = adaptive.adaptive_law(q, nu, nu_d_real, nu_d_dot, s.real, a_hat,
                                                      self.K, self.Gamma, p.adapt, p.gain_frame)
         tau = adaptive.wheel_torques(force, self.R, self.L)
-        return ControlOutput(
-            tau=tau, a_hat_dot=a_hat_dot, force=force, z=z.real, z_dot=z.imag / _H,
+        return ControlOutput.from_fields(
+            s, tau=tau, a_hat_dot=a_hat_dot, force=force, z=z.real, z_dot=z.imag / _H,
             delta=delta.real, eta=eta.real, eta_dot=eta.imag / _H, nu_d=nu_d_real,
-            nu_d_dot=nu_d_dot, e_nu=nu - nu_d_real, broadcast=s,
+            nu_d_dot=nu_d_dot, e_nu=nu - nu_d_real,
         )
 
     def _evaluate_compiled(self, t: float, pose: np.ndarray, nu: np.ndarray,
                            a_hat: np.ndarray) -> ControlOutput:
         """:meth:`evaluate` through the numba kernels: the same quantities, robot by robot."""
-        local_terms, cooperative_law = self._kernels
+        k = self._kernels
         p, m = self.params, self.size
-        j = self.trajectory.jet(t)
-        ref = np.array([j.qd[0], j.qd[1], j.qd[2], j.w1, j.w1_dot, j.w1_ddot, j.w2, j.w2_dot], float)
+        ref = self.trajectory.chained_reference(t)
         pose = np.ascontiguousarray(pose, dtype=float)
         nu = np.ascontiguousarray(nu, dtype=float)
-        # Two allocations per evaluation (one complex, one real), split into views: with a
-        # few robots each np.empty costs as much as a robot's whole law.
-        cbuf = np.empty((11, m), complex)
-        q3, delta, z, s, eta, nu_d = cbuf[0], cbuf[1], cbuf[2:5].T, cbuf[5:7].T, cbuf[7:9].T, cbuf[9:11].T
-        rbuf = np.empty((m, 6))
-        force, tau, a_hat_dot = rbuf[:, 0:2], rbuf[:, 2:4], rbuf[:, 4:6]
-        local_terms(pose, nu, self.offsets, ref, p.k3, _H, q3, z, delta, s)
-        received = s if self.history is None else self.history.received(t, s)
+        a_hat = np.ascontiguousarray(a_hat, dtype=float)
+        out = np.empty((m, _WIDTH))
+        s = np.empty((m, 2), complex)
         corrected, chained_gain, kinematic, adapt = self._flags
         starts, cols, weights, degree = self._csr
-        cooperative_law(nu, np.ascontiguousarray(a_hat, dtype=float), ref, p.k3, self.mu, self.K,
-                        self.Gamma, corrected, chained_gain, kinematic, adapt, self.R, self.L,
-                        starts, cols, weights, degree, q3, z, s, received, _H,
-                        eta, nu_d, force, tau, a_hat_dot)
-        nu_d_real = nu_d.real
-        return ControlOutput(
-            tau=tau, a_hat_dot=a_hat_dot, force=force, z=z.real, z_dot=z.imag / _H,
-            delta=delta.real, eta=eta.real, eta_dot=eta.imag / _H, nu_d=nu_d_real,
-            nu_d_dot=nu_d.imag / _H, e_nu=nu - nu_d_real, broadcast=s,
-        )
+        gains = (p.k3, self.mu, self.K, self.Gamma, corrected, chained_gain, kinematic, adapt,
+                 self.R, self.L, starts, cols, weights, degree)
+        if self.history is None:
+            k.evaluate_current(pose, nu, a_hat, self.offsets, ref, *gains, _H, out, s)
+        else:
+            q3, delta = np.empty(m, complex), np.empty(m, complex)
+            z = np.empty((m, 3), complex)
+            k.local_terms(pose, nu, self.offsets, ref, p.k3, _H, q3, z, delta, s)
+            received = self.history.received(t, s)
+            k.finish_law(nu, a_hat, ref, *gains, q3, z, delta, s, received, _H, out)
+        return ControlOutput(out, s)
 
     def commit(self, t: float, output: ControlOutput) -> None:
         """Record the broadcasts of an accepted step at time t (needed only with delays)."""
@@ -197,4 +219,4 @@ def _load_kernels():
         from . import _compiled
     except ImportError:  # pragma: no cover - numba is a dependency; keep working without it
         return None
-    return _compiled.local_terms, _compiled.cooperative_law
+    return _compiled

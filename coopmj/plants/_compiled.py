@@ -16,7 +16,10 @@ import numba
 def read_robots(qpos, qvel, qpos_adr, qvel_adr, wheel_qvel_adr, wheel_y, R, raw_theta, theta,
                 pose_out, nu_out, slip_out):
     """Poses with continuous heading (``theta`` and ``raw_theta`` updated in place), body
-    velocities (v, omega) and wheel slip |v_centre - R omega_wheel| of every robot."""
+    velocities (v, omega) and wheel slip |v_centre - R omega_wheel| of every robot.
+
+    Returns the largest slip, or NaN if any pose or velocity is not finite."""
+    peak = 0.0
     for j in range(qpos_adr.shape[0]):
         a, b = qpos_adr[j], qvel_adr[j]
         w, x, y, z = qpos[a + 3], qpos[a + 4], qpos[a + 5], qpos[a + 6]
@@ -37,6 +40,29 @@ def read_robots(qpos, qvel, qpos_adr, qvel_adr, wheel_qvel_adr, wheel_y, R, raw_
             centre = forward - wz * wheel_y[j, k]
             spin = qvel[wheel_qvel_adr[j, k]] + wy
             slip_out[j, k] = abs(centre - R * spin)
+            peak = max(peak, slip_out[j, k])
+        if not (math.isfinite(pose_out[j, 0] + pose_out[j, 1] + pose_out[j, 2])
+                and math.isfinite(nu_out[j, 0] + nu_out[j, 1] + peak)):
+            return math.nan
+    return peak
+
+
+@numba.njit(cache=True, nogil=True)
+def clip_torques(tau, limit, out):
+    """out = tau clipped to +-limit; returns how many wheels were at the limit."""
+    hits = 0
+    for j in range(tau.shape[0]):
+        for k in range(2):
+            x = tau[j, k]
+            if x >= limit:
+                out[j, k] = limit
+                hits += 1
+            elif x <= -limit:
+                out[j, k] = -limit
+                hits += 1
+            else:
+                out[j, k] = x
+    return hits
 
 
 @numba.njit(cache=True, nogil=True)

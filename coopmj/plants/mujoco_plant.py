@@ -14,7 +14,7 @@ import numpy as np
 
 from ..control.controller import ControlOutput, CooperativeController
 from ..scenario.build import Setup
-from ._compiled import floor_contacts_into, read_robots
+from ._compiled import clip_torques, floor_contacts_into, read_robots
 from .base import SimulationDiverged, Snapshot
 from .scene import compose_scene, effective_parameters, read_states, settle
 
@@ -93,11 +93,12 @@ class MujocoPlant:
     def _warning_counts(self) -> np.ndarray:
         return self.data.warning.number.copy()
 
-    def _read(self) -> None:
-        """Refresh poses (continuous heading), body velocities and wheel slip from MjData."""
+    def _read(self) -> float:
+        """Refresh poses (continuous heading), body velocities and wheel slip from MjData;
+        returns the peak slip, NaN if the state is not finite."""
         qpos_adr, qvel_adr, wheel_adr, wheel_y, R = self._read_args
-        read_robots(self.data.qpos, self.data.qvel, qpos_adr, qvel_adr, wheel_adr, wheel_y, R,
-                    self._raw_theta, self._theta, self._pose, self._nu, self._slip)
+        return read_robots(self.data.qpos, self.data.qvel, qpos_adr, qvel_adr, wheel_adr, wheel_y,
+                           R, self._raw_theta, self._theta, self._pose, self._nu, self._slip)
 
     def _check_contacts(self) -> None:
         """Chassis or wheel-hub contact with the floor, checked after every control step."""
@@ -130,32 +131,41 @@ class MujocoPlant:
 
     def advance(self, t_end: float) -> None:
         model, data, actuators = self.model, self.data, self.index.actuator_id
+        limit = self._limit
         while self.time < t_end - 1e-9:
             out, _, _ = self._control()
             self.controller.commit(self.time, out)
             tau = out.tau
-            if self._limit is not None:
-                at_limit = np.abs(tau) >= self._limit
-                if at_limit.any():
-                    tau = np.clip(tau, -self._limit, self._limit)
+            if limit is not None:
+                clipped = np.empty_like(tau)
+                hits = clip_torques(tau, limit, clipped)
+                if hits:
                     self._saturated_steps += 1
-                    self._saturated_wheel_steps += int(at_limit.sum())
+                    self._saturated_wheel_steps += hits
+                tau = clipped
             self._tau = tau
             data.ctrl[actuators] = tau
             mujoco.mj_step(model, data, nstep=self._substeps)
             self.a_hat = self.a_hat + self._dt * out.a_hat_dot
             self._k += 1
-            self._read()
+            peak = self._read()
             self._check_contacts()
-            warnings = self._warning_counts()
-            if np.any(warnings > self._warnings0) or not np.isfinite(self._pose).all():
-                names = [mujoco.mjtWarning(i).name for i in np.flatnonzero(warnings > self._warnings0)]
-                raise SimulationDiverged(f"MuJoCo physics went unstable at t = {self.time:.4g} s: "
-                                         f"{', '.join(names) or 'non-finite state'}")
-            peak = self._slip.max()
-            if peak > self._slip_peak:
-                self._slip_peak = float(peak)
-            self._slip_over_steps += int(peak > SLIP_THRESHOLD)
+            if not peak <= self._slip_peak:  # a new peak, or NaN: look closer
+                if peak != peak:
+                    self._unstable("non-finite state")
+                self._slip_peak = peak
+            if peak > SLIP_THRESHOLD:
+                self._slip_over_steps += 1
+        # MuJoCo's warning counters, once per call: a warning means it has already reset or
+        # clamped something, so the run must stop (the counters say which).
+        if np.any(data.warning.number > self._warnings0):
+            self._unstable("")
+
+    def _unstable(self, reason: str) -> None:
+        warned = np.flatnonzero(self.data.warning.number > self._warnings0)
+        names = [mujoco.mjtWarning(i).name for i in warned]
+        raise SimulationDiverged(f"MuJoCo physics went unstable at t = {self.time:.4g} s: "
+                                 f"{', '.join(names) or reason}")
 
     def snapshot(self) -> Snapshot:
         out, pose, nu = self._control()

@@ -28,6 +28,15 @@ def sample_errors(snap: Snapshot, offsets: np.ndarray, trajectory) -> dict[str, 
             "heading_error": heading_error(snap.pose)}
 
 
+def _formation_errors(pose: np.ndarray, offsets: np.ndarray) -> np.ndarray:
+    """:func:`formation_error` of every sample (n, m, 3): all at once for a few robots."""
+    if pose.shape[1] > 64:
+        return np.array([formation_error(p, offsets) for p in pose])
+    e = pose[:, :, :2] - offsets
+    d = e[:, :, None, :] - e[:, None, :, :]
+    return np.sqrt(np.einsum("nijk,nijk->nij", d, d).max(axis=(1, 2))) if len(e) else np.zeros(0)
+
+
 class Recorder:
     """Samples snapshots at fixed times; per robot arrays are (samples, m, ...)."""
 
@@ -64,7 +73,7 @@ class Recorder:
             "reference": reference,
             "lyapunov": lyapunov_dynamic(a["z"], a["e_nu"], a_tilde, a["params_true"], self.Gamma).sum(-1),
             "lyapunov_kinematic": lyapunov_kinematic(a["z"]).sum(-1),
-            "formation_error": np.array([formation_error(p, self.offsets) for p in pose]),
+            "formation_error": _formation_errors(pose, self.offsets),
             "centroid_error": np.linalg.norm(pose[:, :, :2].mean(axis=1) - reference[:, :2], axis=-1),
             "heading_error": np.array([heading_error(p) for p in pose]),
         }
