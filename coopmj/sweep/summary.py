@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from ..sim.output import json_safe
 from .spec import Spec
 
 __all__ = ["summarize", "summary_text", "to_frame", "write_figure", "write_summary", "write_table"]
@@ -177,19 +178,9 @@ def summary_text(summary: dict) -> str:
     return "\n".join(lines)
 
 
-def _clean(obj):
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    if isinstance(obj, dict):
-        return {k: _clean(v) for k, v in obj.items()}
-    if isinstance(obj, list):
-        return [_clean(v) for v in obj]
-    return obj
-
-
 def write_summary(summary: dict, out: Path) -> None:
     _replace(out / "summary.json",
-             lambda p: p.write_text(json.dumps(_clean(summary), indent=2) + "\n"))
+             lambda p: p.write_text(json.dumps(json_safe(summary), indent=2) + "\n"))
 
 
 def write_figure(rows: list[dict], summary: dict, out: Path) -> None:
