@@ -92,3 +92,19 @@ def test_run_that_diverges_keeps_what_it_recorded(mj, tmp_path, monkeypatch):
     assert result.metrics["expect_passed"] in (None, False)
     write_run(tmp_path, setup, result)
     assert (tmp_path / "metrics.json").exists() and (tmp_path / "timeseries.npz").exists()
+
+
+def test_sensor_noise_reaches_the_controller_only(mj):
+    """sensing.noise perturbs what the controller measures, not the engine's state, and the
+    same seed gives the same noise."""
+    mj["sensing"] = {"noise": {"position": 0.01, "heading": 0.005, "velocity": 0.02, "yaw_rate": 0.01}}
+    noisy = make_plant(build(load_scenario(mj)))
+    clean = make_plant(build(load_scenario({**mj, "sensing": {}})))
+    a, b = noisy.snapshot(), clean.snapshot()
+    np.testing.assert_allclose(a.pose, b.pose, atol=1e-12)  # the true state is the same
+    assert np.abs(a.control.z - b.control.z).max() > 1e-4  # the controller saw noise
+    again = make_plant(build(load_scenario(mj))).snapshot()
+    np.testing.assert_array_equal(again.control.tau, a.control.tau)
+    result = simulate(build(load_scenario(mj)), progress=False)
+    assert result.diverged is None
+    assert result.metrics["formation_error_final"] < result.metrics["formation_error_initial"]

@@ -49,6 +49,8 @@ CASES = [
     ("missing duration", "duration", _DELETE, "duration"),
     ("custom formation without offsets", "formation", {"shape": "custom"}, "formation.offsets"),
     ("mujoco control period not a multiple", "plant", "mujoco", "control_dt"),
+    ("noise on the ideal plant", "sensing", {"noise": {"position": 0.01}}, "sensing.noise"),
+    ("unknown noise key", "sensing", {"noise": {"positon": 0.01}}, "sensing.noise.positon"),
 ]
 
 

@@ -46,7 +46,7 @@ class MujocoPlant:
         self._substeps = int(round(s.control_dt / s.physics_dt))
         self._dt = s.control_dt
         self._limit = s.robots.torque_limit
-        self._noise = s.sensing
+        self._noise = s.sensing.noise
         self._rng = np.random.default_rng([s.seed, 1])
         self._k = 0  # control steps taken; time = k * control_dt, no drift
         self.a_hat = setup.a_hat0.copy()

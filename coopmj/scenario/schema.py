@@ -117,8 +117,8 @@ class ControllerCfg:
 
 
 @dataclass(kw_only=True)
-class SensingCfg:
-    """Gaussian noise on the measured state (MuJoCo plant)."""
+class NoiseCfg:
+    """Standard deviations of zero-mean Gaussian noise on what the controller measures."""
 
     position: float = bound(0.0, ge=0.0)
     """Standard deviation on x, y [m]."""
@@ -128,6 +128,14 @@ class SensingCfg:
     """On v [m/s]."""
     yaw_rate: float = bound(0.0, ge=0.0)
     """On omega [rad/s]."""
+
+
+@dataclass(kw_only=True)
+class SensingCfg:
+    """What the controller measures (MuJoCo plant): the true state plus ``noise``, drawn
+    afresh every control step from a generator seeded by the scenario's seed."""
+
+    noise: NoiseCfg = field(default_factory=NoiseCfg)
 
 
 @dataclass(kw_only=True)
