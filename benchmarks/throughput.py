@@ -2,15 +2,18 @@
 
 One process, one run: for 5, 20, 100 and 500 robots (ring graph) at the default rates
 (physics 2 ms, control 10 ms, record 20 ms), plus a denser graph and the ideal plant on
-paper_fig3.yaml, it measures simulated seconds per wall second and where the time goes:
+paper_fig3.yaml, it measures simulated seconds per wall second and where the time goes.
+Bare stepping replays the torques the closed loop applied, so both do the same physics.
 
 - physics: inside ``mj_step``;
 - controller: inside :meth:`CooperativeController.evaluate`;
-- logging: taking snapshots and recording them (errors, Lyapunov function, contacts);
+- logging: taking snapshots and recording them (the derived series -- errors, Lyapunov
+  functions -- are computed once at the end and counted in "other");
 - other: the rest of the loop (state read-out, torque limits, estimate update).
 
-The shares are measured by wrapping those calls with ``perf_counter``, which adds well under
-a microsecond per call. Each case runs three times and the fastest run is reported. Usage:  python benchmarks/throughput.py [--out results.json] [--quick] [--robots 5 20 ...]
+Throughput comes from an uninstrumented run; the shares from a second run of the same
+(deterministic) scenario with those calls wrapped in ``perf_counter``. Each case runs three
+times and the fastest run is reported. Usage:  python benchmarks/throughput.py [--out results.json] [--quick] [--robots 5 20 ...]
 """
 
 from __future__ import annotations
@@ -49,10 +52,18 @@ class _Timer:
 
 
 class _TimedMujoco:
-    """Stands in for the ``mujoco`` module inside the plant, timing ``mj_step``."""
+    """Stands in for the ``mujoco`` module inside the plant, timing ``mj_step`` and keeping
+    each applied control vector for the bare replay."""
 
     def __init__(self, timer: _Timer):
-        self.mj_step = timer.wrap(mujoco.mj_step)
+        self.controls = []
+        timed = timer.wrap(mujoco.mj_step)
+
+        def mj_step(model, data, nstep=1):
+            self.controls.append((data.ctrl.copy(), nstep))
+            timed(model, data, nstep=nstep)
+
+        self.mj_step = mj_step
 
     def __getattr__(self, name):
         return getattr(mujoco, name)
@@ -79,44 +90,57 @@ def mujoco_scenario(n: int, duration: float, neighbours: int = 1) -> dict:
     return data
 
 
-def bare_stepping(setup, duration: float) -> float:
-    """Simulated seconds per wall second of mj_step alone on the same compiled model."""
-    plant = make_plant(setup)  # the same composition, settled, robots moving
+def bare_stepping(setup, controls: list) -> float:
+    """Simulated seconds per wall second of ``mj_step`` alone on the same compiled model,
+    replaying the control vectors the closed loop applied, so that the physics does the same
+    work (same motion, same contacts) without the controller."""
+    plant = make_plant(setup)  # the same composition and initial state
     model, data = plant.model, plant.data
-    steps = int(round(duration / model.opt.timestep))
     start = time.perf_counter()
-    for _ in range(steps):
-        mujoco.mj_step(model, data)
-    return duration / (time.perf_counter() - start)
+    for ctrl, nstep in controls:
+        data.ctrl[:] = ctrl
+        mujoco.mj_step(model, data, nstep=nstep)
+    steps = sum(n for _, n in controls)
+    return steps * model.opt.timestep / (time.perf_counter() - start)
+
+
+def _run(setup, plant) -> float:
+    """The runner's loop (advance, snapshot, record, derive): wall seconds."""
+    times = record_times(setup)
+    recorder = Recorder(len(times), setup.size, setup.offsets, setup.trajectory,
+                        setup.params.Gamma, getattr(plant, "extra_shapes", None))
+    start = time.perf_counter()
+    for k, t in enumerate(times):
+        if k:
+            plant.advance(float(t))
+        recorder.add(plant.snapshot())
+    recorder.arrays()
+    return time.perf_counter() - start
 
 
 def closed_loop(setup) -> dict:
+    """Throughput from a clean run; the shares from a second, instrumented run of the same
+    (deterministic) scenario, whose wrappers would otherwise slow the loop being measured."""
+    sim = float(record_times(setup)[-1])
+    wall = _run(setup, make_plant(setup))
     physics, control, logging = _Timer(), _Timer(), _Timer()
-    mujoco_plant.mujoco = _TimedMujoco(physics)
+    mujoco_plant.mujoco = timed_mujoco = _TimedMujoco(physics)
     try:
         plant = make_plant(setup)
         plant.controller.evaluate = control.wrap(plant.controller.evaluate)
-        times = record_times(setup)
-        recorder = Recorder(len(times), setup.size, setup.offsets, setup.trajectory,
-                            setup.params.Gamma, getattr(plant, "extra_shapes", None))
-        record = logging.wrap(lambda: recorder.add(plant.snapshot()))
-        derive = logging.wrap(recorder.arrays)
-        physics.total = control.total = 0.0
-        start = time.perf_counter()
-        for k, t in enumerate(times):
-            if k:
-                plant.advance(float(t))
-            record()
-        derive()  # the derived series are part of the logging cost
-        wall = time.perf_counter() - start
+        # A snapshot at a new control instant evaluates the controller: count that once, as
+        # controller time, by taking it before the snapshot's own timer starts.
+        snapshot, prepare = plant.snapshot, plant._control
+        plant.snapshot = lambda: (prepare(), logging.wrap(snapshot)())[1]
+        timed_wall = _run(setup, plant)
     finally:
         mujoco_plant.mujoco = mujoco
-    sim = float(times[-1])
     return {"sim_s": sim, "wall_s": wall, "throughput": sim / wall,
-            "physics_share": physics.total / wall, "controller_share": control.total / wall,
-            "logging_share": logging.total / wall,
-            "other_share": 1 - (physics.total + control.total + logging.total) / wall,
-            "controller_us_per_step": 1e6 * control.total / max(control.calls, 1)}
+            "physics_share": physics.total / timed_wall, "controller_share": control.total / timed_wall,
+            "logging_share": logging.total / timed_wall,
+            "other_share": 1 - (physics.total + control.total + logging.total) / timed_wall,
+            "controller_us_per_step": 1e6 * control.total / max(control.calls, 1),
+            "controls": timed_mujoco.controls}
 
 
 def ideal_paper() -> dict:
@@ -148,8 +172,9 @@ def main() -> None:
         duration = (2.0 if n <= 20 else 1.0 if n <= 100 else 0.4) * (0.2 if args.quick else 10.0)
         setup = build(load_scenario(mujoco_scenario(n, duration, neighbours)))
         # Best of three, as timeit does: the machine's noise only ever adds time.
-        bare = max(bare_stepping(setup, duration) for _ in range(args.repeat))
         loop = max((closed_loop(setup) for _ in range(args.repeat)), key=lambda r: r["throughput"])
+        controls = loop.pop("controls")
+        bare = max(bare_stepping(setup, controls) for _ in range(args.repeat))
         row = {"robots": n, "edges": len(setup.graph.edges), **loop, "bare_throughput": bare,
                "ratio_to_bare": loop["throughput"] / bare, "overhead": bare / loop["throughput"] - 1}
         rows.append(row)

@@ -75,7 +75,7 @@ class Recorder:
             "lyapunov_kinematic": lyapunov_kinematic(a["z"]).sum(-1),
             "formation_error": _formation_errors(pose, self.offsets),
             "centroid_error": np.linalg.norm(pose[:, :, :2].mean(axis=1) - reference[:, :2], axis=-1),
-            "heading_error": np.array([heading_error(p) for p in pose]),
+            "heading_error": pose[:, :, 2].max(axis=1) - pose[:, :, 2].min(axis=1),
         }
 
     def arrays(self) -> dict[str, np.ndarray]:
