@@ -146,11 +146,3 @@ def evaluate_current(pose, nu, a_hat, offsets, ref, k3, mu, K, Gamma, corrected,
     finish_law(nu, a_hat, ref, k3, mu, K, Gamma, corrected, chained_gain, kinematic, adapt, R, L,
                starts, cols, weights, degree, q3, z, delta, s, s, h, out)
 
-
-def warm_up() -> None:
-    """Compile (or load from the on-disk cache) the kernels on a tiny problem."""
-    m = 2
-    args = (np.zeros((m, 3)), np.ones((m, 2)), np.ones((m, 2)), np.zeros((m, 2)), np.ones(8), 1.0,
-            np.ones(m), np.ones(2), np.ones(2), True, False, False, True, np.ones(m), np.ones(m),
-            np.array([0, 1]), np.array([1, 0]), np.ones(2), np.ones(m), 1e-30)
-    evaluate_current(*args, np.empty((m, WIDTH)), np.empty((m, 2), np.complex128))

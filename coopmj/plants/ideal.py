@@ -86,6 +86,12 @@ class IdealPlant:
             self._y = solver.y.copy()
         self._t = t_end
 
+    def metrics(self, arrays: dict[str, np.ndarray]) -> dict:
+        """Integrator diagnostics for metrics.json."""
+        cfg = self.setup.scenario.integrator
+        return {"integrator": cfg.method, "rtol": cfg.rtol, "atol": cfg.atol,
+                "rhs_evaluations": self.evaluations}
+
     def snapshot(self) -> Snapshot:
         pose, nu, a_hat = (a.copy() for a in self._split(self._y))
         out = self.controller.evaluate(self._t, pose, nu, a_hat)

@@ -107,10 +107,6 @@ class MujocoPlant:
         floor_contacts_into(d.ncon, d.contact.geom, d.contact.pos, floor, role, robot, joint,
                             d.xaxis, d.xanchor, R, tread, self._contact)
 
-    def true_state(self) -> tuple[np.ndarray, np.ndarray]:
-        """Poses with the continuous heading, and body velocities, as the engine has them."""
-        return self._pose.copy(), self._nu.copy()
-
     def _measure(self, pose: np.ndarray, nu: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         n = self._noise
         if not (n.position or n.heading or n.velocity or n.yaw_rate):
