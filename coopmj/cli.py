@@ -1,4 +1,4 @@
-"""``coopmj`` command line: validate, run, render, view, sweep."""
+"""coopmj: validate, run, compare, render, view and sweep cooperative-control scenarios."""
 
 from __future__ import annotations
 
