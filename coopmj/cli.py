@@ -90,6 +90,9 @@ def _cmd_run(args) -> int:
     out = _run_dir(args, setup.scenario.name)
     hook, finish = None, None
     if args.video:
+        from .viz.commands import prepare_video
+
+        prepare_video(Path(args.video), _Refused)
         from .viz.render import video_hook
 
         hook, finish = video_hook(setup, Path(args.video))

@@ -149,3 +149,15 @@ def test_run_video_without_gl_is_a_one_line_refusal(monkeypatch, small, tmp_path
                      str(tmp_path / "v.mp4"), "--quiet"])
     err = capsys.readouterr().err
     assert code == 2 and err.strip() == "coopmj: error: no off-screen OpenGL backend works (test)"
+
+
+def test_run_video_with_unknown_type_is_refused_before_running(small, tmp_path, capsys):
+    from coopmj import cli
+
+    scenario = tmp_path / "small.yaml"
+    scenario.write_text(yaml.safe_dump(small))
+    code = cli.main(["run", str(scenario), "--out", str(tmp_path / "run"), "--video",
+                     str(tmp_path / "v.avi"), "--quiet"])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and "the video type comes from the extension" in err and "\n" not in err
+    assert not (tmp_path / "run").exists()

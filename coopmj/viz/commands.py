@@ -16,6 +16,20 @@ _REPLAY_KEYS = ("time", "pose", "estimates", "params_true", "formation_error", "
                 "heading_error")  # coopmj.viz.render.CAMERAS, without importing OpenGL here
 
 
+def prepare_video(out: Path, refused) -> None:
+    """Refuse, before anything runs, a video name whose type is unknown or a machine where
+    no off-screen OpenGL works (shared by ``render`` and ``run --video``)."""
+    if out.suffix.lower() not in _VIDEO_SUFFIXES:
+        raise refused(f"--out {out}: the video type comes from the extension, one of "
+                      f"{', '.join(_VIDEO_SUFFIXES)}")
+    from .gl import GLUnavailable, require_backend
+
+    try:
+        require_backend()
+    except GLUnavailable as exc:
+        raise refused(str(exc)) from None
+
+
 def add_render_parser(sub, load, refused) -> None:
     p = sub.add_parser(
         "render", help="simulate a scenario and render it to a video (MP4, or GIF by extension)",
@@ -56,15 +70,7 @@ def _cmd_render(args, load, refused) -> int:
         raise refused(f"--duration must be positive, not {args.duration:g}")
     setup = load(args.file)
     out = Path(args.out) if args.out else Path(f"{setup.scenario.name}.mp4")
-    if out.suffix.lower() not in _VIDEO_SUFFIXES:
-        raise refused(f"--out {out}: the video type comes from the extension, one of "
-                      f"{', '.join(_VIDEO_SUFFIXES)}")
-    from .gl import GLUnavailable, require_backend
-
-    try:
-        require_backend()
-    except GLUnavailable as exc:
-        raise refused(str(exc)) from None
+    prepare_video(out, refused)
     from .render import render
 
     result = render(setup, out, width=args.width, height=args.height, fps=args.fps,

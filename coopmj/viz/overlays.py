@@ -10,13 +10,14 @@ Pure numpy apart from :class:`PoseScene`, which imports mujoco when it is built.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
 from ..scenario.build import Setup
 
-__all__ = ["Overlay", "PoseScene", "Trails", "overlay", "palette", "reference_path",
+__all__ = ["Overlay", "PoseScene", "Trails", "display_scene", "overlay", "palette", "reference_path",
            "scene_bounds", "trail_seconds"]
 
 # Tableau-like colours: distinct on the dark floor and in the uPlot legend.
@@ -165,3 +166,13 @@ class PoseScene:
         """Copy the full state (wheel angles, chassis tilt) of ``data`` of the same model."""
         self.data.qpos[:] = data.qpos
         self._mujoco.mj_kinematics(self.model, self.data)
+
+
+def display_scene(setup: Setup, plant) -> tuple[PoseScene, Callable[[np.ndarray], None]]:
+    """A display scene for ``plant`` and how to bring it up to date: a MuJoCo plant's full
+    state is mirrored (wheel spin, tilt), other plants are posed from (m, 3) poses."""
+    if hasattr(plant, "model") and hasattr(plant, "data"):
+        view = PoseScene(setup, plant.model, plant.index)
+        return view, lambda pose: view.mirror(plant.data)
+    view = PoseScene(setup)
+    return view, view.set_poses

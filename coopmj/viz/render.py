@@ -14,7 +14,6 @@ Output is MP4 (libx264) unless the file name ends in ``.gif`` (Pillow).
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -32,6 +31,7 @@ from ..scenario.build import Setup  # noqa: E402
 from .overlays import (  # noqa: E402
     PoseScene,
     Trails,
+    display_scene,
     overlay,
     palette,
     reference_path,
@@ -223,14 +223,6 @@ class RenderResult:
     diverged: str | None
 
 
-def _display(setup: Setup, plant) -> tuple[PoseScene, Callable[[Snapshot], None]]:
-    if hasattr(plant, "model") and hasattr(plant, "data"):
-        view = PoseScene(setup, plant.model, plant.index)
-        return view, lambda snap: view.mirror(plant.data)
-    view = PoseScene(setup)
-    return view, lambda snap: view.set_poses(snap.pose)
-
-
 def render(setup: Setup, out_path: Path | str, width: int = 640, height: int = 480,
            fps: float = 30.0, camera: str = "follow", duration: float | None = None,
            speed: float = 1.0, progress: bool | None = None) -> RenderResult:
@@ -246,7 +238,7 @@ def render(setup: Setup, out_path: Path | str, width: int = 640, height: int = 4
     end = setup.scenario.duration if duration is None else min(duration, setup.scenario.duration)
     times = frame_times(end, fps, speed)
     plant = make_plant(setup)
-    view, sync = _display(setup, plant)
+    view, sync = display_scene(setup, plant)
     frames = FrameRenderer(setup, view, width, height, camera)
     writer = _Writer(out_path, fps)
     diverged, last = None, 0.0
@@ -260,7 +252,7 @@ def render(setup: Setup, out_path: Path | str, width: int = 640, height: int = 4
                 diverged = str(exc)
                 break
             snap = plant.snapshot()
-            sync(snap)
+            sync(snap.pose)
             writer.append(frames.draw(snap.t, snap.pose))
             last = snap.t
     finally:
@@ -273,13 +265,10 @@ def video_hook(setup: Setup, out_path: Path | str, width: int = 640, height: int
                fps: float = 30.0, camera: str = "follow", speed: float = 1.0):
     """``(hook, finish)`` for ``simulate(setup, on_sample=hook)``: frames are drawn from the
     recorded snapshots at the video's frame times (a snapshot is repeated when samples are
-    sparser than frames); ``finish()`` closes the file and returns the frame count."""
-    try:
-        require_backend()
-    except GLUnavailable as exc:
-        from ..cli import _Refused  # the CLI prints it as one line
+    sparser than frames); ``finish()`` closes the file and returns the frame count.
 
-        raise _Refused(str(exc)) from None
+    Raises :class:`GLUnavailable` when no off-screen OpenGL works."""
+    require_backend()
     view = PoseScene(setup)
     frames = FrameRenderer(setup, view, width, height, camera)
     writer = _Writer(Path(out_path), fps)

@@ -25,9 +25,9 @@ from pathlib import Path
 import numpy as np
 
 from ..scenario.build import Setup
-from ..sim.errors import centroid_error, formation_error, heading_error
+from ..sim.recorder import sample_errors
 from .mjviser import FormationScene
-from .overlays import PoseScene, palette
+from .overlays import PoseScene, display_scene, palette
 
 __all__ = ["LiveSource", "ReplaySource", "Viewer", "serve"]
 
@@ -50,12 +50,6 @@ class Frame:
     errors: tuple[float, float, float]  # formation, centroid, heading
 
 
-def _errors(setup: Setup, t: float, pose: np.ndarray) -> tuple[float, float, float]:
-    ref = setup.trajectory.jet(float(t)).pose
-    return (formation_error(pose, setup.offsets), centroid_error(pose, np.asarray(ref)[:2]),
-            heading_error(pose))
-
-
 class LiveSource:
     """The scenario's plant, advanced on the loop's demand; reset makes a fresh one."""
 
@@ -72,10 +66,7 @@ class LiveSource:
 
         self.plant = make_plant(self.setup)
         self.diverged: str | None = None
-        if hasattr(self.plant, "model") and hasattr(self.plant, "data"):
-            self.view = PoseScene(self.setup, self.plant.model, self.plant.index)
-        else:
-            self.view = PoseScene(self.setup)
+        self.view, self._sync = display_scene(self.setup, self.plant)
 
     @property
     def time(self) -> float:
@@ -96,14 +87,12 @@ class LiveSource:
 
     def frame(self) -> Frame:
         snap = self.plant.snapshot()
+        e = sample_errors(snap, self.setup.offsets, self.setup.trajectory)
         return Frame(snap.t, snap.pose, snap.a_hat, snap.params_true,
-                     _errors(self.setup, snap.t, snap.pose))
+                     (e["formation_error"], e["centroid_error"], e["heading_error"]))
 
     def pose_view(self, frame: Frame) -> None:
-        if hasattr(self.plant, "data"):
-            self.view.mirror(self.plant.data)  # full state, read only
-        else:
-            self.view.set_poses(frame.pose)
+        self._sync(frame.pose)
 
 
 class ReplaySource:
