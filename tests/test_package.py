@@ -53,3 +53,19 @@ def test_offsets_are_recentred():
     data["formation"] = {"shape": "custom", "offsets": [[0, 0], [1, 0], [2, 0], [3, 1], [9, 9]]}
     setup = build(load_scenario(data))
     assert abs(setup.offsets.sum(axis=0)).max() < 1e-12
+
+
+def test_overrides_set_nested_keys_and_refuse_bad_ones():
+    import pytest
+
+    from coopmj.scenario.loader import ScenarioError, apply_overrides
+
+    base = {"controller": {"K": [1.0, 2.0]}, "expect": None, "duration": 5.0}
+    out = apply_overrides(base, ["controller.adapt=false", "expect.after=1.5", "graph.delays=[0.1, 0.2]"])
+    assert out["controller"] == {"K": [1.0, 2.0], "adapt": False}
+    assert out["expect"] == {"after": 1.5} and out["graph"] == {"delays": [0.1, 0.2]}
+    assert base["expect"] is None  # the input is not modified
+    with pytest.raises(ScenarioError, match="duration is not a mapping"):
+        apply_overrides(base, ["duration.x=1"])
+    with pytest.raises(ScenarioError, match="key.path=value"):
+        apply_overrides(base, ["controller.adapt"])

@@ -7,6 +7,7 @@ the checks that involve several fields or the paper's assumptions live in
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import math
 import types
@@ -19,7 +20,7 @@ import yaml
 from .schema import Scenario
 
 __all__ = ["ScenarioError", "apply_overrides", "from_mapping", "load_scenario", "read_mapping",
-           "to_mapping"]
+           "set_key", "to_mapping"]
 
 
 class ScenarioError(ValueError):
@@ -45,25 +46,32 @@ def read_mapping(path: str | Path) -> Any:
         raise ScenarioError("", f"not valid YAML{where}: {getattr(exc, 'problem', exc)}") from None
 
 
+def set_key(data: dict, key: str, value: Any) -> None:
+    """Set ``data[a][b][c] = value`` for the key path ``a.b.c``, in place, creating missing
+    (or null) sections; a section that holds a value is refused."""
+    node = data
+    parts = key.split(".")
+    for part in parts[:-1]:
+        if node.get(part) is None:
+            node[part] = {}
+        if not isinstance(node[part], dict):
+            raise ScenarioError(key, f"{part} is not a mapping; cannot set {parts[-1]} in it")
+        node = node[part]
+    node[parts[-1]] = copy.deepcopy(value)
+
+
 def apply_overrides(data: dict, overrides: list[str]) -> dict:
     """Set ``key.path=value`` items (values parsed as YAML) on a copy of scenario data."""
-    import copy
-
     data = copy.deepcopy(data)
     for item in overrides:
         key, sep, text = item.partition("=")
         if not sep or not key:
             raise ScenarioError("", f"override {item!r}; allowed: key.path=value")
-        node = data
-        parts = key.split(".")
-        for part in parts[:-1]:
-            if not isinstance(node.get(part, {}), dict):
-                raise ScenarioError(key, f"{part} is not a mapping; cannot set {parts[-1]} in it")
-            node = node.setdefault(part, {})
         try:
-            node[parts[-1]] = yaml.safe_load(text)
+            value = yaml.safe_load(text)
         except yaml.YAMLError:
             raise ScenarioError(key, f"value {text!r} is not valid YAML") from None
+        set_key(data, key, value)
     return data
 
 

@@ -36,7 +36,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ..scenario.loader import ScenarioError, load_scenario, read_mapping, to_mapping
+from ..scenario.loader import ScenarioError, load_scenario, read_mapping, set_key, to_mapping
 from ..scenario.schema import Scenario
 
 __all__ = ["Point", "Spec", "SpecError", "load_spec"]
@@ -115,14 +115,11 @@ def check_key_path(key: Any, where: str) -> None:
 
 
 def set_path(data: dict, key: str, value: Any) -> None:
-    """Set ``data[a][b][c] = value`` for key path ``a.b.c`` in place, creating sections."""
-    node = data
-    parts = key.split(".")
-    for part in parts[:-1]:
-        if not isinstance(node.get(part, {}), dict):
-            node[part] = {}
-        node = node.setdefault(part, {})
-    node[parts[-1]] = copy.deepcopy(value)
+    """:func:`coopmj.scenario.loader.set_key`, refusals worded for the spec."""
+    try:
+        set_key(data, key, value)
+    except ScenarioError as exc:
+        raise SpecError(f"{key}: {exc}") from None
 
 
 def _mapping(value: Any, where: str, what: str) -> dict:
