@@ -6,7 +6,13 @@ import numpy as np
 
 from ..scenario.build import Setup
 
-__all__ = ["compute_metrics", "evaluate_expect"]
+__all__ = ["completed", "compute_metrics", "evaluate_expect"]
+
+
+def completed(setup: Setup, arrays: dict[str, np.ndarray], diverged: str | None) -> bool:
+    """The run neither diverged nor stopped before the scenario's duration."""
+    t = arrays["time"]
+    return bool(diverged is None and len(t) and t[-1] >= setup.scenario.duration - 1e-9)
 
 
 def evaluate_expect(setup: Setup, arrays: dict[str, np.ndarray], diverged: str | None) -> dict | None:
@@ -17,7 +23,7 @@ def evaluate_expect(setup: Setup, arrays: dict[str, np.ndarray], diverged: str |
         return None
     t = arrays["time"]
     window = t >= e.after - 1e-12
-    complete = diverged is None and len(t) and t[-1] >= setup.scenario.duration - 1e-9
+    complete = completed(setup, arrays, diverged)
     checks = {}
     for key in ("formation_error", "centroid_error", "heading_error"):
         bound = getattr(e, f"{key}_below")
@@ -44,7 +50,7 @@ def compute_metrics(setup: Setup, arrays: dict[str, np.ndarray], wall_time: floa
         "scenario": setup.scenario.name,
         "plant": setup.scenario.plant,
         "robots": setup.size,
-        "completed": diverged is None,
+        "completed": completed(setup, arrays, diverged),
         "diverged": diverged,
         "formation_error_initial": float(arrays["formation_error"][0]) if len(t) else float("nan"),
         "formation_error_final": _final(arrays, "formation_error"),

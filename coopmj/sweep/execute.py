@@ -92,7 +92,7 @@ def run_point(point: Point) -> dict:
         setup = build(load_scenario(point.scenario))
         result = simulate(setup, progress=False)
         a, m = result.arrays, result.metrics
-        complete = result.diverged is None and m["sim_time_s"] >= setup.scenario.duration - 1e-9
+        complete = m["completed"]
         for key, threshold in point.thresholds.items():
             row[f"{COLUMN[key]}_threshold"] = threshold
             row[COLUMN[key]] = convergence_time(a["time"], a[ERRORS[key]], threshold, complete)
