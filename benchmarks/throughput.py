@@ -8,7 +8,7 @@ Bare stepping replays the torques the closed loop applied, so both do the same p
 - physics: inside ``mj_step``;
 - controller: inside :meth:`CooperativeController.evaluate`;
 - logging: taking snapshots and recording them (the derived series -- errors, Lyapunov
-  functions -- are computed once at the end and counted in "other");
+  functions -- and the metrics are computed once at the end and counted in "other");
 - other: the rest of the loop (state read-out, torque limits, estimate update).
 
 Throughput comes from an uninstrumented run; the shares from a second run of the same
@@ -28,10 +28,10 @@ import mujoco
 import numpy as np
 
 import coopmj.plants.mujoco_plant as mujoco_plant
+import coopmj.sim.runner as runner
 from coopmj.resources import scenarios_dir
 from coopmj.scenario import build, load_scenario
 from coopmj.scenario.loader import read_mapping
-from coopmj.sim.recorder import Recorder
 from coopmj.sim.runner import make_plant, record_times
 
 
@@ -105,17 +105,16 @@ def bare_stepping(setup, controls: list) -> float:
 
 
 def _run(setup, plant) -> float:
-    """The runner's loop (advance, snapshot, record, derive): wall seconds."""
-    times = record_times(setup)
-    recorder = Recorder(len(times), setup.size, setup.offsets, setup.trajectory,
-                        setup.params.Gamma, getattr(plant, "extra_shapes", None))
-    start = time.perf_counter()
-    for k, t in enumerate(times):
-        if k:
-            plant.advance(float(t))
-        recorder.add(plant.snapshot())
-    recorder.arrays()
-    return time.perf_counter() - start
+    """Wall seconds of the runner's own loop (:func:`coopmj.sim.runner.simulate`: advance,
+    snapshot, record, metrics) driving ``plant``."""
+    original = runner.make_plant
+    runner.make_plant = lambda s, horizon=None: plant
+    try:
+        start = time.perf_counter()
+        runner.simulate(setup, progress=False)
+        return time.perf_counter() - start
+    finally:
+        runner.make_plant = original
 
 
 def closed_loop(setup) -> dict:

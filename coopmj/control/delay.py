@@ -69,7 +69,6 @@ class MessageHistory:
         times = self._times[: self._n]
         # Append (t, current) virtually as the newest sample.
         idx = np.searchsorted(times, query, side="right")  # first stored sample after query
-        out = np.empty_like(current)
         past = idx < self._n
         lo = np.clip(idx - 1, 0, self._n - 1)
         hi = np.minimum(idx, self._n - 1)
@@ -87,6 +86,5 @@ class MessageHistory:
                  + (-2 * u3 + 3 * u2) * x1 + (u3 - u2) * d1)
         slope = ((6 * u2 - 6 * u) * x0 + (3 * u2 - 4 * u + 1) * d0
                  + (-6 * u2 + 6 * u) * x1 + (3 * u2 - 2 * u) * d1)
-        rate = np.where(dt > 0, slope / np.where(dt > 0, dt, 1.0), v_hi.imag / self._h)
-        out[:] = value + 1j * self._h * rate
-        return out
+        rate = np.where(dt > 0, slope / safe[:, None], v_hi.imag / self._h)
+        return value + 1j * self._h * rate

@@ -27,8 +27,6 @@ SLIP_THRESHOLD = 0.02
 class MujocoPlant:
     """m MJCF robots in one MuJoCo model with the cooperative controller in the loop."""
 
-    extra_shapes = {"wheel_slip": ("m", 2), "saturated": ("m", 2), "floor_contact": ("m",)}
-
     def __init__(self, setup: Setup, controller: CooperativeController):
         s = setup.scenario
         m = setup.size
@@ -39,7 +37,8 @@ class MujocoPlant:
         settle(self.model, self.data)
         self._set_velocity(setup.nu0)
         mujoco.mj_forward(self.model, self.data)
-        self.extra_shapes = {k: (m,) + v[1:] for k, v in type(self).extra_shapes.items()}
+        # Per-robot diagnostics recorded with every sample (see snapshot()).
+        self.extra_shapes = {"wheel_slip": (m, 2), "saturated": (m, 2), "floor_contact": (m,)}
         # What the reduced model (6) sees: wheel spin inertia adds to mass and inertia.
         m_eff, i_eff = effective_parameters(self.model, self.index)
         self._params = np.column_stack([m_eff, i_eff])
