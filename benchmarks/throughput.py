@@ -6,14 +6,19 @@ paper_fig3.yaml, it measures simulated seconds per wall second and where the tim
 Bare stepping replays the torques the closed loop applied, so both do the same physics.
 
 - physics: inside ``mj_step``;
-- controller: inside :meth:`CooperativeController.evaluate`;
+- controller: the one compiled call per control period between physics calls
+  (``plants._compiled.control_period``: state read-out, contact and warning checks, laws
+  (13)-(14) and (18)-(19), the estimate update, the torque limit);
 - logging: taking snapshots and recording them (the derived series -- errors, Lyapunov
   functions -- and the metrics are computed once at the end and counted in "other");
-- other: the rest of the loop (state read-out, torque limits, estimate update).
+- other: the rest of the loop (Python between those calls, the reference in blocks).
 
-Throughput comes from an uninstrumented run; the shares from a second run of the same
-(deterministic) scenario with those calls wrapped in ``perf_counter``. Each case runs three
-times and the fastest run is reported. Usage:  python benchmarks/throughput.py [--out results.json] [--quick] [--robots 5 20 ...]
+Throughput comes from uninstrumented runs; the shares from one more run of the same
+(deterministic) scenario with those calls wrapped in ``perf_counter``. Closed-loop and bare
+runs alternate, ``--repeat`` pairs per case, so that a slow spell of a shared machine hits
+both; the best of each is reported, as timeit does (noise only ever adds time), and so is
+the median of the pairs' ratios, which says how noisy the machine was.
+Usage:  python benchmarks/throughput.py [--out results.json] [--quick] [--robots 5 20 ...]
 """
 
 from __future__ import annotations
@@ -117,25 +122,21 @@ def _run(setup, plant) -> float:
         runner.make_plant = original
 
 
-def closed_loop(setup) -> dict:
-    """Throughput from a clean run; the shares from a second, instrumented run of the same
-    (deterministic) scenario, whose wrappers would otherwise slow the loop being measured."""
-    sim = float(record_times(setup)[-1])
-    wall = _run(setup, make_plant(setup))
+def shares(setup) -> dict:
+    """Where the time goes, from an instrumented run (its wrappers slow the loop, so its
+    wall time is not the throughput); also the applied controls, for the bare replay."""
     physics, control, logging = _Timer(), _Timer(), _Timer()
     mujoco_plant.mujoco = timed_mujoco = _TimedMujoco(physics)
+    period, add = mujoco_plant.control_period, runner.Recorder.add
+    mujoco_plant.control_period = control.wrap(period)
+    runner.Recorder.add = logging.wrap(add)
     try:
         plant = make_plant(setup)
-        plant.controller.evaluate = control.wrap(plant.controller.evaluate)
-        # A snapshot at a new control instant evaluates the controller: count that once, as
-        # controller time, by taking it before the snapshot's own timer starts.
-        snapshot, prepare = plant.snapshot, plant._control
-        plant.snapshot = lambda: (prepare(), logging.wrap(snapshot)())[1]
+        plant.snapshot = logging.wrap(plant.snapshot)
         timed_wall = _run(setup, plant)
     finally:
-        mujoco_plant.mujoco = mujoco
-    return {"sim_s": sim, "wall_s": wall, "throughput": sim / wall,
-            "physics_share": physics.total / timed_wall, "controller_share": control.total / timed_wall,
+        mujoco_plant.mujoco, mujoco_plant.control_period, runner.Recorder.add = mujoco, period, add
+    return {"physics_share": physics.total / timed_wall, "controller_share": control.total / timed_wall,
             "logging_share": logging.total / timed_wall,
             "other_share": 1 - (physics.total + control.total + logging.total) / timed_wall,
             "controller_us_per_step": 1e6 * control.total / max(control.calls, 1),
@@ -161,31 +162,40 @@ def main() -> None:
     parser.add_argument("--robots", type=int, nargs="+", default=[5, 20, 100, 500],
                         help="robot counts (ring graph); 100 also runs with 10 neighbours each")
     parser.add_argument("--no-ideal", action="store_true", help="skip the ideal-plant run")
-    parser.add_argument("--repeat", type=int, default=3, help="runs per case; the best is reported")
+    parser.add_argument("--repeat", type=int, default=5,
+                        help="closed-loop and bare runs per case, alternating; the best of each is reported")
     args = parser.parse_args()
     cases = [(n, k) for n in args.robots for k in ((1, 10) if n == 100 else (1,))]
     rows = []
     # Compile (or load) the numba kernels before timing anything.
-    closed_loop(build(load_scenario(mujoco_scenario(5, 0.1))))
+    shares(build(load_scenario(mujoco_scenario(5, 0.1))))
     for n, neighbours in cases:
         duration = (2.0 if n <= 20 else 1.0 if n <= 100 else 0.4) * (0.2 if args.quick else 10.0)
         setup = build(load_scenario(mujoco_scenario(n, duration, neighbours)))
-        # Best of three, as timeit does: the machine's noise only ever adds time.
-        loop = max((closed_loop(setup) for _ in range(args.repeat)), key=lambda r: r["throughput"])
-        controls = loop.pop("controls")
-        bare = max(bare_stepping(setup, controls) for _ in range(args.repeat))
-        row = {"robots": n, "edges": len(setup.graph.edges), **loop, "bare_throughput": bare,
-               "ratio_to_bare": loop["throughput"] / bare, "overhead": bare / loop["throughput"] - 1}
+        split = shares(setup)
+        controls = split.pop("controls")
+        sim = float(record_times(setup)[-1])
+        walls, bares = [], []
+        for _ in range(args.repeat):  # alternate, so that both see the same machine
+            walls.append(_run(setup, make_plant(setup)))
+            bares.append(bare_stepping(setup, controls))
+        loop, bare = sim / min(walls), max(bares)
+        paired = np.median([sim / w / b for w, b in zip(walls, bares, strict=True)])
+        row = {"robots": n, "edges": len(setup.graph.edges), "sim_s": sim, "wall_s": min(walls),
+               "throughput": loop, **split, "bare_throughput": bare, "ratio_to_bare": loop / bare,
+               "overhead": bare / loop - 1, "overhead_median_of_pairs": 1 / paired - 1,
+               "repeat": args.repeat}
         rows.append(row)
         print(f"{n:>5} robots {row['edges']:>5} edges: {row['throughput']:8.2f} sim s/s, bare {bare:8.2f}, "
               f"overhead {100 * row['overhead']:6.1f} %", flush=True)
     ideal = None if args.no_ideal else ideal_paper()
-    header = ("| robots | edges | closed loop [sim s / s] | bare mj_step [sim s / s] | overhead | physics | "
-              "controller | logging | other | controller per step [us] |")
-    lines = [header, "|" + "---|" * 10]
+    header = ("| robots | edges | closed loop [sim s / s] | bare mj_step [sim s / s] | overhead | "
+              "overhead, median of pairs | physics | controller | logging | other | controller per period [us] |")
+    lines = [header, "|" + "---|" * 11]
     for r in rows:
         lines.append(f"| {r['robots']} | {r['edges']} | {r['throughput']:.2f} | {r['bare_throughput']:.2f} | "
-                     f"{100 * r['overhead']:.1f} % | {100 * r['physics_share']:.1f} % | "
+                     f"{100 * r['overhead']:.1f} % | {100 * r['overhead_median_of_pairs']:.1f} % | "
+                     f"{100 * r['physics_share']:.1f} % | "
                      f"{100 * r['controller_share']:.1f} % | {100 * r['logging_share']:.1f} % | "
                      f"{100 * r['other_share']:.1f} % | {r['controller_us_per_step']:.1f} |")
     print("\n".join(lines))

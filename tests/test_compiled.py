@@ -52,10 +52,12 @@ def test_compiled_state_read_matches_scene_functions():
     mujoco.mj_forward(model, data)
     pose_ref, nu_ref = read_states(model, data, index)
     pose, nu, slip = np.empty((m, 3)), np.empty((m, 2)), np.empty((m, 2))
-    raw, theta = pose_ref[:, 2] - 0.1, pose_ref[:, 2] - 0.1 + 4 * np.pi  # another branch
-    read_robots(data.qpos, data.qvel, index.qpos_adr, index.qvel_adr, index.wheel_qvel_adr,
-                np.ascontiguousarray(index.wheel_y, float), index.geometry.wheel_radius, raw, theta,
-                pose, nu, slip)
+    # The previous read: a heading 0.1 rad behind, on another branch.
+    raw = pose_ref[:, 2] - 0.1
+    pose[:, 2] = raw + 4 * np.pi
+    robot_adr = np.column_stack([index.qpos_adr, index.qvel_adr, index.wheel_qvel_adr, index.actuator_id])
+    read_robots(data.qpos, data.qvel, robot_adr, np.ascontiguousarray(index.wheel_y, float),
+                index.geometry.wheel_radius, raw, pose, nu, slip)
     np.testing.assert_allclose(pose[:, :2], pose_ref[:, :2])
     np.testing.assert_allclose(pose[:, 2], pose_ref[:, 2] + 4 * np.pi, atol=1e-12)
     np.testing.assert_allclose(nu, nu_ref, atol=1e-12)
@@ -77,10 +79,10 @@ def test_compiled_floor_contacts_match_scene_function():
     data.qpos[q[2] + 3:q[2] + 7] = [np.cos(np.pi / 4), np.sin(np.pi / 4), 0, 0]
     mujoco.mj_forward(model, data)
     want = floor_contacts(model, data, index)
-    got = np.zeros(m, dtype=bool)
-    joint = model.body_jntadr[model.geom_bodyid].astype(np.int64)
-    floor_contacts_into(data.ncon, data.contact.geom, data.contact.pos, index.floor_geom, index.geom_role,
-                        index.geom_robot, joint, data.xaxis, data.xanchor, index.geometry.wheel_radius,
+    got = np.zeros(m)
+    geom_info = np.column_stack([index.geom_role, index.geom_robot, model.body_jntadr[model.geom_bodyid]])
+    floor_contacts_into(data.ncon, data.contact.geom, data.contact.pos, index.floor_geom, geom_info,
+                        data.xaxis, data.xanchor, index.geometry.wheel_radius,
                         index.geometry.tread_half_width, got)
     assert want.tolist() == [False, True, True]
-    np.testing.assert_array_equal(got, want)
+    np.testing.assert_array_equal(got > 0, want)

@@ -108,3 +108,30 @@ def test_sensor_noise_reaches_the_controller_only(mj):
     result = simulate(build(load_scenario(mj)), progress=False)
     assert result.diverged is None
     assert result.metrics["formation_error_final"] < result.metrics["formation_error_initial"]
+
+
+def test_fused_control_period_matches_step_by_step_path(mj):
+    """The single compiled call per control period and the step-by-step path (taken with
+    delays, noise or the numpy controller) run the same closed loop: same torques held,
+    same estimates, same physics, same saturation and slip statistics."""
+    from coopmj.plants.mujoco_plant import MujocoPlant
+
+    mj["robots"]["torque_limit"] = 0.1  # low enough to be reached
+    setup = build(load_scenario(mj))
+    fused = make_plant(setup)
+    stepwise = MujocoPlant(setup, make_plant(setup).controller, fused=False)
+    assert fused.fused and not stepwise.fused
+    for t in np.arange(1, 51) * 0.02:
+        fused.advance(t)
+        stepwise.advance(t)
+    a, b = fused.snapshot(), stepwise.snapshot()
+    assert a.t == b.t == pytest.approx(1.0)
+    for name in ("pose", "nu", "a_hat", "tau"):
+        np.testing.assert_allclose(getattr(a, name), getattr(b, name), rtol=1e-9, atol=1e-11, err_msg=name)
+    np.testing.assert_allclose(a.control.values, b.control.values, rtol=1e-9, atol=1e-9)
+    assert np.any(a.a_hat != setup.a_hat0)  # the estimates did move
+    ma, mb = fused.metrics({}), stepwise.metrics({})
+    assert 0 < ma["torque_saturation_fraction"] < 1
+    for key in ("torque_saturation_fraction", "torque_saturation_fraction_wheels", "wheel_slip_peak",
+                "traction_exceeded_fraction", "chassis_floor_contact"):
+        assert ma[key] == pytest.approx(mb[key], rel=1e-9), key

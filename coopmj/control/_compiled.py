@@ -9,6 +9,14 @@ both paths agree to rounding at random states for every law option.
 Pass 1 (:func:`local_terms`) is what robot j computes from its own state: z_j, Delta_j and
 its broadcast s_j, all lifted to complex numbers x + i h x' (see :mod:`.controller`).
 Pass 2 (:func:`cooperative_law`) combines the broadcasts as received with the own terms.
+
+The constants travel packed, because a call's cost grows with its number of arguments
+(about 0.15 us each) and the loop makes one call per control step:
+
+- ``gains`` = (k3, K_1, K_2, Gamma_1, Gamma_2, h), h the complex-step size;
+- ``flags`` = (corrected law, chained gain frame, kinematic dynamics, adapt) as 0/1;
+- ``robot`` (m, 6) = (offset x, offset y, mu_j, R_j, L_j, weighted degree) per robot;
+- the graph's weighted adjacency as CSR: ``indptr`` (m + 1), ``cols``, ``weights``.
 """
 
 from __future__ import annotations
@@ -22,17 +30,18 @@ _JIT = dict(cache=True, nogil=True, fastmath=False)
 
 
 @numba.njit(**_JIT)
-def local_terms(pose, nu, offsets, ref, k3, h, q3_out, z_out, delta_out, s_out):
+def local_terms(pose, nu, ref, gains, robot, q3_out, z_out, delta_out, s_out):
     """Chained state (7), errors (9)-(10), Delta_j and s_j = (z1 + Delta, z2), complex-lifted.
 
     ``ref`` = (q_d1, q_d2, q_d3, w1, w1', w1'', w2, w2')."""
+    k3, h = gains[0], gains[5]
     qd1 = ref[0] + 1j * h * ref[3]
     qd2 = ref[1] + 1j * h * ref[6]
     qd3 = ref[2] + 1j * h * ref[3] * ref[1]
     w1 = ref[3] + 1j * h * ref[4]
     for j in range(pose.shape[0]):
-        X = pose[j, 0] - offsets[j, 0]
-        Y = pose[j, 1] - offsets[j, 1]
+        X = pose[j, 0] - robot[j, 0]
+        Y = pose[j, 1] - robot[j, 1]
         c, s = math.cos(pose[j, 2]), math.sin(pose[j, 2])
         q2r = X * c + Y * s
         q3r = X * s - Y * c
@@ -51,27 +60,26 @@ def local_terms(pose, nu, offsets, ref, k3, h, q3_out, z_out, delta_out, s_out):
 
 
 @numba.njit(**_JIT)
-def cooperative_law(nu, a_hat, ref, k3, mu, K, Gamma, corrected, chained_gain, kinematic, adapt,
-                    R, L, starts, cols, weights, degree, q3, z, s, received, h,
+def cooperative_law(nu, a_hat, ref, gains, flags, robot, indptr, cols, weights, q3, z, s, received,
                     eta_out, nu_d_out, force_out, tau_out, a_hat_dot_out):
     """Laws (13)-(14) / (20)-(21) with ``received`` neighbour broadcasts, then (18)-(19)."""
+    k3, K1, K2, G1, G2, h = gains[0], gains[1], gains[2], gains[3], gains[4], gains[5]
+    corrected, chained_gain, kinematic, adapt = flags[0], flags[1], flags[2], flags[3]
     w1 = ref[3] + 1j * h * ref[4]
     w1_dot = ref[4] + 1j * h * ref[5]
     w2 = ref[6] + 1j * h * ref[7]
-    m = nu.shape[0]
-    n_edges = cols.shape[0]
-    for j in range(m):
-        end = starts[j + 1] if j + 1 < m else n_edges
+    for j in range(nu.shape[0]):
+        mu, R, L, degree = robot[j, 2], robot[j, 3], robot[j, 4], robot[j, 5]
         acc1 = 0j
         acc2 = 0j
-        for k in range(starts[j], end):
+        for k in range(indptr[j], indptr[j + 1]):
             acc1 += weights[k] * received[cols[k], 0]
             acc2 += weights[k] * received[cols[k], 1]
-        dis1 = degree[j] * s[j, 0] - acc1
-        dis2 = degree[j] * s[j, 1] - acc2
+        dis1 = degree * s[j, 0] - acc1
+        dis2 = degree * s[j, 1] - acc2
         z2, z3 = z[j, 1], z[j, 2]
-        eta1 = -dis1 - mu[j] * s[j, 0] + w1
-        eta2 = -dis2 - mu[j] * s[j, 1] - k3 * z3 * w1_dot - k3 * w1 * (-k3 * w1 * w1 * z3 + w1 * z2) + w2
+        eta1 = -dis1 - mu * s[j, 0] + w1
+        eta2 = -dis2 - mu * s[j, 1] - k3 * z3 * w1_dot - k3 * w1 * (-k3 * w1 * w1 * z3 + w1 * z2) + w2
         if corrected:
             eta2 = eta2 - w1 * z3
         nu_d_v = eta2 + eta1 * q3[j]
@@ -83,43 +91,43 @@ def cooperative_law(nu, a_hat, ref, k3, mu, K, Gamma, corrected, chained_gain, k
         e_w = nu[j, 1] - nu_d_w.real
         q3r = q3[j].real
         if kinematic:
-            fv, fw = -K[0] * e_v, -K[1] * e_w
+            fv, fw = -K1 * e_v, -K2 * e_w
             a_hat_dot_out[j, 0], a_hat_dot_out[j, 1] = 0.0, 0.0
         else:
             if chained_gain:
-                ke1, ke2 = K[0] * e_w, K[1] * (e_v - q3r * e_w)
+                ke1, ke2 = K1 * e_w, K2 * (e_v - q3r * e_w)
                 kv, kw = ke2, ke1 - q3r * ke2
             else:
-                kv, kw = K[0] * e_v, K[1] * e_w
+                kv, kw = K1 * e_v, K2 * e_w
             lam1, lam2 = s[j, 0].real, s[j, 1].real
             fv = -kv + ndv_dot * a_hat[j, 0] - lam2
             fw = -kw + ndw_dot * a_hat[j, 1] - (lam1 - q3r * lam2)
             if adapt:
-                a_hat_dot_out[j, 0] = -Gamma[0] * ndv_dot * e_v
-                a_hat_dot_out[j, 1] = -Gamma[1] * ndw_dot * e_w
+                a_hat_dot_out[j, 0] = -G1 * ndv_dot * e_v
+                a_hat_dot_out[j, 1] = -G2 * ndw_dot * e_w
             else:
                 a_hat_dot_out[j, 0], a_hat_dot_out[j, 1] = 0.0, 0.0
         force_out[j, 0], force_out[j, 1] = fv, fw
-        tau_out[j, 0] = R[j] * (0.5 * fv + fw / (2.0 * L[j]))
-        tau_out[j, 1] = R[j] * (0.5 * fv - fw / (2.0 * L[j]))
+        tau_out[j, 0] = R * (0.5 * fv + fw / (2.0 * L))
+        tau_out[j, 1] = R * (0.5 * fv - fw / (2.0 * L))
 
 
 # The real output buffer (m, 23) filled by :func:`finish_law` has the column layout of
 # controller._COLUMNS: tau, a_hat_dot, force, z, z_dot, delta, eta, eta_dot, nu_d, nu_d_dot, e_nu.
 WIDTH = 23
+TAU, A_HAT_DOT = 0, 2  # first columns of those two fields, for the plant's kernels
 
 
 @numba.njit(**_JIT)
-def finish_law(nu, a_hat, ref, k3, mu, K, Gamma, corrected, chained_gain, kinematic, adapt, R, L,
-               starts, cols, weights, degree, q3, z, delta, s, received, h, out):
+def finish_law(nu, a_hat, ref, gains, flags, robot, indptr, cols, weights, q3, z, delta, s, received,
+               out):
     """:func:`cooperative_law` on the received broadcasts, everything written into ``out``
     (the column layout of ``controller._COLUMNS``): values from the real parts, time
     derivatives from the imaginary ones."""
-    m = nu.shape[0]
+    m, h = nu.shape[0], gains[5]
     eta = np.empty((m, 2), np.complex128)
     nu_d = np.empty((m, 2), np.complex128)
-    cooperative_law(nu, a_hat, ref, k3, mu, K, Gamma, corrected, chained_gain, kinematic, adapt,
-                    R, L, starts, cols, weights, degree, q3, z, s, received, h,
+    cooperative_law(nu, a_hat, ref, gains, flags, robot, indptr, cols, weights, q3, z, s, received,
                     eta, nu_d, out[:, 4:6], out[:, 0:2], out[:, 2:4])
     for j in range(m):
         for i in range(3):
@@ -135,14 +143,12 @@ def finish_law(nu, a_hat, ref, k3, mu, K, Gamma, corrected, chained_gain, kinema
 
 
 @numba.njit(**_JIT)
-def evaluate_current(pose, nu, a_hat, offsets, ref, k3, mu, K, Gamma, corrected, chained_gain,
-                     kinematic, adapt, R, L, starts, cols, weights, degree, h, out, s):
+def evaluate_current(pose, nu, a_hat, ref, gains, flags, robot, indptr, cols, weights, out, s):
     """Both passes in one call when every broadcast is received at once (Theorem 1)."""
     m = pose.shape[0]
     q3 = np.empty(m, np.complex128)
     z = np.empty((m, 3), np.complex128)
     delta = np.empty(m, np.complex128)
-    local_terms(pose, nu, offsets, ref, k3, h, q3, z, delta, s)
-    finish_law(nu, a_hat, ref, k3, mu, K, Gamma, corrected, chained_gain, kinematic, adapt, R, L,
-               starts, cols, weights, degree, q3, z, delta, s, s, h, out)
+    local_terms(pose, nu, ref, gains, robot, q3, z, delta, s)
+    finish_law(nu, a_hat, ref, gains, flags, robot, indptr, cols, weights, q3, z, delta, s, s, out)
 

@@ -128,12 +128,17 @@ class CooperativeController:
         if compiled is None:
             compiled = os.environ.get("COOPMJ_COMPILED", "1") != "0"
         self._kernels = _load_kernels() if compiled else None
+        self.compiled_law: tuple[np.ndarray, ...] | None = None
+        """The law's constants packed as the kernels of :mod:`._compiled` take them."""
         if self._kernels is not None:
-            a = graph.adjacency
-            self._csr = (a.indptr[:-1].astype(np.int64), a.indices.astype(np.int64),
-                         a.data.astype(float), graph.degree.astype(float))
-            self._flags = (p := params).law == "corrected", p.gain_frame == "chained", \
-                p.dynamics == "kinematic", bool(p.adapt)
+            p, a = params, graph.adjacency
+            # Packed as the kernels take them (see the layout in :mod:`._compiled`).
+            self.compiled_law = (
+                np.array([p.k3, *self.K, *self.Gamma, _H]),
+                np.array([p.law == "corrected", p.gain_frame == "chained", p.dynamics == "kinematic",
+                          p.adapt], dtype=np.int64),
+                np.column_stack([self.offsets, self.mu, self.R, self.L, graph.degree]).astype(float),
+                a.indptr.astype(np.int64), a.indices.astype(np.int64), a.data.astype(float))
 
     @property
     def compiled(self) -> bool:
@@ -185,26 +190,22 @@ class CooperativeController:
     def _evaluate_compiled(self, t: float, pose: np.ndarray, nu: np.ndarray,
                            a_hat: np.ndarray) -> ControlOutput:
         """:meth:`evaluate` through the numba kernels: the same quantities, robot by robot."""
-        k = self._kernels
-        p, m = self.params, self.size
+        k, m = self._kernels, self.size
         ref = self.trajectory.chained_reference(t)
         pose = np.ascontiguousarray(pose, dtype=float)
         nu = np.ascontiguousarray(nu, dtype=float)
         a_hat = np.ascontiguousarray(a_hat, dtype=float)
         out = np.empty((m, _WIDTH))
         s = np.empty((m, 2), complex)
-        corrected, chained_gain, kinematic, adapt = self._flags
-        starts, cols, weights, degree = self._csr
-        gains = (p.k3, self.mu, self.K, self.Gamma, corrected, chained_gain, kinematic, adapt,
-                 self.R, self.L, starts, cols, weights, degree)
         if self.history is None:
-            k.evaluate_current(pose, nu, a_hat, self.offsets, ref, *gains, _H, out, s)
+            k.evaluate_current(pose, nu, a_hat, ref, *self.compiled_law, out, s)
         else:
             q3, delta = np.empty(m, complex), np.empty(m, complex)
             z = np.empty((m, 3), complex)
-            k.local_terms(pose, nu, self.offsets, ref, p.k3, _H, q3, z, delta, s)
+            gains, _, robot = self.compiled_law[:3]
+            k.local_terms(pose, nu, ref, gains, robot, q3, z, delta, s)
             received = self.history.received(t, s)
-            k.finish_law(nu, a_hat, ref, *gains, q3, z, delta, s, received, _H, out)
+            k.finish_law(nu, a_hat, ref, *self.compiled_law, q3, z, delta, s, received, out)
         return ControlOutput(out, s)
 
     def commit(self, t: float, output: ControlOutput) -> None:

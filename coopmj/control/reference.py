@@ -68,11 +68,12 @@ class Trajectory:
             return jet
         return self._jet(np.asarray(t, dtype=float))
 
-    def chained_reference(self, t: float) -> np.ndarray:
-        """(q_d1, q_d2, q_d3, w1, w1', w1'', w2, w2') at one instant: what the control law
-        reads of the reference (eq. 8)."""
+    def chained_reference(self, t: float | np.ndarray) -> np.ndarray:
+        """(q_d1, q_d2, q_d3, w1, w1', w1'', w2, w2') at time(s) t, stacked on the last axis:
+        what the control law reads of the reference (eq. 8)."""
         j = self.jet(t)
-        return np.array([j.qd[0], j.qd[1], j.qd[2], j.w1, j.w1_dot, j.w1_ddot, j.w2, j.w2_dot], float)
+        return stack_last(j.qd[..., 0], j.qd[..., 1], j.qd[..., 2], j.w1, j.w1_dot, j.w1_ddot,
+                          j.w2, j.w2_dot).astype(float)
 
     def _jet(self, t: np.ndarray) -> ReferenceJet:
         d = self.derivatives(t)
@@ -137,16 +138,17 @@ class Circle(Trajectory):
         return ReferenceJet(pose, speed, qd, w + zero, zero, zero, speed - w * qd[..., 2],
                             -w * w * qd[..., 1])
 
-    def chained_reference(self, t: float) -> np.ndarray:
-        # The control loop's per-step read of the reference, in closed form on floats.
+    def chained_reference(self, t: float | np.ndarray) -> np.ndarray:
+        # The control loop reads the reference in blocks of control instants: closed form.
         w, r = self.rate, self.radius
-        x = self.center[0] + r * math.sin(w * t)
-        y = self.center[1] - r * math.cos(w * t)
-        theta = w * t + (math.pi if w * r < 0 else 0.0)
-        c, s = math.cos(theta), math.sin(theta)
+        t = np.asarray(t, dtype=float)
+        x = self.center[0] + r * np.sin(w * t)
+        y = self.center[1] - r * np.cos(w * t)
+        theta = self.heading(t)
+        c, s = np.cos(theta), np.sin(theta)
         qd2, qd3 = x * c + y * s, x * s - y * c
-        speed = abs(r * w)
-        return np.array([theta, qd2, qd3, w, 0.0, 0.0, speed - w * qd3, -w * w * qd2])
+        zero = np.zeros_like(t)
+        return stack_last(theta, qd2, qd3, w + zero, zero, zero, abs(r * w) - w * qd3, -w * w * qd2)
 
     def _jet_scalar(self, t: float) -> ReferenceJet:
         # The same closed form with math on floats: numpy's per-call cost on 0-d arrays

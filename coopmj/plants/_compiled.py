@@ -1,8 +1,21 @@
-"""Compiled read-out of the robots' state from ``MjData`` for the control loop (numba).
+"""Compiled kernels of the MuJoCo control loop (numba).
 
-Same quantities as :func:`.scene.read_states` and :func:`.scene.wheel_slip` (the readable
-reference, which the tests compare against), plus the heading unwrapping, in one pass over
-the robots instead of ~40 small numpy operations per control step.
+One control period ends and the next begins with one call, :func:`control_period`: read
+the robots' state out of ``MjData``, check floor contacts, integrate the estimates over the
+ended period, evaluate the law at the new instant and hold its torques. With a few robots
+a control period costs about as much as MuJoCo's own physics step, so every Python
+operation and every argument of that call counts (see ``benchmarks/throughput.py``).
+
+The read-out computes what :func:`.scene.read_states`, :func:`.scene.wheel_slip` and
+:func:`.scene.floor_contacts` do (the readable reference, which the tests compare against),
+plus the heading unwrapping.
+
+Packed arguments (built once by :class:`.mujoco_plant.MujocoPlant`):
+
+- ``robot_adr`` (m, 6) int: free-joint qpos and qvel addresses, the two wheel hinges' qvel
+  addresses and the two motors' ctrl indices, (right, left);
+- ``geom_info`` (ngeom, 3) int: role (``scene.ROLE_*``), owning robot, body's first joint;
+- ``state`` (m, 15) float, columns :data:`STATE_COLUMNS`.
 """
 
 from __future__ import annotations
@@ -11,34 +24,48 @@ import math
 
 import numba
 
+from ..control._compiled import A_HAT_DOT, TAU, evaluate_current
 
-@numba.njit(cache=True, nogil=True)
-def read_robots(qpos, qvel, qpos_adr, qvel_adr, wheel_qvel_adr, wheel_y, R, raw_theta, theta,
-                pose_out, nu_out, slip_out):
-    """Poses with continuous heading (``theta`` and ``raw_theta`` updated in place), body
-    velocities (v, omega) and wheel slip |v_centre - R omega_wheel| of every robot.
+_JIT = dict(cache=True, nogil=True)
+
+STATE_COLUMNS = {"pose": (0, 3), "nu": (3, 5), "slip": (5, 7), "raw_heading": (7, 8),
+                 "a_hat": (8, 10), "tau": (10, 12), "saturated": (12, 14), "contact": (14, 15)}
+"""The plant's per-robot state buffer: pose (x, y, continuous heading), body velocity,
+wheel slip, heading as last read (before unwrapping), estimates, applied torques, wheels at
+the torque limit (0/1), floor contact since the last snapshot (0/1)."""
+STATE_WIDTH = 15
+
+# [control periods with a wheel at the limit, wheel-periods at it, peak wheel slip, periods
+#  with a slip above the threshold]
+COUNTERS = 4
+
+
+@numba.njit(**_JIT)
+def read_robots(qpos, qvel, robot_adr, wheel_y, R, raw_theta, pose_out, nu_out, slip_out):
+    """Poses with continuous heading (``pose_out[:, 2]`` and ``raw_theta`` carry it from the
+    previous read), body velocities (v, omega) and wheel slip |v_centre - R omega_wheel|.
 
     Returns the largest slip, or NaN if any pose or velocity is not finite."""
     peak = 0.0
-    for j in range(qpos_adr.shape[0]):
-        a, b = qpos_adr[j], qvel_adr[j]
+    for j in range(robot_adr.shape[0]):
+        a, b = robot_adr[j, 0], robot_adr[j, 1]
         w, x, y, z = qpos[a + 3], qpos[a + 4], qpos[a + 5], qpos[a + 6]
         hx, hy, hz = 1 - 2 * (y * y + z * z), 2 * (x * y + w * z), 2 * (x * z - w * y)
         yaw = math.atan2(hy, hx)
         # Unwrap: the heading moves by far less than pi per control step.
         step = yaw - raw_theta[j]
         step -= 2 * math.pi * math.floor((step + math.pi) / (2 * math.pi))
-        theta[j] += step
         raw_theta[j] = yaw
         vx, vy, vz = qvel[b], qvel[b + 1], qvel[b + 2]
         wx, wy, wz = qvel[b + 3], qvel[b + 4], qvel[b + 5]
-        pose_out[j, 0], pose_out[j, 1], pose_out[j, 2] = qpos[a], qpos[a + 1], theta[j]
+        pose_out[j, 0], pose_out[j, 1] = qpos[a], qpos[a + 1]
+        pose_out[j, 2] += step
         nu_out[j, 0] = (vx * hx + vy * hy) / math.hypot(hx, hy)
         nu_out[j, 1] = 2 * (x * z - w * y) * wx + 2 * (y * z + w * x) * wy + (1 - 2 * (x * x + y * y)) * wz
         forward = hx * vx + hy * vy + hz * vz
         for k in range(2):
             centre = forward - wz * wheel_y[j, k]
-            spin = qvel[wheel_qvel_adr[j, k]] + wy
+            spin = qvel[robot_adr[j, 2 + k]] + wy
             slip_out[j, k] = abs(centre - R * spin)
             peak = max(peak, slip_out[j, k])
         if not (math.isfinite(pose_out[j, 0] + pose_out[j, 1] + pose_out[j, 2])
@@ -47,30 +74,11 @@ def read_robots(qpos, qvel, qpos_adr, qvel_adr, wheel_qvel_adr, wheel_y, R, raw_
     return peak
 
 
-@numba.njit(cache=True, nogil=True)
-def clip_torques(tau, limit, out):
-    """out = tau clipped to +-limit; returns how many wheels were at the limit."""
-    hits = 0
-    for j in range(tau.shape[0]):
-        for k in range(2):
-            x = tau[j, k]
-            if x >= limit:
-                out[j, k] = limit
-                hits += 1
-            elif x <= -limit:
-                out[j, k] = -limit
-                hits += 1
-            else:
-                out[j, k] = x
-    return hits
-
-
-@numba.njit(cache=True, nogil=True)
-def floor_contacts_into(ncon, pairs, points, floor, geom_role, geom_robot, geom_joint, xaxis,
-                        xanchor, R, tread, hit):
-    """:func:`.scene.floor_contacts`, accumulated into ``hit`` (m,) bool: a chassis geom on
-    the floor, or a wheel touching it off its tread (about the hinge axle: radial distance
-    below 0.9 R, or axial offset beyond the tread half width + 0.1 R)."""
+@numba.njit(**_JIT)
+def floor_contacts_into(ncon, pairs, points, floor, geom_info, xaxis, xanchor, R, tread, hit):
+    """:func:`.scene.floor_contacts`, accumulated into ``hit`` (m,) (set to 1): a chassis
+    geom on the floor, or a wheel touching it off its tread (about the hinge axle: radial
+    distance below 0.9 R, or axial offset beyond the tread half width + 0.1 R)."""
     tol = 0.1 * R
     for c in range(ncon):
         g0, g1 = pairs[c, 0], pairs[c, 1]
@@ -80,11 +88,11 @@ def floor_contacts_into(ncon, pairs, points, floor, geom_role, geom_robot, geom_
             g = g0
         else:
             continue
-        role = geom_role[g]
+        role, robot = geom_info[g, 0], geom_info[g, 1]
         if role == 1:  # ROLE_CHASSIS
-            hit[geom_robot[g]] = True
+            hit[robot] = 1
         elif role == 2:  # ROLE_WHEEL
-            jnt = geom_joint[g]
+            jnt = geom_info[g, 2]
             rx = points[c, 0] - xanchor[jnt, 0]
             ry = points[c, 1] - xanchor[jnt, 1]
             rz = points[c, 2] - xanchor[jnt, 2]
@@ -92,4 +100,80 @@ def floor_contacts_into(ncon, pairs, points, floor, geom_role, geom_robot, geom_
             px, py, pz = rx - axial * xaxis[jnt, 0], ry - axial * xaxis[jnt, 1], rz - axial * xaxis[jnt, 2]
             radial = math.sqrt(px * px + py * py + pz * pz)
             if radial < R - tol or abs(axial) > tread + tol:
-                hit[geom_robot[g]] = True
+                hit[robot] = 1
+
+
+@numba.njit(**_JIT)
+def observe(ncon, contact_geom, contact_pos, warnings, qpos, qvel, xaxis, xanchor, robot_adr,
+            wheel_y, geom_info, R, tread, floor, slip_threshold, warnings0, state, counters):
+    """After a control period: the state read into ``state`` (:func:`read_robots`), floor
+    contacts (:func:`floor_contacts_into`) and the slip statistics in ``counters``.
+
+    Returns False if the state is not finite or MuJoCo has counted a warning (``warnings``,
+    MjData's counters, above ``warnings0``): it has then already reset or clamped something."""
+    for i in range(warnings.shape[0]):
+        if warnings[i] > warnings0[i]:
+            return False
+    peak = read_robots(qpos, qvel, robot_adr, wheel_y, R, state[:, 7], state[:, 0:3],
+                       state[:, 3:5], state[:, 5:7])
+    if peak != peak:
+        return False
+    floor_contacts_into(ncon, contact_geom, contact_pos, floor, geom_info, xaxis, xanchor, R,
+                        tread, state[:, 14])
+    counters[2] = max(counters[2], peak)
+    if peak > slip_threshold:
+        counters[3] += 1
+    return True
+
+
+@numba.njit(**_JIT)
+def integrate_estimates(a_hat_dot, dt, state):
+    """a_hat += dt a_hat_dot: (19) under the zero-order hold of one control period."""
+    for j in range(state.shape[0]):
+        state[j, 8] += dt * a_hat_dot[j, 0]
+        state[j, 9] += dt * a_hat_dot[j, 1]
+
+
+@numba.njit(**_JIT)
+def hold(tau, limit, robot_adr, ctrl, state, counters):
+    """The law's wheel torques, clipped to +-limit, into ``ctrl`` (and ``state``) for the
+    coming control period; ``counters`` counts the wheels at the limit. Returns False, with
+    nothing held, if a torque is not finite."""
+    for j in range(tau.shape[0]):
+        if not (math.isfinite(tau[j, 0]) and math.isfinite(tau[j, 1])):
+            return False
+    hits = 0
+    for j in range(tau.shape[0]):
+        for k in range(2):
+            x = tau[j, k]
+            at_limit = x >= limit or x <= -limit
+            if at_limit:
+                x = limit if x > 0 else -limit
+                hits += 1
+            state[j, 10 + k] = x
+            state[j, 12 + k] = 1.0 if at_limit else 0.0
+            ctrl[robot_adr[j, 4 + k]] = x
+    if hits:
+        counters[0] += 1
+        counters[1] += hits
+    return True
+
+
+@numba.njit(**_JIT)
+def control_period(ncon, contact_geom, contact_pos, warnings, qpos, qvel, xaxis, xanchor, ctrl,
+                   robot_adr, wheel_y, geom_info, R, tread, floor, slip_threshold, warnings0, limit,
+                   dt, state, counters, ref, gains, flags, robot, indptr, cols, weights, out, s):
+    """End one control period and start the next (law (13)-(14) under (18)-(19), every
+    broadcast received at once): :func:`observe`; a_hat integrated with the a_hat' held over
+    the ended period (still in ``out``); the law evaluated at the new instant (reference
+    ``ref``) into ``out`` and ``s`` (:func:`..control._compiled.evaluate_current`);
+    :func:`hold`. Returns False as soon as the state or the torques are not finite or
+    MuJoCo has warned (see :func:`observe`)."""
+    if not observe(ncon, contact_geom, contact_pos, warnings, qpos, qvel, xaxis, xanchor,
+                   robot_adr, wheel_y, geom_info, R, tread, floor, slip_threshold, warnings0,
+                   state, counters):
+        return False
+    integrate_estimates(out[:, A_HAT_DOT:A_HAT_DOT + 2], dt, state)
+    evaluate_current(state[:, 0:3], state[:, 3:5], state[:, 8:10], ref, gains, flags, robot,
+                     indptr, cols, weights, out, s)
+    return hold(out[:, TAU:TAU + 2], limit, robot_adr, ctrl, state, counters)

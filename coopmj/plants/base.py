@@ -43,7 +43,8 @@ class Plant(Protocol):
     def time(self) -> float: ...
 
     def advance(self, t_end: float) -> None:
-        """Run the closed loop up to ``t_end``; raise :class:`SimulationDiverged` on failure."""
+        """Run the closed loop up to ``t_end``; raise :class:`SimulationDiverged` on failure,
+        a non-finite state among them (the runner records snapshots unchecked)."""
 
     def snapshot(self) -> Snapshot:
         """The state at :attr:`time`."""

@@ -5,16 +5,25 @@ velocities (optionally with Gaussian sensor noise), computes wheel torques throu
 Bbar^-1, and those torques, clipped to the motor limit, are held over the physics steps of
 the control period (zero-order hold). The estimates a_hat follow (19) with the same hold.
 The true masses and inertias exist only inside the compiled model.
+
+Between two physics calls the loop makes one compiled call
+(:func:`._compiled.control_period`) when it can: the controller compiled, every broadcast
+received at once, no sensor noise. Otherwise (delays, noise, the numpy controller) the
+same steps run one by one from Python; the tests check both paths agree.
 """
 
 from __future__ import annotations
 
+import math
+
 import mujoco
 import numpy as np
 
+from ..control._compiled import A_HAT_DOT, TAU, WIDTH
 from ..control.controller import ControlOutput, CooperativeController
 from ..scenario.build import Setup
-from ._compiled import clip_torques, floor_contacts_into, read_robots
+from ._compiled import (COUNTERS, STATE_COLUMNS, STATE_WIDTH, control_period, hold,
+                        integrate_estimates, observe)
 from .base import SimulationDiverged, Snapshot
 from .scene import compose_scene, effective_parameters, read_states, settle
 
@@ -23,11 +32,17 @@ __all__ = ["MujocoPlant", "SLIP_THRESHOLD"]
 SLIP_THRESHOLD = 0.02
 """Wheel slip [m/s] above which traction counts as exceeded (rolling creep is ~1 mm/s)."""
 
+_REFERENCE_BLOCK = 256
+"""Control instants whose reference is computed together (one vectorised call)."""
+
 
 class MujocoPlant:
-    """m MJCF robots in one MuJoCo model with the cooperative controller in the loop."""
+    """m MJCF robots in one MuJoCo model with the cooperative controller in the loop.
 
-    def __init__(self, setup: Setup, controller: CooperativeController):
+    ``fused``: None takes the single compiled call per control period whenever the scenario
+    allows it; False forces the step-by-step path."""
+
+    def __init__(self, setup: Setup, controller: CooperativeController, fused: bool | None = None):
         s = setup.scenario
         m = setup.size
         self.setup, self.controller = setup, controller
@@ -45,33 +60,53 @@ class MujocoPlant:
         self._substeps = int(round(s.control_dt / s.physics_dt))
         self._dt = s.control_dt
         self._limit = s.robots.torque_limit
-        self._noise = s.sensing.noise
+        self._noise = n = s.sensing.noise
         self._rng = np.random.default_rng([s.seed, 1])
         self._k = 0  # control steps taken; time = k * control_dt, no drift
-        self.a_hat = setup.a_hat0.copy()
+
+        # Everything the loop updates lives in three buffers the kernels write in place.
+        self._state = np.zeros((m, STATE_WIDTH))
+        self._counters = np.zeros(COUNTERS)
+        self._out, self._broadcast = np.zeros((m, WIDTH)), np.zeros((m, 2), complex)
+        col = {name: self._state[:, a:b] for name, (a, b) in STATE_COLUMNS.items()}
+        self._pose, self._nu, self.a_hat = col["pose"], col["nu"], col["a_hat"]
+        self._slip, self._tau, self._saturated = col["slip"], col["tau"], col["saturated"]
+        self._contact = col["contact"][:, 0]  # since the last snapshot
+        self.a_hat[:] = setup.a_hat0
         pose, _ = read_states(self.model, self.data, self.index)
         # Continuous heading on the branch of the initial pose (near theta_d(0)).
-        self._theta = setup.pose0[:, 2] + np.angle(np.exp(1j * (pose[:, 2] - setup.pose0[:, 2])))
-        self._raw_theta = pose[:, 2].copy()
-        self._pose, self._nu, self._slip = np.empty((m, 3)), np.empty((m, 2)), np.empty((m, 2))
-        self._read_args = (self.index.qpos_adr, self.index.qvel_adr, self.index.wheel_qvel_adr,
-                           np.ascontiguousarray(self.index.wheel_y, dtype=float),
-                           float(self.index.geometry.wheel_radius))
-        self._read()
-        idx = self.index
-        self._contact_args = (idx.floor_geom, idx.geom_role, idx.geom_robot,
-                              self.model.body_jntadr[self.model.geom_bodyid].astype(np.int64),
-                              float(idx.geometry.wheel_radius), float(idx.geometry.tread_half_width))
-        self._contact = np.zeros(m, dtype=bool)  # since the last snapshot
+        self._pose[:, 2] = setup.pose0[:, 2] + np.angle(np.exp(1j * (pose[:, 2] - setup.pose0[:, 2])))
+        col["raw_heading"][:, 0] = pose[:, 2]
         self._contact_ever = np.zeros(m, dtype=bool)
-        self._check_contacts()
-        self._cached: tuple | None = None
-        self._tau = np.zeros((m, 2))
-        self._saturated_steps = 0
-        self._saturated_wheel_steps = 0
-        self._slip_peak = 0.0
-        self._slip_over_steps = 0
-        self._warnings0 = self._warning_counts()
+
+        # The kernels' arguments, bound once: MjData's arrays never move, and looking them up
+        # again every period would cost more than the kernels themselves.
+        d, idx, model = self.data, self.index, self.model
+        robot_adr = np.column_stack([idx.qpos_adr, idx.qvel_adr, idx.wheel_qvel_adr,
+                                     idx.actuator_id]).astype(np.int64)
+        geom_info = np.column_stack([idx.geom_role, idx.geom_robot,
+                                     model.body_jntadr[model.geom_bodyid]]).astype(np.int64)
+        limit = np.inf if self._limit is None else float(self._limit)
+        # MuJoCo's warning counters: any rise stops the run (see _compiled.observe).
+        self._warnings = d.warning.number
+        self._warnings0 = self._warnings.copy()
+        read = (self._warnings, d.qpos, d.qvel, d.xaxis, d.xanchor)
+        where = (robot_adr, np.ascontiguousarray(idx.wheel_y, dtype=float), geom_info,
+                 float(idx.geometry.wheel_radius), float(idx.geometry.tread_half_width),
+                 int(idx.floor_geom), SLIP_THRESHOLD, self._warnings0)
+        self._observe_args = (*read, *where, self._state, self._counters)
+        self._hold_args = (limit, robot_adr, d.ctrl, self._state, self._counters)
+        self._period_args = (*read, d.ctrl, *where, limit, self._dt, self._state, self._counters)
+        noisy = any((n.position, n.heading, n.velocity, n.yaw_rate))
+        possible = controller.compiled_law is not None and controller.history is None and not noisy
+        self.fused = possible if fused is None else (fused and possible)
+        self._law_args = (*(controller.compiled_law or ()), self._out, self._broadcast)
+        self._references, self._reference_k0 = np.empty((0, 8)), 0
+
+        # The first instant: read, evaluate, hold (out is still zero: nothing to integrate).
+        if not self._end_period():
+            raise SimulationDiverged("non-finite initial state")
+        self._counters[2:] = 0.0  # the settled start's slip is not part of the run
 
     @property
     def time(self) -> float:
@@ -89,22 +124,30 @@ class MujocoPlant:
         d.qvel[idx.wheel_qvel_adr[:, 0]] = (v + w * L) / R
         d.qvel[idx.wheel_qvel_adr[:, 1]] = (v - w * L) / R
 
-    def _warning_counts(self) -> np.ndarray:
-        return self.data.warning.number.copy()
+    def _reference(self, k: int) -> np.ndarray:
+        """(q_d, w1, w1', w1'', w2, w2') at instant k, from a block computed ahead."""
+        i = k - self._reference_k0
+        if not 0 <= i < len(self._references):
+            times = (k + np.arange(_REFERENCE_BLOCK)) * self._dt
+            self._references, self._reference_k0, i = self.controller.trajectory.chained_reference(times), k, 0
+        return self._references[i]
 
-    def _read(self) -> float:
-        """Refresh poses (continuous heading), body velocities and wheel slip from MjData;
-        returns the peak slip, NaN if the state is not finite."""
-        qpos_adr, qvel_adr, wheel_adr, wheel_y, R = self._read_args
-        return read_robots(self.data.qpos, self.data.qvel, qpos_adr, qvel_adr, wheel_adr, wheel_y,
-                           R, self._raw_theta, self._theta, self._pose, self._nu, self._slip)
-
-    def _check_contacts(self) -> None:
-        """Chassis or wheel-hub contact with the floor, checked after every control step."""
-        d = self.data
-        floor, role, robot, joint, R, tread = self._contact_args
-        floor_contacts_into(d.ncon, d.contact.geom, d.contact.pos, floor, role, robot, joint,
-                            d.xaxis, d.xanchor, R, tread, self._contact)
+    def _end_period(self) -> bool:
+        """Read the state after a control period, integrate a_hat over it, evaluate the law
+        at the new instant and hold its torques; False if the state or the torques are not
+        finite, or MuJoCo has warned."""
+        contact = self.data.contact  # a view of the current ncon contacts
+        if self.fused:
+            return control_period(self.data.ncon, contact.geom, contact.pos, *self._period_args,
+                                  self._reference(self._k), *self._law_args)
+        if not observe(self.data.ncon, contact.geom, contact.pos, *self._observe_args):
+            return False
+        integrate_estimates(self._out[:, A_HAT_DOT:A_HAT_DOT + 2], self._dt, self._state)
+        t = self.time
+        out = self.controller.evaluate(t, *self._measure(self._pose, self._nu), self.a_hat)
+        self.controller.commit(t, out)
+        self._out[:], self._broadcast[:] = out.values, out.broadcast
+        return hold(self._out[:, TAU:TAU + 2], *self._hold_args)
 
     def _measure(self, pose: np.ndarray, nu: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         n = self._noise
@@ -115,46 +158,14 @@ class MujocoPlant:
         nu = nu + self._rng.normal(size=(m, 2)) * [n.velocity, n.yaw_rate]
         return pose, nu
 
-    def _control(self) -> tuple[ControlOutput, np.ndarray, np.ndarray]:
-        """The controller at the current control instant (evaluated once per instant)."""
-        if self._cached is not None and self._cached[0] == self._k:
-            return self._cached[1], self._cached[2], self._cached[3]
-        pose, nu = self._pose, self._nu
-        out = self.controller.evaluate(self.time, *self._measure(pose, nu), self.a_hat)
-        self._cached = (self._k, out, pose, nu)
-        return out, pose, nu
-
     def advance(self, t_end: float) -> None:
-        model, data, actuators = self.model, self.data, self.index.actuator_id
-        limit = self._limit
-        while self.time < t_end - 1e-9:
-            out, _, _ = self._control()
-            self.controller.commit(self.time, out)
-            tau = out.tau
-            if limit is not None:
-                clipped = np.empty_like(tau)
-                hits = clip_torques(tau, limit, clipped)
-                if hits:
-                    self._saturated_steps += 1
-                    self._saturated_wheel_steps += hits
-                tau = clipped
-            self._tau = tau
-            data.ctrl[actuators] = tau
-            mujoco.mj_step(model, data, nstep=self._substeps)
-            self.a_hat = self.a_hat + self._dt * out.a_hat_dot
+        model, data, substeps = self.model, self.data, self._substeps
+        k_end = math.ceil((t_end - 1e-9) / self._dt)
+        while self._k < k_end:
+            mujoco.mj_step(model, data, nstep=substeps)
             self._k += 1
-            peak = self._read()
-            self._check_contacts()
-            if not peak <= self._slip_peak:  # a new peak, or NaN: look closer
-                if peak != peak:
-                    self._unstable("non-finite state")
-                self._slip_peak = peak
-            if peak > SLIP_THRESHOLD:
-                self._slip_over_steps += 1
-        # MuJoCo's warning counters, once per call: a warning means it has already reset or
-        # clamped something, so the run must stop (the counters say which).
-        if np.any(data.warning.number > self._warnings0):
-            self._unstable("")
+            if not self._end_period():
+                self._unstable("non-finite state or torque")
 
     def _unstable(self, reason: str) -> None:
         warned = np.flatnonzero(self.data.warning.number > self._warnings0)
@@ -163,31 +174,29 @@ class MujocoPlant:
                                  f"{', '.join(names) or reason}")
 
     def snapshot(self) -> Snapshot:
-        out, pose, nu = self._control()
-        extras = {
-            "wheel_slip": self._slip.copy(),
-            "saturated": (np.abs(self._tau) >= self._limit) if self._limit is not None
-            else np.zeros_like(self._tau, dtype=bool),
-            "floor_contact": self._contact.copy(),
-        }
-        self._contact_ever |= self._contact
-        self._contact[:] = False
-        return Snapshot(self.time, pose.copy(), nu.copy(), self.a_hat.copy(), out, self._tau.copy(),
-                        self._params, extras)
+        contact = self._contact > 0
+        self._contact_ever |= contact
+        self._contact[:] = 0.0  # contacts are reported per sample
+        extras = {"wheel_slip": self._slip.copy(), "saturated": self._saturated > 0,
+                  "floor_contact": contact}
+        return Snapshot(self.time, self._pose.copy(), self._nu.copy(), self.a_hat.copy(),
+                        ControlOutput(self._out.copy(), self._broadcast.copy()),
+                        self._tau.copy(), self._params, extras)
 
     def metrics(self, arrays: dict[str, np.ndarray]) -> dict:
         """Physics honesty: torque limits, traction, chassis contacts."""
-        steps = max(self._k, 1)
+        steps = self._k + 1  # torque commands issued, one per control instant
         wheels = steps * 2 * self.setup.size
+        saturated_steps, saturated_wheels, slip_peak, slip_over = self._counters
         return {
             "torque_limit": self._limit,
-            "torque_saturation_fraction": self._saturated_steps / steps,
-            "torque_saturation_fraction_wheels": self._saturated_wheel_steps / wheels,
-            "wheel_slip_peak": self._slip_peak,
+            "torque_saturation_fraction": saturated_steps / steps,
+            "torque_saturation_fraction_wheels": saturated_wheels / wheels,
+            "wheel_slip_peak": float(slip_peak),
             "wheel_slip_threshold": SLIP_THRESHOLD,
-            "traction_exceeded_fraction": self._slip_over_steps / steps,
-            "traction_exceeded": self._slip_over_steps > 0,
-            "chassis_floor_contact": bool((self._contact_ever | self._contact).any()),
+            "traction_exceeded_fraction": slip_over / steps,
+            "traction_exceeded": bool(slip_over > 0),
+            "chassis_floor_contact": bool((self._contact_ever | (self._contact > 0)).any()),
             "physics_dt": self.model.opt.timestep,
             "control_dt": self._dt,
         }

@@ -76,9 +76,7 @@ def simulate(setup: Setup, *, progress: bool | None = None,
         for k, t in enumerate(times):
             if k:
                 plant.advance(float(t))
-            snap = plant.snapshot()
-            if not (np.all(np.isfinite(snap.pose)) and np.all(np.isfinite(snap.control.tau))):
-                raise SimulationDiverged(f"non-finite state at t = {t:.6g} s")
+            snap = plant.snapshot()  # finite: advance() raises SimulationDiverged otherwise
             recorder.add(snap)
             if on_sample is not None:
                 on_sample(snap, sample_errors(snap, setup.offsets, setup.trajectory))
