@@ -36,8 +36,8 @@ the torque limit (0/1), floor contact since the last snapshot (0/1)."""
 STATE_WIDTH = 15
 
 # [control periods with a wheel at the limit, wheel-periods at it, peak wheel slip, periods
-#  with a slip above the threshold]
-COUNTERS = 4
+#  with a slip above the threshold, any floor contact so far (0/1)]
+COUNTERS = 5
 
 
 @numba.njit(**_JIT)
@@ -78,8 +78,11 @@ def read_robots(qpos, qvel, robot_adr, wheel_y, R, raw_theta, pose_out, nu_out, 
 def floor_contacts_into(ncon, pairs, points, floor, geom_info, xaxis, xanchor, R, tread, hit):
     """:func:`.scene.floor_contacts`, accumulated into ``hit`` (m,) (set to 1): a chassis
     geom on the floor, or a wheel touching it off its tread (about the hinge axle: radial
-    distance below 0.9 R, or axial offset beyond the tread half width + 0.1 R)."""
+    distance below 0.9 R, or axial offset beyond the tread half width + 0.1 R).
+
+    Returns whether any robot was hit in this call."""
     tol = 0.1 * R
+    any_hit = False
     for c in range(ncon):
         g0, g1 = pairs[c, 0], pairs[c, 1]
         if g0 == floor:
@@ -91,6 +94,7 @@ def floor_contacts_into(ncon, pairs, points, floor, geom_info, xaxis, xanchor, R
         role, robot = geom_info[g, 0], geom_info[g, 1]
         if role == 1:  # ROLE_CHASSIS
             hit[robot] = 1
+            any_hit = True
         elif role == 2:  # ROLE_WHEEL
             jnt = geom_info[g, 2]
             rx = points[c, 0] - xanchor[jnt, 0]
@@ -101,6 +105,8 @@ def floor_contacts_into(ncon, pairs, points, floor, geom_info, xaxis, xanchor, R
             radial = math.sqrt(px * px + py * py + pz * pz)
             if radial < R - tol or abs(axial) > tread + tol:
                 hit[robot] = 1
+                any_hit = True
+    return any_hit
 
 
 @numba.njit(**_JIT)
@@ -118,8 +124,9 @@ def observe(ncon, contact_geom, contact_pos, warnings, qpos, qvel, xaxis, xancho
                        state[:, 3:5], state[:, 5:7])
     if peak != peak:
         return False
-    floor_contacts_into(ncon, contact_geom, contact_pos, floor, geom_info, xaxis, xanchor, R,
-                        tread, state[:, 14])
+    if floor_contacts_into(ncon, contact_geom, contact_pos, floor, geom_info, xaxis, xanchor, R,
+                           tread, state[:, 14]):
+        counters[4] = 1.0
     counters[2] = max(counters[2], peak)
     if peak > slip_threshold:
         counters[3] += 1

@@ -22,9 +22,11 @@ class SimulationDiverged(RuntimeError):
     """The simulation cannot go on (non-finite state, solver failure, physics warning)."""
 
 
-@dataclass(frozen=True)
+@dataclass(slots=True)
 class Snapshot:
-    """The closed loop at time t, as the runner records it."""
+    """The closed loop at time t, as the runner records it: a value of its own (no array in
+    it is shared with the plant), taken once per recorded sample. Not frozen, because a
+    frozen dataclass costs four times as much to create."""
 
     t: float
     pose: np.ndarray  # (m, 3) true poses, continuous heading

@@ -52,7 +52,8 @@ class MujocoPlant:
         settle(self.model, self.data)
         self._set_velocity(setup.nu0)
         mujoco.mj_forward(self.model, self.data)
-        # Per-robot diagnostics recorded with every sample (see snapshot()).
+        # Per-robot diagnostics recorded with every sample (see snapshot()); the last two as
+        # 0/1: a wheel at the torque limit, a floor contact since the previous sample.
         self.extra_shapes = {"wheel_slip": (m, 2), "saturated": (m, 2), "floor_contact": (m,)}
         # What the reduced model (6) sees: wheel spin inertia adds to mass and inertia.
         m_eff, i_eff = effective_parameters(self.model, self.index)
@@ -72,12 +73,15 @@ class MujocoPlant:
         self._pose, self._nu, self.a_hat = col["pose"], col["nu"], col["a_hat"]
         self._slip, self._tau, self._saturated = col["slip"], col["tau"], col["saturated"]
         self._contact = col["contact"][:, 0]  # since the last snapshot
+        # Index tuples of the columns a snapshot hands out (built once: indexing is cheaper).
+        self._views = tuple((slice(None), slice(*STATE_COLUMNS[name])) for name in
+                            ("pose", "nu", "a_hat", "tau", "slip", "saturated"))
+        self._views += ((slice(None), STATE_COLUMNS["contact"][0]),)
         self.a_hat[:] = setup.a_hat0
         pose, _ = read_states(self.model, self.data, self.index)
         # Continuous heading on the branch of the initial pose (near theta_d(0)).
         self._pose[:, 2] = setup.pose0[:, 2] + np.angle(np.exp(1j * (pose[:, 2] - setup.pose0[:, 2])))
         col["raw_heading"][:, 0] = pose[:, 2]
-        self._contact_ever = np.zeros(m, dtype=bool)
 
         # The kernels' arguments, bound once: MjData's arrays never move, and looking them up
         # again every period would cost more than the kernels themselves.
@@ -174,20 +178,20 @@ class MujocoPlant:
                                  f"{', '.join(names) or reason}")
 
     def snapshot(self) -> Snapshot:
-        contact = self._contact > 0
-        self._contact_ever |= contact
-        self._contact[:] = 0.0  # contacts are reported per sample
-        extras = {"wheel_slip": self._slip.copy(), "saturated": self._saturated > 0,
-                  "floor_contact": contact}
-        return Snapshot(self.time, self._pose.copy(), self._nu.copy(), self.a_hat.copy(),
-                        ControlOutput(self._out.copy(), self._broadcast.copy()),
-                        self._tau.copy(), self._params, extras)
+        # One copy of the state buffer, handed out as views: a snapshot is taken every
+        # recorded sample, and eight small copies cost more than the physics of a period.
+        state = self._state.copy()
+        self._contact.fill(0.0)  # contacts are reported per sample
+        pose, nu, a_hat, tau, slip, saturated, contact = (state[v] for v in self._views)
+        return Snapshot(self.time, pose, nu, a_hat, ControlOutput(self._out.copy(), self._broadcast.copy()),
+                        tau, self._params,
+                        {"wheel_slip": slip, "saturated": saturated, "floor_contact": contact})
 
     def metrics(self, arrays: dict[str, np.ndarray]) -> dict:
         """Physics honesty: torque limits, traction, chassis contacts."""
         steps = self._k + 1  # torque commands issued, one per control instant
         wheels = steps * 2 * self.setup.size
-        saturated_steps, saturated_wheels, slip_peak, slip_over = self._counters
+        saturated_steps, saturated_wheels, slip_peak, slip_over, contact = self._counters
         return {
             "torque_limit": self._limit,
             "torque_saturation_fraction": saturated_steps / steps,
@@ -196,7 +200,7 @@ class MujocoPlant:
             "wheel_slip_threshold": SLIP_THRESHOLD,
             "traction_exceeded_fraction": slip_over / steps,
             "traction_exceeded": bool(slip_over > 0),
-            "chassis_floor_contact": bool((self._contact_ever | (self._contact > 0)).any()),
+            "chassis_floor_contact": bool(contact),
             "physics_dt": self.model.opt.timestep,
             "control_dt": self._dt,
         }
