@@ -14,10 +14,12 @@ Bare stepping replays the torques the closed loop applied, so both do the same p
 - other: the rest of the loop (Python between those calls, the reference in blocks).
 
 Throughput comes from uninstrumented runs; the shares from one more run of the same
-(deterministic) scenario with those calls wrapped in ``perf_counter``. Closed-loop and bare
-runs alternate, ``--repeat`` pairs per case, so that a slow spell of a shared machine hits
-both; the best of each is reported, as timeit does (noise only ever adds time), and so is
-the median of the pairs' ratios, which says how noisy the machine was.
+(deterministic) scenario with those calls wrapped in ``perf_counter``. In each timed run
+the closed loop and the bare replay take turns every 0.5 s simulated (:func:`interleaved`),
+so that both see the same machine: on a shared 2-core host, separate runs minutes apart
+differed by up to 40 % in speed, which swamped the overhead being measured. The overhead is
+the median over ``--repeat`` runs of (closed-loop wall / bare wall - 1), with its range;
+the throughputs are the best runs.
 Usage:  python benchmarks/throughput.py [--out results.json] [--quick] [--robots 5 20 ...]
 """
 
@@ -95,18 +97,36 @@ def mujoco_scenario(n: int, duration: float, neighbours: int = 1) -> dict:
     return data
 
 
-def bare_stepping(setup, controls: list) -> float:
-    """Simulated seconds per wall second of ``mj_step`` alone on the same compiled model,
-    replaying the control vectors the closed loop applied, so that the physics does the same
-    work (same motion, same contacts) without the controller."""
-    plant = make_plant(setup)  # the same composition and initial state
-    model, data = plant.model, plant.data
-    start = time.perf_counter()
-    for ctrl, nstep in controls:
-        data.ctrl[:] = ctrl
-        mujoco.mj_step(model, data, nstep=nstep)
-    steps = sum(n for _, n in controls)
-    return steps * model.opt.timestep / (time.perf_counter() - start)
+def interleaved(setup, controls: list, chunk: float = 0.5) -> tuple[float, float]:
+    """Wall seconds of the closed loop and of bare ``mj_step``, measured in one run, taking
+    turns every ``chunk`` simulated seconds so that both see the same machine.
+
+    The bare side replays the control vectors the closed loop applied (``controls``, from
+    :func:`shares`) on a second copy of the same compiled model and initial state, so the
+    physics does the same work (same motion, same contacts) without the controller. Its
+    turns are timed apart and taken out of the closed loop's wall time; the closed loop
+    comes back to a colder cache after each, so if anything its share is overstated."""
+    plant, bare = make_plant(setup), make_plant(setup)
+    model, data = bare.model, bare.data
+    per_chunk = max(1, round(chunk / setup.scenario.control_dt))
+    replayed, bare_wall = 0, 0.0
+    advance = plant.advance
+
+    def advance_then_replay(t_end):
+        nonlocal replayed, bare_wall
+        advance(t_end)
+        if plant._k >= replayed + per_chunk or t_end >= setup.scenario.duration - 1e-9:
+            start = time.perf_counter()
+            for ctrl, nstep in controls[replayed:plant._k]:
+                data.ctrl[:] = ctrl
+                mujoco.mj_step(model, data, nstep=nstep)
+            bare_wall += time.perf_counter() - start
+            replayed = plant._k
+
+    plant.advance = advance_then_replay
+    wall = _run(setup, plant)
+    assert replayed == len(controls), "the replay must cover the whole run"
+    return wall - bare_wall, bare_wall
 
 
 def _run(setup, plant) -> float:
@@ -163,7 +183,7 @@ def main() -> None:
                         help="robot counts (ring graph); 100 also runs with 10 neighbours each")
     parser.add_argument("--no-ideal", action="store_true", help="skip the ideal-plant run")
     parser.add_argument("--repeat", type=int, default=5,
-                        help="closed-loop and bare runs per case, alternating; the best of each is reported")
+                        help="timed runs per case (closed loop and bare replay interleaved in each)")
     args = parser.parse_args()
     cases = [(n, k) for n in args.robots for k in ((1, 10) if n == 100 else (1,))]
     rows = []
@@ -175,26 +195,25 @@ def main() -> None:
         split = shares(setup)
         controls = split.pop("controls")
         sim = float(record_times(setup)[-1])
-        walls, bares = [], []
-        for _ in range(args.repeat):  # alternate, so that both see the same machine
-            walls.append(_run(setup, make_plant(setup)))
-            bares.append(bare_stepping(setup, controls))
-        loop, bare = sim / min(walls), max(bares)
-        paired = np.median([sim / w / b for w, b in zip(walls, bares, strict=True)])
-        row = {"robots": n, "edges": len(setup.graph.edges), "sim_s": sim, "wall_s": min(walls),
-               "throughput": loop, **split, "bare_throughput": bare, "ratio_to_bare": loop / bare,
-               "overhead": bare / loop - 1, "overhead_median_of_pairs": 1 / paired - 1,
+        walls, bares = np.array([interleaved(setup, controls) for _ in range(args.repeat)]).T
+        ratios = bares / walls  # closed-loop throughput over bare, per run
+        row = {"robots": n, "edges": len(setup.graph.edges), "sim_s": sim, "wall_s": walls.min(),
+               "throughput": sim / walls.min(), **split, "bare_throughput": sim / bares.min(),
+               "ratio_to_bare": float(np.median(ratios)), "overhead": float(np.median(1 / ratios - 1)),
+               "overhead_range": [float(np.min(1 / ratios - 1)), float(np.max(1 / ratios - 1))],
                "repeat": args.repeat}
         rows.append(row)
-        print(f"{n:>5} robots {row['edges']:>5} edges: {row['throughput']:8.2f} sim s/s, bare {bare:8.2f}, "
+        print(f"{n:>5} robots {row['edges']:>5} edges: {row['throughput']:8.2f} sim s/s, "
+              f"bare {row['bare_throughput']:8.2f}, "
               f"overhead {100 * row['overhead']:6.1f} %", flush=True)
     ideal = None if args.no_ideal else ideal_paper()
     header = ("| robots | edges | closed loop [sim s / s] | bare mj_step [sim s / s] | overhead | "
-              "overhead, median of pairs | physics | controller | logging | other | controller per period [us] |")
+              "overhead, range | physics | controller | logging | other | controller per period [us] |")
     lines = [header, "|" + "---|" * 11]
     for r in rows:
         lines.append(f"| {r['robots']} | {r['edges']} | {r['throughput']:.2f} | {r['bare_throughput']:.2f} | "
-                     f"{100 * r['overhead']:.1f} % | {100 * r['overhead_median_of_pairs']:.1f} % | "
+                     f"{100 * r['overhead']:.1f} % | {100 * r['overhead_range'][0]:.1f} to "
+                     f"{100 * r['overhead_range'][1]:.1f} % | "
                      f"{100 * r['physics_share']:.1f} % | "
                      f"{100 * r['controller_share']:.1f} % | {100 * r['logging_share']:.1f} % | "
                      f"{100 * r['other_share']:.1f} % | {r['controller_us_per_step']:.1f} |")
