@@ -110,7 +110,7 @@ class MujocoPlant:
         # The first instant: read, evaluate, hold (out is still zero: nothing to integrate).
         if not self._end_period():
             raise SimulationDiverged("non-finite initial state")
-        self._counters[2:] = 0.0  # the settled start's slip is not part of the run
+        self._counters[2:4] = 0.0  # the settled start's slip is not part of the run
 
     @property
     def time(self) -> float:
