@@ -17,9 +17,10 @@ Throughput comes from uninstrumented runs; the shares from one more run of the s
 (deterministic) scenario with those calls wrapped in ``perf_counter``. In each timed run
 the closed loop and the bare replay take turns every 0.5 s simulated (:func:`interleaved`),
 so that both see the same machine: on a shared 2-core host, separate runs minutes apart
-differed by up to 40 % in speed, which swamped the overhead being measured. The overhead is
-the median over ``--repeat`` runs of (closed-loop wall / bare wall - 1), with its range;
-the throughputs are the best runs.
+differed by up to 40 % in speed, which swamped the overhead being measured. Over
+``--repeat`` runs (7) the table gives the median throughputs and the median, and range, of
+each run's overhead (closed-loop wall / bare wall - 1); the median overhead is close to,
+not exactly, the ratio of the median throughputs.
 Usage:  python benchmarks/throughput.py [--out results.json] [--quick] [--robots 5 20 ...]
 """
 
@@ -112,21 +113,27 @@ def interleaved(setup, controls: list, chunk: float = 0.5) -> tuple[float, float
     replayed, bare_wall = 0, 0.0
     advance = plant.advance
 
-    def advance_then_replay(t_end):
+    def replay(upto: int) -> None:
         nonlocal replayed, bare_wall
+        start = time.perf_counter()
+        for ctrl, nstep in controls[replayed:upto]:
+            data.ctrl[:] = ctrl
+            mujoco.mj_step(model, data, nstep=nstep)
+        bare_wall += time.perf_counter() - start
+        replayed = upto
+
+    def advance_then_replay(t_end):
         advance(t_end)
-        if plant._k >= replayed + per_chunk or t_end >= setup.scenario.duration - 1e-9:
-            start = time.perf_counter()
-            for ctrl, nstep in controls[replayed:plant._k]:
-                data.ctrl[:] = ctrl
-                mujoco.mj_step(model, data, nstep=nstep)
-            bare_wall += time.perf_counter() - start
-            replayed = plant._k
+        if plant._k >= replayed + per_chunk:
+            replay(plant._k)
 
     plant.advance = advance_then_replay
-    wall = _run(setup, plant)
-    assert replayed == len(controls), "the replay must cover the whole run"
-    return wall - bare_wall, bare_wall
+    start = time.perf_counter()
+    _run(setup, plant)
+    wall = time.perf_counter() - start - bare_wall
+    replay(len(controls))  # the last turn, after the closed loop's clock stopped
+    assert plant._k == len(controls), "the replay must cover the whole run"
+    return wall, bare_wall
 
 
 def _run(setup, plant) -> float:
@@ -152,6 +159,7 @@ def shares(setup) -> dict:
     runner.Recorder.add = logging.wrap(add)
     try:
         plant = make_plant(setup)
+        control.total = control.calls = 0  # the constructor's first instant is not in the run
         plant.snapshot = logging.wrap(plant.snapshot)
         timed_wall = _run(setup, plant)
     finally:
@@ -159,7 +167,7 @@ def shares(setup) -> dict:
     return {"physics_share": physics.total / timed_wall, "controller_share": control.total / timed_wall,
             "logging_share": logging.total / timed_wall,
             "other_share": 1 - (physics.total + control.total + logging.total) / timed_wall,
-            "controller_us_per_step": 1e6 * control.total / max(control.calls, 1),
+            "controller_us_per_period": 1e6 * control.total / max(control.calls, 1),
             "controls": timed_mujoco.controls}
 
 
@@ -182,7 +190,7 @@ def main() -> None:
     parser.add_argument("--robots", type=int, nargs="+", default=[5, 20, 100, 500],
                         help="robot counts (ring graph); 100 also runs with 10 neighbours each")
     parser.add_argument("--no-ideal", action="store_true", help="skip the ideal-plant run")
-    parser.add_argument("--repeat", type=int, default=5,
+    parser.add_argument("--repeat", type=int, default=7,
                         help="timed runs per case (closed loop and bare replay interleaved in each)")
     args = parser.parse_args()
     cases = [(n, k) for n in args.robots for k in ((1, 10) if n == 100 else (1,))]
@@ -197,8 +205,8 @@ def main() -> None:
         sim = float(record_times(setup)[-1])
         walls, bares = np.array([interleaved(setup, controls) for _ in range(args.repeat)]).T
         ratios = bares / walls  # closed-loop throughput over bare, per run
-        row = {"robots": n, "edges": len(setup.graph.edges), "sim_s": sim, "wall_s": walls.min(),
-               "throughput": sim / walls.min(), **split, "bare_throughput": sim / bares.min(),
+        row = {"robots": n, "edges": len(setup.graph.edges), "sim_s": sim, "wall_s": float(np.median(walls)),
+               "throughput": sim / np.median(walls), **split, "bare_throughput": sim / np.median(bares),
                "ratio_to_bare": float(np.median(ratios)), "overhead": float(np.median(1 / ratios - 1)),
                "overhead_range": [float(np.min(1 / ratios - 1)), float(np.max(1 / ratios - 1))],
                "repeat": args.repeat}
@@ -216,7 +224,7 @@ def main() -> None:
                      f"{100 * r['overhead_range'][1]:.1f} % | "
                      f"{100 * r['physics_share']:.1f} % | "
                      f"{100 * r['controller_share']:.1f} % | {100 * r['logging_share']:.1f} % | "
-                     f"{100 * r['other_share']:.1f} % | {r['controller_us_per_step']:.1f} |")
+                     f"{100 * r['other_share']:.1f} % | {r['controller_us_per_period']:.1f} |")
     print("\n".join(lines))
     if ideal:
         print(f"\nideal plant, paper_fig3.yaml: {ideal['sim_s']:.0f} s simulated in {ideal['wall_s']:.1f} s "

@@ -106,3 +106,9 @@ def test_circle_chained_reference_closed_form():
     for c in (Circle(40.0, 2.0), Circle(4.0, -0.25, (1.0, 2.0)), Circle(-3.0, 0.5, (2.0, -1.0))):
         for t in (0.0, 1.3, 7.7):
             np.testing.assert_allclose(c.chained_reference(t), Trajectory.chained_reference(c, t), atol=1e-9)
+        # ... and in blocks of instants, as the MuJoCo loop reads it, row by row the same.
+        times = np.arange(300) * 0.01
+        block = c.chained_reference(times)
+        assert block.shape == (300, 8)
+        np.testing.assert_allclose(block, Trajectory.chained_reference(c, times), atol=1e-9)
+        np.testing.assert_allclose(block[137], c.chained_reference(float(times[137])), rtol=1e-14, atol=1e-14)

@@ -139,8 +139,18 @@ class Circle(Trajectory):
                             -w * w * qd[..., 1])
 
     def chained_reference(self, t: float | np.ndarray) -> np.ndarray:
-        # The control loop reads the reference in blocks of control instants: closed form.
+        # Closed form, on floats for one instant (the ideal plant asks at every right-hand
+        # side evaluation, where 0-d numpy costs ~10 us) and vectorised for the MuJoCo loop's
+        # blocks of control instants.
         w, r = self.rate, self.radius
+        if np.ndim(t) == 0:
+            t = float(t)
+            x = self.center[0] + r * math.sin(w * t)
+            y = self.center[1] - r * math.cos(w * t)
+            theta = w * t + (math.pi if w * r < 0 else 0.0)
+            c, s = math.cos(theta), math.sin(theta)
+            qd2, qd3 = x * c + y * s, x * s - y * c
+            return np.array([theta, qd2, qd3, w, 0.0, 0.0, abs(r * w) - w * qd3, -w * w * qd2])
         t = np.asarray(t, dtype=float)
         x = self.center[0] + r * np.sin(w * t)
         y = self.center[1] - r * np.cos(w * t)

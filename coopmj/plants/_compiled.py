@@ -112,14 +112,22 @@ def floor_contacts_into(ncon, pairs, points, floor, geom_info, xaxis, xanchor, R
 @numba.njit(**_JIT)
 def observe(ncon, contact_geom, contact_pos, warnings, qpos, qvel, xaxis, xanchor, robot_adr,
             wheel_y, geom_info, R, tread, floor, slip_threshold, warnings0, state, counters):
-    """After a control period: the state read into ``state`` (:func:`read_robots`), floor
-    contacts (:func:`floor_contacts_into`) and the slip statistics in ``counters``.
+    """After a control period: the saturation of the torques held over it and the state
+    read into ``state`` (:func:`read_robots`), floor contacts (:func:`floor_contacts_into`)
+    and the slip statistics, all counted in ``counters``.
 
     Returns False if the state is not finite or MuJoCo has counted a warning (``warnings``,
     MjData's counters, above ``warnings0``): it has then already reset or clamped something."""
     for i in range(warnings.shape[0]):
         if warnings[i] > warnings0[i]:
             return False
+    # The torques held over the ended period: count the wheels that were at the limit.
+    hits = 0
+    for j in range(state.shape[0]):
+        hits += (state[j, 12] > 0) + (state[j, 13] > 0)
+    if hits:
+        counters[0] += 1
+        counters[1] += hits
     peak = read_robots(qpos, qvel, robot_adr, wheel_y, R, state[:, 7], state[:, 0:3],
                        state[:, 3:5], state[:, 5:7])
     if peak != peak:
@@ -142,27 +150,22 @@ def integrate_estimates(a_hat_dot, dt, state):
 
 
 @numba.njit(**_JIT)
-def hold(tau, limit, robot_adr, ctrl, state, counters):
-    """The law's wheel torques, clipped to +-limit, into ``ctrl`` (and ``state``) for the
-    coming control period; ``counters`` counts the wheels at the limit. Returns False, with
-    nothing held, if a torque is not finite."""
+def hold(tau, limit, robot_adr, ctrl, state):
+    """The law's wheel torques, clipped to +-limit, into ``ctrl`` and ``state`` (with the
+    wheels at the limit flagged) for the coming control period. Returns False, with nothing
+    held, if a torque is not finite."""
     for j in range(tau.shape[0]):
         if not (math.isfinite(tau[j, 0]) and math.isfinite(tau[j, 1])):
             return False
-    hits = 0
     for j in range(tau.shape[0]):
         for k in range(2):
             x = tau[j, k]
             at_limit = x >= limit or x <= -limit
             if at_limit:
                 x = limit if x > 0 else -limit
-                hits += 1
             state[j, 10 + k] = x
             state[j, 12 + k] = 1.0 if at_limit else 0.0
             ctrl[robot_adr[j, 4 + k]] = x
-    if hits:
-        counters[0] += 1
-        counters[1] += hits
     return True
 
 
@@ -183,4 +186,4 @@ def control_period(ncon, contact_geom, contact_pos, warnings, qpos, qvel, xaxis,
     integrate_estimates(out[:, A_HAT_DOT:A_HAT_DOT + 2], dt, state)
     evaluate_current(state[:, 0:3], state[:, 3:5], state[:, 8:10], ref, gains, flags, robot,
                      indptr, cols, weights, out, s)
-    return hold(out[:, TAU:TAU + 2], limit, robot_adr, ctrl, state, counters)
+    return hold(out[:, TAU:TAU + 2], limit, robot_adr, ctrl, state)

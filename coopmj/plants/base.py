@@ -24,16 +24,16 @@ class SimulationDiverged(RuntimeError):
 
 @dataclass(slots=True)
 class Snapshot:
-    """The closed loop at time t, as the runner records it: a value of its own (no array in
-    it is shared with the plant), taken once per recorded sample. Not frozen, because a
-    frozen dataclass costs four times as much to create."""
+    """The closed loop at time t, as the runner records it: a value of its own (its arrays
+    do not change when the plant advances), taken once per recorded sample. Not frozen,
+    because a frozen dataclass costs four times as much to create."""
 
     t: float
     pose: np.ndarray  # (m, 3) true poses, continuous heading
     nu: np.ndarray  # (m, 2) true body velocities (v, omega)
     a_hat: np.ndarray  # (m, 2) the controller's estimates (m_hat, I_hat)
     control: ControlOutput  # the controller evaluated at t on what it measures
-    tau: np.ndarray  # (m, 2) torques applied to the wheels (after any limit)
+    tau: np.ndarray  # (m, 2) torques applied to the wheels from t on: the law's, after any limit
     params_true: np.ndarray  # (m, 2) (m, I) as the reduced model (6) sees them
     extras: dict[str, np.ndarray] = field(default_factory=dict)  # plant-specific diagnostics
 

@@ -99,7 +99,7 @@ class MujocoPlant:
                  float(idx.geometry.wheel_radius), float(idx.geometry.tread_half_width),
                  int(idx.floor_geom), SLIP_THRESHOLD, self._warnings0)
         self._observe_args = (*read, *where, self._state, self._counters)
-        self._hold_args = (limit, robot_adr, d.ctrl, self._state, self._counters)
+        self._hold_args = (limit, robot_adr, d.ctrl, self._state)
         self._period_args = (*read, d.ctrl, *where, limit, self._dt, self._state, self._counters)
         noisy = any((n.position, n.heading, n.velocity, n.yaw_rate))
         possible = controller.compiled_law is not None and controller.history is None and not noisy
@@ -107,9 +107,10 @@ class MujocoPlant:
         self._law_args = (*(controller.compiled_law or ()), self._out, self._broadcast)
         self._references, self._reference_k0 = np.empty((0, 8)), 0
 
-        # The first instant: read, evaluate, hold (out is still zero: nothing to integrate).
-        if not self._end_period():
-            raise SimulationDiverged("non-finite initial state")
+        # The first instant: read, evaluate, hold (out is still zero: nothing to integrate,
+        # and no torque was held before: no saturation to count). A failure is reported by
+        # the first advance(), so that the runner records the start and says why it stopped.
+        self._failed_at_start = not self._end_period()
         self._counters[2:4] = 0.0  # the settled start's slip is not part of the run
 
     @property
@@ -133,7 +134,8 @@ class MujocoPlant:
         i = k - self._reference_k0
         if not 0 <= i < len(self._references):
             times = (k + np.arange(_REFERENCE_BLOCK)) * self._dt
-            self._references, self._reference_k0, i = self.controller.trajectory.chained_reference(times), k, 0
+            block = self.controller.trajectory.chained_reference(times)
+            self._references, self._reference_k0, i = np.ascontiguousarray(block), k, 0
         return self._references[i]
 
     def _end_period(self) -> bool:
@@ -164,6 +166,8 @@ class MujocoPlant:
 
     def advance(self, t_end: float) -> None:
         model, data, substeps = self.model, self.data, self._substeps
+        if self._failed_at_start:
+            self._unstable("non-finite initial state or torque")
         k_end = math.ceil((t_end - 1e-9) / self._dt)
         while self._k < k_end:
             mujoco.mj_step(model, data, nstep=substeps)
@@ -189,7 +193,7 @@ class MujocoPlant:
 
     def metrics(self, arrays: dict[str, np.ndarray]) -> dict:
         """Physics honesty: torque limits, traction, chassis contacts."""
-        steps = self._k + 1  # torque commands issued, one per control instant
+        steps = max(self._k, 1)  # control periods run
         wheels = steps * 2 * self.setup.size
         saturated_steps, saturated_wheels, slip_peak, slip_over, contact = self._counters
         return {
