@@ -135,3 +135,22 @@ def test_fused_control_period_matches_step_by_step_path(mj):
     for key in ("torque_saturation_fraction", "torque_saturation_fraction_wheels", "wheel_slip_peak",
                 "traction_exceeded_fraction", "chassis_floor_contact"):
         assert ma[key] == pytest.approx(mb[key], rel=1e-9), key
+
+
+def test_mujoco_warnings_are_collected_not_printed(mj, capfd, tmp_path, monkeypatch):
+    """In a sweep MuJoCo's own warning text goes into the point's row: nothing printed, no
+    MUJOCO_LOG.TXT in the working folder, and the previous handler back afterwards."""
+    import mujoco
+
+    from coopmj.plants.mujoco_plant import mujoco_warnings
+
+    monkeypatch.chdir(tmp_path)
+    plant = make_plant(build(load_scenario(mj)))
+    plant.data.qvel[:] = np.inf
+    before = mujoco.get_mju_user_warning()
+    with mujoco_warnings() as messages, pytest.raises(SimulationDiverged, match="MuJoCo"):
+        plant.advance(0.1)
+    assert messages and "unstable" in messages[0]
+    assert mujoco.get_mju_user_warning() is before
+    assert "unstable" not in capfd.readouterr().out
+    assert not (tmp_path / "MUJOCO_LOG.TXT").exists()

@@ -15,6 +15,8 @@ same steps run one by one from Python; the tests check both paths agree.
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
+from contextlib import contextmanager
 
 import mujoco
 import numpy as np
@@ -27,13 +29,28 @@ from ._compiled import (COUNTERS, STATE_COLUMNS, STATE_WIDTH, control_period, ho
 from .base import SimulationDiverged, Snapshot
 from .scene import compose_scene, effective_parameters, read_states, settle
 
-__all__ = ["MujocoPlant", "SLIP_THRESHOLD"]
+__all__ = ["MujocoPlant", "SLIP_THRESHOLD", "mujoco_warnings"]
 
 SLIP_THRESHOLD = 0.02
 """Wheel slip [m/s] above which traction counts as exceeded (rolling creep is ~1 mm/s)."""
 
 _REFERENCE_BLOCK = 256
 """Control instants whose reference is computed together (one vectorised call)."""
+
+
+@contextmanager
+def mujoco_warnings() -> Iterator[list[str]]:
+    """Collect MuJoCo's warning texts into the yielded list, instead of MuJoCo printing them
+    and appending them to MUJOCO_LOG.TXT in the working folder; the previous handler is put
+    back on exit. The plant stops at any warning anyway (it watches MuJoCo's counters), so a
+    sweep keeps the text in the point's row rather than in the terminal."""
+    messages: list[str] = []
+    previous = mujoco.get_mju_user_warning()
+    mujoco.set_mju_user_warning(messages.append)
+    try:
+        yield messages
+    finally:
+        mujoco.set_mju_user_warning(previous)
 
 
 class MujocoPlant:

@@ -84,13 +84,16 @@ def run_point(point: Point) -> dict:
     """Run one point (in a worker process) and return its table row. Never raises: a failure
     is returned as a row with ``error`` set, so one bad point cannot stop the sweep."""
     # Imported here so that a Dask worker only needs coopmj importable, nothing preloaded.
+    from ..plants.mujoco_plant import mujoco_warnings
     from ..scenario import build, load_scenario
     from ..sim.runner import simulate
 
     row = {"point": point.index, "key": point.key, **point.values}
     try:
         setup = build(load_scenario(point.scenario))
-        result = simulate(setup, progress=False)
+        with mujoco_warnings() as messages:
+            result = simulate(setup, progress=False)
+        row["mujoco_warnings"] = "; ".join(messages) or None
         a, m = result.arrays, result.metrics
         complete = m["completed"]
         for key, threshold in point.thresholds.items():

@@ -2,7 +2,7 @@
 # masses are drawn per robot from U(4 (1 - spread), 4 (1 + spread)) kg (hidden from the
 # controller), and every robot's estimate starts at m_hat(0), from a 16x underestimate of the
 # nominal 4 kg to an 8x overestimate; 4 seeds each (different masses and starting poses).
-# 5 x 6 x 4 = 120 points of 60 s simulated: 2.1 min wall on 2 cores (0.3-5 s a point).
+# 5 x 6 x 4 = 120 points of 60 s simulated: about 2 min wall on 2 cores (0.3-5 s a point).
 #   coopmj sweep scenarios/sweeps/mass_uncertainty.yaml      # -> runs/sweeps/mass-uncertainty/
 base: ../mujoco_circle.yaml
 name: mass-uncertainty
