@@ -123,55 +123,41 @@ class Circle(Trajectory):
     def heading(self, t: np.ndarray) -> np.ndarray:
         return self.rate * t + (np.pi if self.rate * self.radius < 0 else 0.0)
 
+    def _closed_form(self, t, lib=np):
+        """x_d, y_d, theta_d and the chained q_d2, q_d3 at t: with ``lib`` = math on one float
+        (numpy's per-call cost on 0-d arrays is most of a control step for a few robots),
+        with numpy on arrays."""
+        w, r = self.rate, self.radius
+        x = self.center[0] + r * lib.sin(w * t)
+        y = self.center[1] - r * lib.cos(w * t)
+        theta = self.heading(t)
+        c, s = lib.cos(theta), lib.sin(theta)
+        return x, y, theta, x * c + y * s, x * s - y * c
+
     def _jet(self, t: np.ndarray) -> ReferenceJet:
         # Closed form of the generic jet (w1 constant, speed constant): the hot path of
         # every circle scenario. The generic one is checked against it in the tests.
-        w = self.rate
+        w, speed = self.rate, abs(self.radius * self.rate)
         if t.ndim == 0:
-            return self._jet_scalar(float(t))
-        theta = self.heading(t)
-        pose = stack_last(self.center[0] + self.radius * np.sin(w * t),
-                          self.center[1] - self.radius * np.cos(w * t), theta)
-        speed = abs(self.radius * w) + 0.0 * t
-        qd = to_chained(pose)
+            x, y, theta, qd2, qd3 = self._closed_form(float(t), math)
+            return ReferenceJet(np.array([x, y, theta]), speed, np.array([theta, qd2, qd3]), w,
+                                0.0, 0.0, speed - w * qd3, -w * w * qd2)
+        x, y, theta, qd2, qd3 = self._closed_form(t)
         zero = 0.0 * t
-        return ReferenceJet(pose, speed, qd, w + zero, zero, zero, speed - w * qd[..., 2],
-                            -w * w * qd[..., 1])
+        return ReferenceJet(stack_last(x, y, theta), speed + zero, stack_last(theta, qd2, qd3),
+                            w + zero, zero, zero, speed - w * qd3, -w * w * qd2)
 
     def chained_reference(self, t: float | np.ndarray) -> np.ndarray:
-        # Closed form, on floats for one instant (the ideal plant asks at every right-hand
-        # side evaluation, where 0-d numpy costs ~10 us) and vectorised for the MuJoCo loop's
-        # blocks of control instants.
-        w, r = self.rate, self.radius
+        # The closed form without building a jet: the ideal plant asks at every right-hand
+        # side evaluation, the MuJoCo loop for blocks of control instants.
+        w, speed = self.rate, abs(self.radius * self.rate)
         if np.ndim(t) == 0:
-            t = float(t)
-            x = self.center[0] + r * math.sin(w * t)
-            y = self.center[1] - r * math.cos(w * t)
-            theta = w * t + (math.pi if w * r < 0 else 0.0)
-            c, s = math.cos(theta), math.sin(theta)
-            qd2, qd3 = x * c + y * s, x * s - y * c
-            return np.array([theta, qd2, qd3, w, 0.0, 0.0, abs(r * w) - w * qd3, -w * w * qd2])
+            _, _, theta, qd2, qd3 = self._closed_form(float(t), math)
+            return np.array([theta, qd2, qd3, w, 0.0, 0.0, speed - w * qd3, -w * w * qd2])
         t = np.asarray(t, dtype=float)
-        x = self.center[0] + r * np.sin(w * t)
-        y = self.center[1] - r * np.cos(w * t)
-        theta = self.heading(t)
-        c, s = np.cos(theta), np.sin(theta)
-        qd2, qd3 = x * c + y * s, x * s - y * c
+        _, _, theta, qd2, qd3 = self._closed_form(t)
         zero = np.zeros_like(t)
-        return stack_last(theta, qd2, qd3, w + zero, zero, zero, abs(r * w) - w * qd3, -w * w * qd2)
-
-    def _jet_scalar(self, t: float) -> ReferenceJet:
-        # The same closed form with math on floats: numpy's per-call cost on 0-d arrays
-        # (about 30 us for the above) is most of a control step for a few robots.
-        w, r = self.rate, self.radius
-        x = self.center[0] + r * math.sin(w * t)
-        y = self.center[1] - r * math.cos(w * t)
-        theta = float(self.heading(t))
-        c, s = math.cos(theta), math.sin(theta)
-        qd = np.array([theta, x * c + y * s, x * s - y * c])
-        speed = abs(r * w)
-        return ReferenceJet(np.array([x, y, theta]), speed, qd, w, 0.0, 0.0,
-                            speed - w * qd[2], -w * w * qd[1])
+        return stack_last(theta, qd2, qd3, w + zero, zero, zero, speed - w * qd3, -w * w * qd2)
 
 
 class Figure8(Trajectory):
