@@ -24,8 +24,15 @@ import numpy as np
 from ..control._compiled import A_HAT_DOT, TAU, WIDTH
 from ..control.controller import ControlOutput, CooperativeController
 from ..scenario.build import Setup
-from ._compiled import (COUNTERS, STATE_COLUMNS, STATE_WIDTH, control_period, hold,
-                        integrate_estimates, observe)
+from ._compiled import (
+    COUNTERS,
+    STATE_COLUMNS,
+    STATE_WIDTH,
+    control_period,
+    hold,
+    integrate_estimates,
+    observe,
+)
 from .base import SimulationDiverged, Snapshot
 from .scene import compose_scene, effective_parameters, read_states, settle
 
@@ -78,7 +85,7 @@ class MujocoPlant:
         self._substeps = int(round(s.control_dt / s.physics_dt))
         self._dt = s.control_dt
         self._limit = s.robots.torque_limit
-        self._noise = n = s.sensing.noise
+        self._noise = s.sensing.noise
         self._rng = np.random.default_rng([s.seed, 1])
         self._k = 0  # control steps taken; time = k * control_dt, no drift
 
@@ -118,8 +125,8 @@ class MujocoPlant:
         self._observe_args = (*read, *where, self._state, self._counters)
         self._hold_args = (limit, robot_adr, d.ctrl, self._state)
         self._period_args = (*read, d.ctrl, *where, limit, self._dt, self._state, self._counters)
-        noisy = any((n.position, n.heading, n.velocity, n.yaw_rate))
-        possible = controller.compiled_law is not None and controller.history is None and not noisy
+        possible = (controller.compiled_law is not None and controller.history is None
+                    and not self._noise.active)
         self.fused = possible if fused is None else (fused and possible)
         self._law_args = (*(controller.compiled_law or ()), self._out, self._broadcast)
         self._references, self._reference_k0 = np.empty((0, 8)), 0
@@ -174,7 +181,7 @@ class MujocoPlant:
 
     def _measure(self, pose: np.ndarray, nu: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         n = self._noise
-        if not (n.position or n.heading or n.velocity or n.yaw_rate):
+        if not n.active:
             return pose, nu
         m = len(pose)
         pose = pose + self._rng.normal(size=(m, 3)) * [n.position, n.position, n.heading]
@@ -193,7 +200,7 @@ class MujocoPlant:
                 self._unstable("non-finite state or torque")
 
     def _unstable(self, reason: str) -> None:
-        warned = np.flatnonzero(self.data.warning.number > self._warnings0)
+        warned = np.flatnonzero(self._warnings > self._warnings0)
         names = [mujoco.mjtWarning(i).name for i in warned]
         raise SimulationDiverged(f"MuJoCo physics went unstable at t = {self.time:.4g} s: "
                                  f"{', '.join(names) or reason}")

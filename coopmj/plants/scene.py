@@ -344,8 +344,8 @@ def read_states(
     q = data.qpos[index.qpos_idx]
     qd = data.qvel[index.qvel_idx]
     w, x, y, z = q[:, 3], q[:, 4], q[:, 5], q[:, 6]
-    # First column and last row of the rotation matrix (see _rotmats), written out: this
-    # runs every control step.
+    # First column and last row of the rotation matrix (see _rotmats), written out as the
+    # loop's compiled twin (_compiled.read_robots) does.
     hx, hy = 1 - 2 * (y * y + z * z), 2 * (x * y + w * z)
     theta = np.arctan2(hy, hx)
     # Linear velocity is in the world frame: project on the horizontal heading.
@@ -367,8 +367,8 @@ def wheel_slip(model: mujoco.MjModel, data: mujoco.MjData, index: SceneIndex) ->
     q = data.qpos[index.qpos_idx]
     qd = data.qvel[index.qvel_idx]
     w, x, y, z = q[:, 3], q[:, 4], q[:, 5], q[:, 6]
-    # The chassis' forward axis (first column of its rotation matrix), written out: this
-    # runs every control step.
+    # The chassis' forward axis (first column of its rotation matrix), written out as the
+    # loop's compiled twin (_compiled.read_robots) does.
     forward_speed = ((1 - 2 * (y * y + z * z)) * qd[:, 0] + 2 * (x * y + w * z) * qd[:, 1]
                      + 2 * (x * z - w * y) * qd[:, 2])
     omega = qd[:, 3:]  # body frame

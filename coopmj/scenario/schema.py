@@ -129,6 +129,11 @@ class NoiseCfg:
     yaw_rate: float = bound(0.0, ge=0.0)
     """On omega [rad/s]."""
 
+    @property
+    def active(self) -> bool:
+        """Whether any of the deviations is non-zero."""
+        return any((self.position, self.heading, self.velocity, self.yaw_rate))
+
 
 @dataclass(kw_only=True)
 class SensingCfg:

@@ -83,8 +83,7 @@ def validate(s: Scenario) -> None:
         if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
             raise ScenarioError("control_dt", f"got {s.control_dt:g}; allowed: a multiple of "
                                 f"physics_dt ({s.physics_dt:g})")
-    n = s.sensing.noise
-    if s.plant == "ideal" and (n.position or n.heading or n.velocity or n.yaw_rate):
+    if s.plant == "ideal" and s.sensing.noise.active:
         raise ScenarioError("sensing.noise", "is applied by the MuJoCo plant only; allowed with "
                             "plant: ideal: zeros")
     if s.plant == "ideal" and s.robots.torque_limit is not None:
