@@ -98,7 +98,7 @@ def test_kernel_column_layouts_match_the_python_side():
     assert (law.TAU, law.A_HAT_DOT) == (_COLUMNS["tau"][0], _COLUMNS["a_hat_dot"][0])
     spans = sorted(loop.STATE_COLUMNS.values())
     assert spans[0][0] == 0 and spans[-1][1] == loop.STATE_WIDTH
-    assert all(a[1] == b[0] for a, b in zip(spans, spans[1:]))  # contiguous, no overlap
+    assert all(a[1] == b[0] for a, b in itertools.pairwise(spans))  # contiguous, no overlap
     # The numbers the kernels use (see plants/_compiled.py).
     assert loop.STATE_COLUMNS == {"pose": (0, 3), "nu": (3, 5), "slip": (5, 7), "raw_heading": (7, 8),
                                   "a_hat": (8, 10), "tau": (10, 12), "saturated": (12, 14), "contact": (14, 15)}

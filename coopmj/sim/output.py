@@ -3,31 +3,17 @@
 from __future__ import annotations
 
 import json
-import math
 from pathlib import Path
 
-import numpy as np
 import yaml
 
 from ..scenario.build import Setup
 from ..scenario.loader import to_mapping
 from .figures import write_figures
+from .json_safe import json_safe
 from .runner import RunResult
 
-__all__ = ["json_safe", "write_run"]
-
-
-def json_safe(obj):
-    """JSON cannot hold NaN or infinity (written as null) nor numpy scalars (made plain)."""
-    if isinstance(obj, np.generic):
-        obj = obj.item()
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    if isinstance(obj, dict):
-        return {k: json_safe(v) for k, v in obj.items()}
-    if isinstance(obj, list):
-        return [json_safe(v) for v in obj]
-    return obj
+__all__ = ["write_run"]
 
 
 def write_run(out: Path, setup: Setup, result: RunResult) -> None:

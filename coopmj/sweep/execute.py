@@ -24,8 +24,8 @@ import numpy as np
 
 from .spec import Point
 
-__all__ = ["PointStore", "connect", "convergence_time", "flatten_metrics", "run_dask",
-           "run_local", "run_point", "run_points"]
+__all__ = ["PointStore", "connect", "convergence_time", "flatten_metrics", "replace_atomically",
+           "run_dask", "run_local", "run_point", "run_points"]
 
 ERRORS = {"formation_error_below": "formation_error", "centroid_error_below": "centroid_error"}
 COLUMN = {"formation_error_below": "convergence_time", "centroid_error_below": "centroid_convergence_time"}
@@ -109,6 +109,14 @@ def run_point(point: Point) -> dict:
     return row
 
 
+def replace_atomically(path: Path, write: Callable[[Path], object]) -> None:
+    """``write`` to a temporary name beside ``path``, then rename it there: atomic on POSIX,
+    so readers (and a resumed sweep) see the file whole or absent, never half written."""
+    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
+    write(tmp)
+    os.replace(tmp, path)
+
+
 class PointStore:
     """Finished points of one output folder, one JSON file each."""
 
@@ -130,10 +138,7 @@ class PointStore:
         return {p.key for p in points if (row := self.load(p.key)) is not None and not row.get("error")}
 
     def write(self, row: dict) -> None:
-        target = self._file(row["key"])
-        tmp = target.with_suffix(f".tmp{os.getpid()}")
-        tmp.write_text(json.dumps(row) + "\n")
-        os.replace(tmp, target)  # atomic on POSIX: the file is whole or absent
+        replace_atomically(self._file(row["key"]), lambda p: p.write_text(json.dumps(row) + "\n"))
 
     def rows(self, points: Iterable[Point]) -> list[dict]:
         """Stored rows of these points in grid order (points of other specs are ignored);
@@ -211,15 +216,12 @@ def run_dask(points: list[Point], client) -> Iterator[dict]:
 
 
 def run_points(store: PointStore, runner: Generator[dict, None, None],
-               on_row: Callable[[dict], None] | None = None) -> list[dict]:
-    """Store each row as it arrives; return the rows of this run."""
-    rows = []
+               on_row: Callable[[dict], None] | None = None) -> None:
+    """Store each row as it arrives (the table is rebuilt from the store afterwards)."""
     try:
         for row in runner:
             store.write(row)
-            rows.append(row)
             if on_row is not None:
                 on_row(row)
     finally:
         runner.close()  # now, not at garbage collection: stops the pool on an interrupt
-    return rows

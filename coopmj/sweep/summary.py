@@ -9,13 +9,13 @@ from __future__ import annotations
 
 import json
 import math
-import os
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from ..sim.output import json_safe
+from ..sim.json_safe import json_safe
+from .execute import replace_atomically
 from .spec import Spec
 
 __all__ = ["summarize", "summary_text", "to_frame", "write_figure", "write_summary", "write_table"]
@@ -46,15 +46,9 @@ def to_frame(rows: list[dict], spec: Spec):
     return df[FIRST + axes + conv + middle + LAST].sort_values("point", ignore_index=True)
 
 
-def _replace(path: Path, write) -> None:
-    tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-    write(tmp)
-    os.replace(tmp, path)  # readers never see half a table
-
-
 def write_table(df, out: Path) -> None:
-    _replace(out / "results.csv", lambda p: df.to_csv(p, index=False))
-    _replace(out / "results.parquet", lambda p: df.to_parquet(p, index=False))
+    replace_atomically(out / "results.csv", lambda p: df.to_csv(p, index=False))
+    replace_atomically(out / "results.parquet", lambda p: df.to_parquet(p, index=False))
 
 
 def _label(level: dict) -> str:
@@ -179,7 +173,7 @@ def summary_text(summary: dict) -> str:
 
 
 def write_summary(summary: dict, out: Path) -> None:
-    _replace(out / "summary.json",
+    replace_atomically(out / "summary.json",
              lambda p: p.write_text(json.dumps(json_safe(summary), indent=2) + "\n"))
 
 
@@ -221,4 +215,4 @@ def write_figure(rows: list[dict], summary: dict, out: Path) -> None:
                  fontsize=10)
     hx.set_xlabel("time [s]")
     hx.set_ylabel("points")
-    _replace(out / "summary.png", lambda p: fig.savefig(p, dpi=110, format="png"))
+    replace_atomically(out / "summary.png", lambda p: fig.savefig(p, dpi=110, format="png"))
