@@ -128,9 +128,7 @@ def interleaved(setup, controls: list, chunk: float = 0.5) -> tuple[float, float
             replay(plant._k)
 
     plant.advance = advance_then_replay
-    start = time.perf_counter()
-    _run(setup, plant)
-    wall = time.perf_counter() - start - bare_wall
+    wall = _run(setup, plant) - bare_wall
     replay(len(controls))  # the last turn, after the closed loop's clock stopped
     assert plant._k == len(controls), "the replay must cover the whole run"
     return wall, bare_wall
