@@ -56,6 +56,7 @@ class _Timer:
             finally:
                 self.total += time.perf_counter() - start
                 self.calls += 1
+
         return timed
 
 
@@ -88,7 +89,11 @@ def mujoco_scenario(n: int, duration: float, neighbours: int = 1) -> dict:
     data.update(name=f"bench-{n}", duration=duration)
     data.pop("expect", None)
     data["robots"]["count"] = n
-    data["robots"]["initial"] = {"position_spread": 0.05, "heading_spread": 0.02, "velocity": "reference"}
+    data["robots"]["initial"] = {
+        "position_spread": 0.05,
+        "heading_spread": 0.02,
+        "velocity": "reference",
+    }
     data["formation"] = {"shape": "custom", "offsets": _grid_offsets(n, 1.0)}
     if neighbours == 1:
         data["graph"] = {"topology": "ring", "weight": 0.1}
@@ -162,11 +167,14 @@ def shares(setup) -> dict:
         timed_wall = _run(setup, plant)
     finally:
         mujoco_plant.mujoco, mujoco_plant.control_period, runner.Recorder.add = mujoco, period, add
-    return {"physics_share": physics.total / timed_wall, "controller_share": control.total / timed_wall,
-            "logging_share": logging.total / timed_wall,
-            "other_share": 1 - (physics.total + control.total + logging.total) / timed_wall,
-            "controller_us_per_period": 1e6 * control.total / max(control.calls, 1),
-            "controls": timed_mujoco.controls}
+    return {
+        "physics_share": physics.total / timed_wall,
+        "controller_share": control.total / timed_wall,
+        "logging_share": logging.total / timed_wall,
+        "other_share": 1 - (physics.total + control.total + logging.total) / timed_wall,
+        "controller_us_per_period": 1e6 * control.total / max(control.calls, 1),
+        "controls": timed_mujoco.controls,
+    }
 
 
 def ideal_paper() -> dict:
@@ -176,20 +184,33 @@ def ideal_paper() -> dict:
     start = time.perf_counter()
     result = simulate(setup, progress=False)
     wall = time.perf_counter() - start
-    return {"scenario": "paper_fig3 (ideal plant)", "sim_s": result.metrics["sim_time_s"], "wall_s": wall,
-            "throughput": result.metrics["sim_time_s"] / wall,
-            "formation_error_final": result.metrics["formation_error_final"]}
+    return {
+        "scenario": "paper_fig3 (ideal plant)",
+        "sim_s": result.metrics["sim_time_s"],
+        "wall_s": wall,
+        "throughput": result.metrics["sim_time_s"] / wall,
+        "formation_error_final": result.metrics["formation_error_final"],
+    }
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", default="benchmarks/results.json")
     parser.add_argument("--quick", action="store_true", help="shorter runs (a smoke test)")
-    parser.add_argument("--robots", type=int, nargs="+", default=[5, 20, 100, 500],
-                        help="robot counts (ring graph); 100 also runs with 10 neighbours each")
+    parser.add_argument(
+        "--robots",
+        type=int,
+        nargs="+",
+        default=[5, 20, 100, 500],
+        help="robot counts (ring graph); 100 also runs with 10 neighbours each",
+    )
     parser.add_argument("--no-ideal", action="store_true", help="skip the ideal-plant run")
-    parser.add_argument("--repeat", type=int, default=7,
-                        help="timed runs per case (closed loop and bare replay interleaved in each)")
+    parser.add_argument(
+        "--repeat",
+        type=int,
+        default=7,
+        help="timed runs per case (closed loop and bare replay interleaved in each)",
+    )
     args = parser.parse_args()
     cases = [(n, k) for n in args.robots for k in ((1, 10) if n == 100 else (1,))]
     rows = []
@@ -203,35 +224,65 @@ def main() -> None:
         sim = float(record_times(setup)[-1])
         walls, bares = np.array([interleaved(setup, controls) for _ in range(args.repeat)]).T
         ratios = bares / walls  # closed-loop throughput over bare, per run
-        row = {"robots": n, "edges": len(setup.graph.edges), "sim_s": sim, "wall_s": float(np.median(walls)),
-               "throughput": sim / np.median(walls), **split, "bare_throughput": sim / np.median(bares),
-               "ratio_to_bare": float(np.median(ratios)), "overhead": float(np.median(1 / ratios - 1)),
-               "overhead_range": [float(np.min(1 / ratios - 1)), float(np.max(1 / ratios - 1))],
-               "repeat": args.repeat}
+        row = {
+            "robots": n,
+            "edges": len(setup.graph.edges),
+            "sim_s": sim,
+            "wall_s": float(np.median(walls)),
+            "throughput": sim / np.median(walls),
+            **split,
+            "bare_throughput": sim / np.median(bares),
+            "ratio_to_bare": float(np.median(ratios)),
+            "overhead": float(np.median(1 / ratios - 1)),
+            "overhead_range": [float(np.min(1 / ratios - 1)), float(np.max(1 / ratios - 1))],
+            "repeat": args.repeat,
+        }
         rows.append(row)
-        print(f"{n:>5} robots {row['edges']:>5} edges: {row['throughput']:8.2f} sim s/s, "
-              f"bare {row['bare_throughput']:8.2f}, "
-              f"overhead {100 * row['overhead']:6.1f} %", flush=True)
+        print(
+            f"{n:>5} robots {row['edges']:>5} edges: {row['throughput']:8.2f} sim s/s, "
+            f"bare {row['bare_throughput']:8.2f}, "
+            f"overhead {100 * row['overhead']:6.1f} %",
+            flush=True,
+        )
     ideal = None if args.no_ideal else ideal_paper()
-    header = ("| robots | edges | closed loop [sim s / s] | bare mj_step [sim s / s] | overhead | "
-              "overhead, range | physics | controller | logging | other | controller per period [us] |")
+    header = (
+        "| robots | edges | closed loop [sim s / s] | bare mj_step [sim s / s] | overhead | "
+        "overhead, range | physics | controller | logging | other | controller per period [us] |"
+    )
     lines = [header, "|" + "---|" * 11]
     for r in rows:
-        lines.append(f"| {r['robots']} | {r['edges']} | {r['throughput']:.2f} | {r['bare_throughput']:.2f} | "
-                     f"{100 * r['overhead']:.1f} % | {100 * r['overhead_range'][0]:.1f} to "
-                     f"{100 * r['overhead_range'][1]:.1f} % | "
-                     f"{100 * r['physics_share']:.1f} % | "
-                     f"{100 * r['controller_share']:.1f} % | {100 * r['logging_share']:.1f} % | "
-                     f"{100 * r['other_share']:.1f} % | {r['controller_us_per_period']:.1f} |")
+        lines.append(
+            f"| {r['robots']} | {r['edges']} | {r['throughput']:.2f} | {r['bare_throughput']:.2f} | "
+            f"{100 * r['overhead']:.1f} % | {100 * r['overhead_range'][0]:.1f} to "
+            f"{100 * r['overhead_range'][1]:.1f} % | "
+            f"{100 * r['physics_share']:.1f} % | "
+            f"{100 * r['controller_share']:.1f} % | {100 * r['logging_share']:.1f} % | "
+            f"{100 * r['other_share']:.1f} % | {r['controller_us_per_period']:.1f} |"
+        )
     print("\n".join(lines))
     if ideal:
-        print(f"\nideal plant, paper_fig3.yaml: {ideal['sim_s']:.0f} s simulated in {ideal['wall_s']:.1f} s "
-              f"({ideal['throughput']:.2f} sim s / s), final formation error {ideal['formation_error_final']:.2e} m")
+        print(
+            f"\nideal plant, paper_fig3.yaml: {ideal['sim_s']:.0f} s simulated in {ideal['wall_s']:.1f} s "
+            f"({ideal['throughput']:.2f} sim s / s), final formation error {ideal['formation_error_final']:.2e} m"
+        )
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(json.dumps({"machine": {"python": platform.python_version(), "cpu": platform.processor(),
-                                           "mujoco": mujoco.__version__},
-                               "mujoco": rows, "ideal": ideal, "table": lines}, indent=2) + "\n")
+    out.write_text(
+        json.dumps(
+            {
+                "machine": {
+                    "python": platform.python_version(),
+                    "cpu": platform.processor(),
+                    "mujoco": mujoco.__version__,
+                },
+                "mujoco": rows,
+                "ideal": ideal,
+                "table": lines,
+            },
+            indent=2,
+        )
+        + "\n"
+    )
     print(f"wrote {out}")
 
 

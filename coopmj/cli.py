@@ -30,36 +30,50 @@ def _summary(metrics: dict) -> str:
         ("formation error, last 10 % max [m]", metrics["formation_error_tail_max"]),
         ("centroid error, final [m]", metrics["centroid_error_final"]),
         ("heading error, final [rad]", metrics["heading_error_final"]),
-        ("Lyapunov V, initial -> final", f"{metrics['lyapunov_initial']:.4g} -> {metrics['lyapunov_final']:.4g}"),
+        (
+            "Lyapunov V, initial -> final",
+            f"{metrics['lyapunov_initial']:.4g} -> {metrics['lyapunov_final']:.4g}",
+        ),
         ("peak wheel torque [N m]", metrics["torque_peak"]),
     ]
-    for key, label in (("torque_saturation_fraction", "control steps at the torque limit"),
-                       ("wheel_slip_peak", "peak wheel slip [m/s]")):
+    for key, label in (
+        ("torque_saturation_fraction", "control steps at the torque limit"),
+        ("wheel_slip_peak", "peak wheel slip [m/s]"),
+    ):
         if key in metrics:
             rows.append((label, metrics[key]))
     rows += [
-        ("simulated / wall time [s]", f"{metrics['sim_time_s']:.3g} / {metrics['wall_time_s']:.3g}"),
+        (
+            "simulated / wall time [s]",
+            f"{metrics['sim_time_s']:.3g} / {metrics['wall_time_s']:.3g}",
+        ),
         ("real-time factor", metrics["real_time_factor"]),
     ]
     width = max(len(r[0]) for r in rows)
     lines = [f"{metrics['scenario']} ({metrics['plant']} plant, {metrics['robots']} robots)"]
-    lines += [f"  {label:<{width}}  {v:.4g}" if isinstance(v, float) else f"  {label:<{width}}  {v}"
-              for label, v in rows]
+    lines += [
+        f"  {label:<{width}}  {v:.4g}" if isinstance(v, float) else f"  {label:<{width}}  {v}"
+        for label, v in rows
+    ]
     pr = metrics["per_robot"]
     lines.append(f"  {'robot':>5} {'m_eff':>8} {'m_hat':>8} {'I_eff':>8} {'I_hat':>8}")
     for j in range(metrics["robots"]):
         if j == 10 and metrics["robots"] > 12:
             lines.append(f"  ... {metrics['robots'] - 10} more in metrics.json")
             break
-        lines.append(f"  {j:>5} {pr['mass_effective'][j]:8.3f} {pr['mass_estimate_final'][j]:8.3f} "
-                     f"{pr['inertia_effective'][j]:8.4f} {pr['inertia_estimate_final'][j]:8.4f}")
+        lines.append(
+            f"  {j:>5} {pr['mass_effective'][j]:8.3f} {pr['mass_estimate_final'][j]:8.3f} "
+            f"{pr['inertia_effective'][j]:8.4f} {pr['inertia_estimate_final'][j]:8.4f}"
+        )
     exp = metrics["expect"]
     if exp is None:
         lines.append("  expect: none")
     else:
         for key, c in exp["checks"].items():
-            lines.append(f"  expect {key} < {c['below']:g} for t >= {exp['after']:g} s: max {c['max_after']:.3g} "
-                         f"{'PASS' if c['passed'] else 'FAIL'}")
+            lines.append(
+                f"  expect {key} < {c['below']:g} for t >= {exp['after']:g} s: max {c['max_after']:.3g} "
+                f"{'PASS' if c['passed'] else 'FAIL'}"
+            )
     return "\n".join(lines)
 
 
@@ -67,12 +81,17 @@ def _cmd_validate(args) -> int:
     setup = _load(args.file)
     g = setup.graph
     s = setup.scenario
-    print(f"{args.file}: ok ({s.plant} plant, {setup.size} robots, {len(g.edges)} edges, "
-          f"lambda_2(L) = {g.algebraic_connectivity():.4g})")
+    print(
+        f"{args.file}: ok ({s.plant} plant, {setup.size} robots, {len(g.edges)} edges, "
+        f"lambda_2(L) = {g.algebraic_connectivity():.4g})"
+    )
     lam = g.damped_min_eigenvalue(setup.params.mu)
     if s.controller.law == "paper" and lam <= 1 / (4 * s.controller.k):
-        print(f"note: law 'paper' with lambda_min(L + diag(mu)) = {lam:.4g} <= 1/(4 k3) = "
-              f"{1 / (4 * s.controller.k):.4g}: V may rise (math.md section 3)", file=sys.stderr)
+        print(
+            f"note: law 'paper' with lambda_min(L + diag(mu)) = {lam:.4g} <= 1/(4 k3) = "
+            f"{1 / (4 * s.controller.k):.4g}: V may rise (math.md section 3)",
+            file=sys.stderr,
+        )
     return 0
 
 
@@ -113,21 +132,34 @@ def _cmd_compare(args) -> int:
     from .sim.runner import simulate
 
     jobs = [(f, []) for f in args.files] + [
-        (f, [kv for kv in v.split(";") if kv]) for v in args.variant for f in args.files]
+        (f, [kv for kv in v.split(";") if kv]) for v in args.variant for f in args.files
+    ]
     setups = [(o, _load(f, o)) for f, o in jobs]  # refuse bad input before running any
-    columns = ["scenario", "variant", "formation error, last 10 % max [m]",
-               "centroid error, last 10 % max [m]", "formation error, final [m]",
-               "control steps at torque limit", "peak wheel slip [m/s]", "expect"]
+    columns = [
+        "scenario",
+        "variant",
+        "formation error, last 10 % max [m]",
+        "centroid error, last 10 % max [m]",
+        "formation error, final [m]",
+        "control steps at torque limit",
+        "peak wheel slip [m/s]",
+        "expect",
+    ]
     print("| " + " | ".join(columns) + " |")
     print("|" + "---|" * len(columns), flush=True)
     for overrides, setup in setups:
         m = simulate(setup, progress=None).metrics
         sat, slip = m.get("torque_saturation_fraction"), m.get("wheel_slip_peak")
-        cells = [setup.scenario.name, "; ".join(overrides) or "-",
-                 f"{m['formation_error_tail_max']:.3g}", f"{m['centroid_error_tail_max']:.3g}",
-                 f"{m['formation_error_final']:.3g}", "-" if sat is None else f"{100 * sat:.2g} %",
-                 "-" if slip is None else f"{slip:.3g}",
-                 {None: "-", True: "pass", False: "fail"}[m["expect_passed"]]]
+        cells = [
+            setup.scenario.name,
+            "; ".join(overrides) or "-",
+            f"{m['formation_error_tail_max']:.3g}",
+            f"{m['centroid_error_tail_max']:.3g}",
+            f"{m['formation_error_final']:.3g}",
+            "-" if sat is None else f"{100 * sat:.2g} %",
+            "-" if slip is None else f"{slip:.3g}",
+            {None: "-", True: "pass", False: "fail"}[m["expect_passed"]],
+        ]
         print("| " + " | ".join(cells) + " |", flush=True)
     return 0
 
@@ -143,13 +175,23 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--out", help="run directory (default runs/<name>-<timestamp>/)")
     r.add_argument("--video", help="also render a video (MP4, or GIF by extension)")
     r.add_argument("--quiet", action="store_true", help="no progress bar or summary")
-    r.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
-                   help="override a scenario value, e.g. --set controller.adapt=false (repeatable)")
+    r.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a scenario value, e.g. --set controller.adapt=false (repeatable)",
+    )
     r.set_defaults(func=_cmd_run)
     c = sub.add_parser("compare", help="run scenarios (and variants of them) and print a table")
     c.add_argument("files", nargs="+")
-    c.add_argument("--variant", action="append", default=[], metavar="KEY=VALUE[;KEY=VALUE]",
-                   help="also run each file with these overrides (repeatable)")
+    c.add_argument(
+        "--variant",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE[;KEY=VALUE]",
+        help="also run each file with these overrides (repeatable)",
+    )
     c.set_defaults(func=_cmd_compare)
     from .viz.commands import add_render_parser, add_view_parser
 

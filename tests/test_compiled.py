@@ -10,23 +10,65 @@ from coopmj.control import Circle, ControllerParams, CooperativeController, Figu
 from coopmj.plants._compiled import read_robots
 from coopmj.plants.scene import compose_scene, read_states, wheel_slip
 
-FIELDS = ("tau", "a_hat_dot", "force", "z", "z_dot", "delta", "eta", "eta_dot", "nu_d", "nu_d_dot", "e_nu")
-OPTIONS = list(itertools.product(["paper", "corrected"], ["body", "chained"], ["adaptive", "kinematic"], [True, False]))
+FIELDS = (
+    "tau",
+    "a_hat_dot",
+    "force",
+    "z",
+    "z_dot",
+    "delta",
+    "eta",
+    "eta_dot",
+    "nu_d",
+    "nu_d_dot",
+    "e_nu",
+)
+OPTIONS = list(
+    itertools.product(
+        ["paper", "corrected"], ["body", "chained"], ["adaptive", "kinematic"], [True, False]
+    )
+)
 
 
 @pytest.mark.parametrize("law,frame,dynamics,adapt", OPTIONS)
-@pytest.mark.parametrize("traj", [Circle(40.0, 2.0), Figure8(4.0, 0.3, (1.0, 2.0))], ids=["circle", "figure8"])
+@pytest.mark.parametrize(
+    "traj", [Circle(40.0, 2.0), Figure8(4.0, 0.3, (1.0, 2.0))], ids=["circle", "figure8"]
+)
 def test_compiled_controller_matches_numpy(traj, law, frame, dynamics, adapt):
     m = 7
     rng = np.random.default_rng(3)
-    graph = make_graph("custom", m, edges=[[0, 1, 0.5], [1, 2, 1.0], [2, 3, 2.0], [3, 4, 1.0], [4, 5, 0.3],
-                                          [5, 6, 1.0], [6, 0, 1.0], [1, 4, 0.7]])
-    params = ControllerParams(law=law, k3=0.7, mu=rng.uniform(0, 1, m), K=np.array([20.0, 2.0]),
-                              Gamma=np.array([5.0, 0.5]), gain_frame=frame, dynamics=dynamics, adapt=adapt)
+    graph = make_graph(
+        "custom",
+        m,
+        edges=[
+            [0, 1, 0.5],
+            [1, 2, 1.0],
+            [2, 3, 2.0],
+            [3, 4, 1.0],
+            [4, 5, 0.3],
+            [5, 6, 1.0],
+            [6, 0, 1.0],
+            [1, 4, 0.7],
+        ],
+    )
+    params = ControllerParams(
+        law=law,
+        k3=0.7,
+        mu=rng.uniform(0, 1, m),
+        K=np.array([20.0, 2.0]),
+        Gamma=np.array([5.0, 0.5]),
+        gain_frame=frame,
+        dynamics=dynamics,
+        adapt=adapt,
+    )
     offsets = rng.normal(size=(m, 2))
     delays = rng.uniform(0, 0.2, m)
-    ref = CooperativeController(params, graph, offsets, 0.05, 0.16, traj, delays=delays, compiled=False)
-    fast = CooperativeController(params, graph, offsets, 0.05, 0.16, traj, delays=delays, compiled=True)
+    ref = CooperativeController(
+        params, graph, offsets, 0.05, 0.16, traj, delays=delays, compiled=False
+    )
+    fast = CooperativeController(
+        params, graph, offsets, 0.05, 0.16, traj, delays=delays, compiled=True
+    )
     assert fast.compiled and not ref.compiled
     pose = np.column_stack([rng.normal(size=(m, 2)) * 10, rng.normal(size=m)])
     nu = rng.normal(size=(m, 2))
@@ -38,7 +80,9 @@ def test_compiled_controller_matches_numpy(traj, law, frame, dynamics, adapt):
     a, b = ref.evaluate(0.3, pose, nu, a_hat), fast.evaluate(0.3, pose, nu, a_hat)
     for name in FIELDS:
         x, y = getattr(a, name), getattr(b, name)
-        np.testing.assert_allclose(y, x, rtol=1e-10, atol=1e-10 * (1 + np.abs(x).max()), err_msg=name)
+        np.testing.assert_allclose(
+            y, x, rtol=1e-10, atol=1e-10 * (1 + np.abs(x).max()), err_msg=name
+        )
     np.testing.assert_allclose(b.broadcast, a.broadcast, rtol=1e-12)
 
 
@@ -55,9 +99,20 @@ def test_compiled_state_read_matches_scene_functions():
     # The previous read: a heading 0.1 rad behind, on another branch.
     raw = pose_ref[:, 2] - 0.1
     pose[:, 2] = raw + 4 * np.pi
-    robot_adr = np.column_stack([index.qpos_adr, index.qvel_adr, index.wheel_qvel_adr, index.actuator_id])
-    read_robots(data.qpos, data.qvel, robot_adr, np.ascontiguousarray(index.wheel_y, float),
-                index.geometry.wheel_radius, raw, pose, nu, slip)
+    robot_adr = np.column_stack(
+        [index.qpos_adr, index.qvel_adr, index.wheel_qvel_adr, index.actuator_id]
+    )
+    read_robots(
+        data.qpos,
+        data.qvel,
+        robot_adr,
+        np.ascontiguousarray(index.wheel_y, float),
+        index.geometry.wheel_radius,
+        raw,
+        pose,
+        nu,
+        slip,
+    )
     np.testing.assert_allclose(pose[:, :2], pose_ref[:, :2])
     np.testing.assert_allclose(pose[:, 2], pose_ref[:, 2] + 4 * np.pi, atol=1e-12)
     np.testing.assert_allclose(nu, nu_ref, atol=1e-12)
@@ -76,14 +131,25 @@ def test_compiled_floor_contacts_match_scene_function():
     q = index.qpos_adr
     data.qpos[q[1] + 2] = 0.0
     data.qpos[q[2] + 2] = 0.05
-    data.qpos[q[2] + 3:q[2] + 7] = [np.cos(np.pi / 4), np.sin(np.pi / 4), 0, 0]
+    data.qpos[q[2] + 3 : q[2] + 7] = [np.cos(np.pi / 4), np.sin(np.pi / 4), 0, 0]
     mujoco.mj_forward(model, data)
     want = floor_contacts(model, data, index)
     got = np.zeros(m)
-    geom_info = np.column_stack([index.geom_role, index.geom_robot, model.body_jntadr[model.geom_bodyid]])
-    floor_contacts_into(data.ncon, data.contact.geom, data.contact.pos, index.floor_geom, geom_info,
-                        data.xaxis, data.xanchor, index.geometry.wheel_radius,
-                        index.geometry.tread_half_width, got)
+    geom_info = np.column_stack(
+        [index.geom_role, index.geom_robot, model.body_jntadr[model.geom_bodyid]]
+    )
+    floor_contacts_into(
+        data.ncon,
+        data.contact.geom,
+        data.contact.pos,
+        index.floor_geom,
+        geom_info,
+        data.xaxis,
+        data.xanchor,
+        index.geometry.wheel_radius,
+        index.geometry.tread_half_width,
+        got,
+    )
     assert want.tolist() == [False, True, True]
     np.testing.assert_array_equal(got > 0, want)
 
@@ -100,5 +166,13 @@ def test_kernel_column_layouts_match_the_python_side():
     assert spans[0][0] == 0 and spans[-1][1] == loop.STATE_WIDTH
     assert all(a[1] == b[0] for a, b in itertools.pairwise(spans))  # contiguous, no overlap
     # The numbers the kernels use (see plants/_compiled.py).
-    assert loop.STATE_COLUMNS == {"pose": (0, 3), "nu": (3, 5), "slip": (5, 7), "raw_heading": (7, 8),
-                                  "a_hat": (8, 10), "tau": (10, 12), "saturated": (12, 14), "contact": (14, 15)}
+    assert loop.STATE_COLUMNS == {
+        "pose": (0, 3),
+        "nu": (3, 5),
+        "slip": (5, 7),
+        "raw_heading": (7, 8),
+        "a_hat": (8, 10),
+        "tau": (10, 12),
+        "saturated": (12, 14),
+        "contact": (14, 15),
+    }

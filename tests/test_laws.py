@@ -18,17 +18,25 @@ def _controller(traj, law="corrected", k3=1.0, mu=1.0, topology="ring"):
     graph = make_graph(topology, M)
     ang = 2 * np.pi * np.arange(M) / M
     offsets = np.column_stack([np.cos(ang), np.sin(ang)])
-    params = ControllerParams(law=law, k3=k3, mu=np.full(M, mu), K=np.array([20.0, 2.0]),
-                              Gamma=np.array([5.0, 0.5]))
+    params = ControllerParams(
+        law=law, k3=k3, mu=np.full(M, mu), K=np.array([20.0, 2.0]), Gamma=np.array([5.0, 0.5])
+    )
     return CooperativeController(params, graph, offsets, 0.05, 0.16, traj)
 
 
 def _random_state(ctrl, rng, t=0.7, spread=0.5):
     ref = ctrl.trajectory.jet(t)
-    pose = np.column_stack([ref.pose[0] + ctrl.offsets[:, 0], ref.pose[1] + ctrl.offsets[:, 1],
-                            np.full(M, ref.pose[2])])
+    pose = np.column_stack(
+        [
+            ref.pose[0] + ctrl.offsets[:, 0],
+            ref.pose[1] + ctrl.offsets[:, 1],
+            np.full(M, ref.pose[2]),
+        ]
+    )
     pose += rng.uniform(-spread, spread, (M, 3)) * [1, 1, 0.3]
-    nu = np.column_stack([ref.speed + rng.uniform(-0.5, 0.5, M), ref.w1 + rng.uniform(-0.3, 0.3, M)])
+    nu = np.column_stack(
+        [ref.speed + rng.uniform(-0.5, 0.5, M), ref.w1 + rng.uniform(-0.3, 0.3, M)]
+    )
     return pose, nu
 
 
@@ -40,8 +48,11 @@ def _arc(pose, nu, h):
     return np.column_stack([x, y, th])
 
 
-@pytest.mark.parametrize("traj", [Circle(40.0, 2.0), Circle(4.0, 0.25, (1.0, -2.0)), Figure8(4.0, 0.3)],
-                         ids=["paper-circle", "offset-circle", "figure8"])
+@pytest.mark.parametrize(
+    "traj",
+    [Circle(40.0, 2.0), Circle(4.0, 0.25, (1.0, -2.0)), Figure8(4.0, 0.3)],
+    ids=["paper-circle", "offset-circle", "figure8"],
+)
 @pytest.mark.parametrize("law", ["paper", "corrected"])
 def test_exact_eta_dot_matches_finite_difference(traj, law):
     """eta' and nu_d' (complex step, from the robots' and neighbours' velocities) against a
@@ -58,8 +69,11 @@ def test_exact_eta_dot_matches_finite_difference(traj, law):
         minus = ctrl.evaluate(t - h, _arc(pose, nu, -h), nu, a_hat)
         scale = 1 + np.abs(out.eta_dot).max()
         np.testing.assert_allclose(out.eta_dot, (plus.eta - minus.eta) / (2 * h), atol=1e-5 * scale)
-        np.testing.assert_allclose(out.nu_d_dot, (plus.nu_d - minus.nu_d) / (2 * h),
-                                   atol=1e-5 * (1 + np.abs(out.nu_d_dot).max()))
+        np.testing.assert_allclose(
+            out.nu_d_dot,
+            (plus.nu_d - minus.nu_d) / (2 * h),
+            atol=1e-5 * (1 + np.abs(out.nu_d_dot).max()),
+        )
 
 
 @pytest.mark.parametrize("law", ["paper", "corrected"])
@@ -101,8 +115,16 @@ def _kinematic_V(ctrl, pose0, T=2.0):
 
     ts = np.linspace(0, T, 201)
     sol = solve_ivp(rhs, (0, T), pose0.ravel(), method="DOP853", rtol=1e-11, atol=1e-12, t_eval=ts)
-    return np.array([0.5 * np.sum(ctrl.evaluate(t, sol.y[:, k].reshape(M, 3), np.zeros((M, 2)),
-                                                 np.zeros((M, 2))).z ** 2) for k, t in enumerate(ts)])
+    return np.array(
+        [
+            0.5
+            * np.sum(
+                ctrl.evaluate(t, sol.y[:, k].reshape(M, 3), np.zeros((M, 2)), np.zeros((M, 2))).z
+                ** 2
+            )
+            for k, t in enumerate(ts)
+        ]
+    )
 
 
 def test_lemma3_erratum_paper_law_lets_V_rise_corrected_does_not():
@@ -116,8 +138,13 @@ def test_lemma3_erratum_paper_law_lets_V_rise_corrected_does_not():
     ref = traj.jet(0.0)
     for seed in range(6):
         # Position errors only: the cross term w1 z2 z3 is then not masked by z1.
-        pose0 = np.column_stack([ref.pose[0] + paper.offsets[:, 0], ref.pose[1] + paper.offsets[:, 1],
-                                 np.full(M, ref.pose[2])])
+        pose0 = np.column_stack(
+            [
+                ref.pose[0] + paper.offsets[:, 0],
+                ref.pose[1] + paper.offsets[:, 1],
+                np.full(M, ref.pose[2]),
+            ]
+        )
         pose0[:, :2] += np.random.default_rng(seed).uniform(-0.5, 0.5, (M, 2))
         v_paper = _kinematic_V(paper, pose0)
         v_corr = _kinematic_V(corrected, pose0)
@@ -167,7 +194,12 @@ def test_delays_change_the_run(small):
 def test_same_seed_same_metrics(small):
     first = simulate(build(load_scenario(small)), progress=False).metrics
     second = simulate(build(load_scenario(small)), progress=False).metrics
-    for key in ("formation_error_final", "centroid_error_final", "heading_error_final", "lyapunov_final"):
+    for key in (
+        "formation_error_final",
+        "centroid_error_final",
+        "heading_error_final",
+        "lyapunov_final",
+    ):
         assert first[key] == second[key]
     assert first["per_robot"] == second["per_robot"]
     small["seed"] = 5

@@ -111,10 +111,13 @@ def test_composition_sets_total_mass_and_yaw_inertia():
     names = [model.body(b).name for b in range(1, model.nbody)]
     assert len(set(names)) == len(names)
     for j in range(3):
-        assert all(model.body(b).name.startswith(f"robot{j}/")
-                   for b in np.flatnonzero(model.body_rootid == index.chassis_body[j]))
-    all_ids = np.concatenate([index.wheel_geom.ravel(), index.caster_geom.ravel(),
-                              index.chassis_geom.ravel()])
+        assert all(
+            model.body(b).name.startswith(f"robot{j}/")
+            for b in np.flatnonzero(model.body_rootid == index.chassis_body[j])
+        )
+    all_ids = np.concatenate(
+        [index.wheel_geom.ravel(), index.caster_geom.ravel(), index.chassis_geom.ravel()]
+    )
     assert len(set(all_ids)) == all_ids.size
 
 
@@ -157,13 +160,15 @@ def test_no_chassis_or_hub_floor_contact_while_driving():
 
 def test_robots_collide_only_when_asked():
     for collide in (False, True):
-        model, index = compose_scene([3.0, 3.0], [0.08, 0.08], [[0, 0, 0], [0.2, 0, 0]],
-                                     collide_robots=collide)
+        model, index = compose_scene(
+            [3.0, 3.0], [0.08, 0.08], [[0, 0, 0], [0.2, 0, 0]], collide_robots=collide
+        )
         data = mujoco.MjData(model)
         mujoco.mj_forward(model, data)
         owners = index.geom_robot[data.contact.geom[: data.ncon]]
-        between_robots = np.any((owners[:, 0] >= 0) & (owners[:, 1] >= 0)
-                                & (owners[:, 0] != owners[:, 1]))
+        between_robots = np.any(
+            (owners[:, 0] >= 0) & (owners[:, 1] >= 0) & (owners[:, 0] != owners[:, 1])
+        )
         assert between_robots == collide
         assert np.all(owners[:, 0] != owners[:, 1])  # never a robot against itself
 
@@ -177,7 +182,7 @@ def test_floor_contact_detector_flags_chassis_and_hub():
     # Robot 1 rolled 90 deg about x, resting on the side of its right wheel only (the
     # chassis is 9 cm up): the contact point lies a full R off the wheel plane.
     data.qpos[a[1] + 2] = index.geometry.half_axle + index.geometry.wheel_radius - 0.001
-    data.qpos[a[1] + 3: a[1] + 7] = [np.cos(np.pi / 4), np.sin(np.pi / 4), 0, 0]
+    data.qpos[a[1] + 3 : a[1] + 7] = [np.cos(np.pi / 4), np.sin(np.pi / 4), 0, 0]
     mujoco.mj_forward(model, data)  # robot 2 rests normally on wheels and casters
     touching = data.contact.geom[: data.ncon]
     robot1 = touching[np.isin(touching, index.wheel_geom[1]).any(axis=1)]
@@ -194,10 +199,10 @@ def test_read_states_and_slip_match_set_state():
     omega = np.array([0.3, -1.2])
     a, d = index.qpos_adr, index.qvel_adr
     for j in range(2):
-        data.qpos[a[j]: a[j] + 3] = [1.5 * j, -2.0, geo.wheel_radius]
-        data.qpos[a[j] + 3: a[j] + 7] = [np.cos(theta[j] / 2), 0, 0, np.sin(theta[j] / 2)]
-        data.qvel[d[j]: d[j] + 3] = [v[j] * np.cos(theta[j]), v[j] * np.sin(theta[j]), 0]
-        data.qvel[d[j] + 3: d[j] + 6] = [0, 0, omega[j]]
+        data.qpos[a[j] : a[j] + 3] = [1.5 * j, -2.0, geo.wheel_radius]
+        data.qpos[a[j] + 3 : a[j] + 7] = [np.cos(theta[j] / 2), 0, 0, np.sin(theta[j] / 2)]
+        data.qvel[d[j] : d[j] + 3] = [v[j] * np.cos(theta[j]), v[j] * np.sin(theta[j]), 0]
+        data.qvel[d[j] + 3 : d[j] + 6] = [0, 0, omega[j]]
         # Pure rolling for robot 0; robot 1's right wheel spins 0.1 m/s too fast.
         rates = (v[j] + np.array([1, -1]) * geo.half_axle * omega[j]) / geo.wheel_radius
         rates[0] += 0.1 * j / geo.wheel_radius
@@ -212,8 +217,9 @@ def test_read_states_and_slip_match_set_state():
     # (world frame: angular, then linear) of the chassis frame.
     for j in range(2):
         vel = np.zeros(6)
-        mujoco.mj_objectVelocity(model, data, mujoco.mjtObj.mjOBJ_BODY,
-                                 int(index.chassis_body[j]), vel, 0)
+        mujoco.mj_objectVelocity(
+            model, data, mujoco.mjtObj.mjOBJ_BODY, int(index.chassis_body[j]), vel, 0
+        )
         assert vel[2] == pytest.approx(omega[j])
         assert vel[3:5] @ [np.cos(theta[j]), np.sin(theta[j])] == pytest.approx(v[j])
 

@@ -80,7 +80,9 @@ def test_run_that_diverges_keeps_what_it_recorded(mj, tmp_path, monkeypatch):
 
     setup = build(load_scenario(mj))
     plants = []
-    monkeypatch.setattr(runner, "make_plant", lambda s, horizon=None: plants.append(make_plant(s)) or plants[-1])
+    monkeypatch.setattr(
+        runner, "make_plant", lambda s, horizon=None: plants.append(make_plant(s)) or plants[-1]
+    )
 
     def corrupt(snap, errors):
         if snap.t >= 1.0:
@@ -97,7 +99,9 @@ def test_run_that_diverges_keeps_what_it_recorded(mj, tmp_path, monkeypatch):
 def test_sensor_noise_reaches_the_controller_only(mj):
     """sensing.noise perturbs what the controller measures, not the engine's state, and the
     same seed gives the same noise."""
-    mj["sensing"] = {"noise": {"position": 0.01, "heading": 0.005, "velocity": 0.02, "yaw_rate": 0.01}}
+    mj["sensing"] = {
+        "noise": {"position": 0.01, "heading": 0.005, "velocity": 0.02, "yaw_rate": 0.01}
+    }
     noisy = make_plant(build(load_scenario(mj)))
     clean = make_plant(build(load_scenario({**mj, "sensing": {}})))
     a, b = noisy.snapshot(), clean.snapshot()
@@ -127,13 +131,20 @@ def test_fused_control_period_matches_step_by_step_path(mj):
     a, b = fused.snapshot(), stepwise.snapshot()
     assert a.t == b.t == pytest.approx(1.0)
     for name in ("pose", "nu", "a_hat", "tau"):
-        np.testing.assert_allclose(getattr(a, name), getattr(b, name), rtol=1e-9, atol=1e-11, err_msg=name)
+        np.testing.assert_allclose(
+            getattr(a, name), getattr(b, name), rtol=1e-9, atol=1e-11, err_msg=name
+        )
     np.testing.assert_allclose(a.control.values, b.control.values, rtol=1e-9, atol=1e-9)
     assert np.any(a.a_hat != setup.a_hat0)  # the estimates did move
     ma, mb = fused.metrics({}), stepwise.metrics({})
     assert 0 < ma["torque_saturation_fraction"] < 1
-    for key in ("torque_saturation_fraction", "torque_saturation_fraction_wheels", "wheel_slip_peak",
-                "traction_exceeded_fraction", "chassis_floor_contact"):
+    for key in (
+        "torque_saturation_fraction",
+        "torque_saturation_fraction_wheels",
+        "wheel_slip_peak",
+        "traction_exceeded_fraction",
+        "chassis_floor_contact",
+    ):
         assert ma[key] == pytest.approx(mb[key], rel=1e-9), key
 
 

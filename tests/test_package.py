@@ -34,9 +34,11 @@ expect: {after: 15.0, formation_error_below: 0.001, centroid_error_below: 0.001}
 
 
 def test_control_layer_imports_neither_mujoco_nor_viser():
-    code = ("import sys, coopmj.control, coopmj.control.controller; "
-            "bad = [m for m in ('mujoco', 'viser') if m in sys.modules]; "
-            "print(bad); sys.exit(1 if bad else 0)")
+    code = (
+        "import sys, coopmj.control, coopmj.control.controller; "
+        "bad = [m for m in ('mujoco', 'viser') if m in sys.modules]; "
+        "print(bad); sys.exit(1 if bad else 0)"
+    )
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert proc.returncode == 0, proc.stdout + proc.stderr
 
@@ -61,7 +63,9 @@ def test_overrides_set_nested_keys_and_refuse_bad_ones():
     from coopmj.scenario.loader import ScenarioError, apply_overrides
 
     base = {"controller": {"K": [1.0, 2.0]}, "expect": None, "duration": 5.0}
-    out = apply_overrides(base, ["controller.adapt=false", "expect.after=1.5", "graph.delays=[0.1, 0.2]"])
+    out = apply_overrides(
+        base, ["controller.adapt=false", "expect.after=1.5", "graph.delays=[0.1, 0.2]"]
+    )
     assert out["controller"] == {"K": [1.0, 2.0], "adapt": False}
     assert out["expect"] == {"after": 1.5} and out["graph"] == {"delays": [0.1, 0.2]}
     assert base["expect"] is None  # the input is not modified

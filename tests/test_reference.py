@@ -38,7 +38,9 @@ def test_jet_derivatives_match_finite_differences(traj):
     close(d(j.qd[:, 2]), j.w1 * j.qd[:, 1])  # eq. (8): q_d3' = w1 q_d2
     # Nonholonomic constraint: the reference moves along its heading.
     th = j.pose[5:-5, 2]
-    np.testing.assert_allclose(d(j.pose[:, 0]) * np.sin(th) - d(j.pose[:, 1]) * np.cos(th), 0, atol=1e-6)
+    np.testing.assert_allclose(
+        d(j.pose[:, 0]) * np.sin(th) - d(j.pose[:, 1]) * np.cos(th), 0, atol=1e-6
+    )
     check_assumption2(traj, 25.0)
 
 
@@ -49,7 +51,9 @@ def test_circle_closed_form_equals_generic_jet():
         for name in ("pose", "speed", "qd", "w1", "w1_dot", "w1_ddot", "w2", "w2_dot"):
             np.testing.assert_allclose(getattr(fast, name), getattr(generic, name), atol=1e-9)
             for k, tk in enumerate(t):  # the scalar path used in the control loop
-                np.testing.assert_allclose(getattr(c.jet(float(tk)), name), getattr(generic, name)[k], atol=1e-9)
+                np.testing.assert_allclose(
+                    getattr(c.jet(float(tk)), name), getattr(generic, name)[k], atol=1e-9
+                )
 
 
 def test_paper_reference_in_chained_form():
@@ -71,8 +75,15 @@ def test_figure8_heading_is_continuous():
     assert np.abs(np.diff(theta)).max() < 0.01
 
 
-@pytest.mark.parametrize("topology,lam2", [("ring", 2 * (1 - np.cos(2 * np.pi / 5))), ("complete", 5.0),
-                                           ("star", 1.0), ("line", 2 * (1 - np.cos(np.pi / 5)))])
+@pytest.mark.parametrize(
+    "topology,lam2",
+    [
+        ("ring", 2 * (1 - np.cos(2 * np.pi / 5))),
+        ("complete", 5.0),
+        ("star", 1.0),
+        ("line", 2 * (1 - np.cos(np.pi / 5))),
+    ],
+)
 def test_graph_lambda2(topology, lam2):
     g = make_graph(topology, 5)
     g.validate(np.ones(5))
@@ -105,10 +116,14 @@ def test_circle_chained_reference_closed_form():
     """The control loop's per-step reference read equals the generic jet's."""
     for c in (Circle(40.0, 2.0), Circle(4.0, -0.25, (1.0, 2.0)), Circle(-3.0, 0.5, (2.0, -1.0))):
         for t in (0.0, 1.3, 7.7):
-            np.testing.assert_allclose(c.chained_reference(t), Trajectory.chained_reference(c, t), atol=1e-9)
+            np.testing.assert_allclose(
+                c.chained_reference(t), Trajectory.chained_reference(c, t), atol=1e-9
+            )
         # ... and in blocks of instants, as the MuJoCo loop reads it, row by row the same.
         times = np.arange(300) * 0.01
         block = c.chained_reference(times)
         assert block.shape == (300, 8)
         np.testing.assert_allclose(block, Trajectory.chained_reference(c, times), atol=1e-9)
-        np.testing.assert_allclose(block[137], c.chained_reference(float(times[137])), rtol=1e-14, atol=1e-14)
+        np.testing.assert_allclose(
+            block[137], c.chained_reference(float(times[137])), rtol=1e-14, atol=1e-14
+        )

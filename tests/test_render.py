@@ -36,8 +36,14 @@ def _changes(frames: np.ndarray) -> float:
 
 
 def _cli(*args, cwd: Path, env=None) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "coopmj.cli", *map(str, args)], cwd=cwd,
-                          capture_output=True, text=True, timeout=600, env=env)
+    return subprocess.run(
+        [sys.executable, "-m", "coopmj.cli", *map(str, args)],
+        cwd=cwd,
+        capture_output=True,
+        text=True,
+        timeout=600,
+        env=env,
+    )
 
 
 @pytest.mark.gl
@@ -84,14 +90,27 @@ def test_render_larger_than_model_framebuffer(small, tmp_path):
 def test_cli_render_default_name_and_run_video(small, tmp_path):
     scenario = tmp_path / "small.yaml"
     scenario.write_text(yaml.safe_dump(_mujoco(small, duration=0.5)))
-    done = _cli("render", scenario, "--camera", "top", "--width", "320", "--height", "240",
-                "--fps", "10", "--quiet", cwd=tmp_path)
+    done = _cli(
+        "render",
+        scenario,
+        "--camera",
+        "top",
+        "--width",
+        "320",
+        "--height",
+        "240",
+        "--fps",
+        "10",
+        "--quiet",
+        cwd=tmp_path,
+    )
     assert done.returncode == 0, done.stderr
     video = tmp_path / "small.mp4"  # default: <scenario name>.mp4 in the working directory
     assert _frames(video).shape == (6, 240, 320, 3)
 
-    run = _cli("run", scenario, "--out", "runs/small", "--video", "runs/small.mp4", "--quiet",
-               cwd=tmp_path)
+    run = _cli(
+        "run", scenario, "--out", "runs/small", "--video", "runs/small.mp4", "--quiet", cwd=tmp_path
+    )
     assert run.returncode == 0, run.stderr
     assert (tmp_path / "runs/small/timeseries.npz").is_file()
     frames = _frames(tmp_path / "runs/small.mp4")
@@ -99,12 +118,15 @@ def test_cli_render_default_name_and_run_video(small, tmp_path):
     assert _changes(frames) > 1.0
 
 
-@pytest.mark.parametrize("args, message", [
-    (["--camera", "side"], "--camera must be one of follow, top"),
-    (["--width", "7"], "--width must be between 16 and 8192"),
-    (["--out", "video.avi"], "the video type comes from the extension"),
-    (["--fps", "0"], "--fps must be in"),
-])
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["--camera", "side"], "--camera must be one of follow, top"),
+        (["--width", "7"], "--width must be between 16 and 8192"),
+        (["--out", "video.avi"], "the video type comes from the extension"),
+        (["--fps", "0"], "--fps must be in"),
+    ],
+)
 def test_cli_render_refuses_bad_options(tmp_path, args, message):
     done = _cli("render", ROOT / "scenarios/mujoco_circle.yaml", *args, cwd=tmp_path)
     assert done.returncode == 2
@@ -118,9 +140,13 @@ def test_gl_falls_back_to_osmesa_without_egl(tmp_path):
 
     env = dict(os.environ, __EGL_VENDOR_LIBRARY_FILENAMES="/nonexistent.json")
     env.pop("MUJOCO_GL", None)
-    done = subprocess.run([sys.executable, "-c",
-                           "from coopmj.viz import gl; print(gl.select_backend())"],
-                          env=env, capture_output=True, text=True, timeout=300)
+    done = subprocess.run(
+        [sys.executable, "-c", "from coopmj.viz import gl; print(gl.select_backend())"],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert done.stdout.strip() == "osmesa", done.stderr
 
 
@@ -145,8 +171,17 @@ def test_run_video_without_gl_is_a_one_line_refusal(monkeypatch, small, tmp_path
     monkeypatch.setattr(gl, "_state", {"error": "no off-screen OpenGL backend works (test)"})
     scenario = tmp_path / "small.yaml"
     scenario.write_text(yaml.safe_dump(small))
-    code = cli.main(["run", str(scenario), "--out", str(tmp_path / "run"), "--video",
-                     str(tmp_path / "v.mp4"), "--quiet"])
+    code = cli.main(
+        [
+            "run",
+            str(scenario),
+            "--out",
+            str(tmp_path / "run"),
+            "--video",
+            str(tmp_path / "v.mp4"),
+            "--quiet",
+        ]
+    )
     err = capsys.readouterr().err
     assert code == 2 and err.strip() == "coopmj: error: no off-screen OpenGL backend works (test)"
 
@@ -156,8 +191,17 @@ def test_run_video_with_unknown_type_is_refused_before_running(small, tmp_path, 
 
     scenario = tmp_path / "small.yaml"
     scenario.write_text(yaml.safe_dump(small))
-    code = cli.main(["run", str(scenario), "--out", str(tmp_path / "run"), "--video",
-                     str(tmp_path / "v.avi"), "--quiet"])
+    code = cli.main(
+        [
+            "run",
+            str(scenario),
+            "--out",
+            str(tmp_path / "run"),
+            "--video",
+            str(tmp_path / "v.avi"),
+            "--quiet",
+        ]
+    )
     err = capsys.readouterr().err.strip()
     assert code == 2 and "the video type comes from the extension" in err and "\n" not in err
     assert not (tmp_path / "run").exists()

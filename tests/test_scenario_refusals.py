@@ -39,12 +39,37 @@ CASES = [
     ("mu all zero", "controller.mu", 0.0, "controller.mu"),
     ("mu list of wrong length", "controller.mu", [1.0, 1.0], "controller.mu"),
     ("negative delay", "graph.delays", [0.1, -0.1, 0.0, 0.0], "graph.delays"),
-    ("disconnected custom graph", "graph", {"topology": "custom", "edges": [[0, 1, 1.0], [2, 3, 1.0]]}, "graph"),
-    ("self-loop", "graph", {"topology": "custom", "edges": [[0, 1, 1.0], [1, 2, 1.0], [2, 3, 1.0], [3, 3, 1.0]]}, "graph"),
-    ("asymmetric weights", "graph", {"topology": "custom", "edges": [[0, 1, 1.0], [1, 0, 2.0], [1, 2, 1.0], [2, 3, 1.0]]}, "graph"),
-    ("edge to a missing robot", "graph", {"topology": "custom", "edges": [[0, 1, 1.0], [1, 2, 1.0], [2, 9, 1.0]]}, "graph.edges[2]"),
+    (
+        "disconnected custom graph",
+        "graph",
+        {"topology": "custom", "edges": [[0, 1, 1.0], [2, 3, 1.0]]},
+        "graph",
+    ),
+    (
+        "self-loop",
+        "graph",
+        {"topology": "custom", "edges": [[0, 1, 1.0], [1, 2, 1.0], [2, 3, 1.0], [3, 3, 1.0]]},
+        "graph",
+    ),
+    (
+        "asymmetric weights",
+        "graph",
+        {"topology": "custom", "edges": [[0, 1, 1.0], [1, 0, 2.0], [1, 2, 1.0], [2, 3, 1.0]]},
+        "graph",
+    ),
+    (
+        "edge to a missing robot",
+        "graph",
+        {"topology": "custom", "edges": [[0, 1, 1.0], [1, 2, 1.0], [2, 9, 1.0]]},
+        "graph.edges[2]",
+    ),
     ("straight line reference", "trajectory", {"type": "line", "speed": 1.0}, "trajectory"),
-    ("expect after the end", "expect", {"after": 5.0, "formation_error_below": 0.1}, "expect.after"),
+    (
+        "expect after the end",
+        "expect",
+        {"after": 5.0, "formation_error_below": 0.1},
+        "expect.after",
+    ),
     ("poses of wrong length", "robots.initial.poses", [[0, 0, 0]], "robots.initial.poses"),
     ("missing duration", "duration", _DELETE, "duration"),
     ("custom formation without offsets", "formation", {"shape": "custom"}, "formation.offsets"),
@@ -65,7 +90,9 @@ def test_refused_with_key_named(tmp_path, capsys, what, key, value, named):
     assert main(["validate", str(path)]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1, err
-    assert f": {named}" in err and "allowed" in err or f": {named}" in err and "Assumption" in err, err
+    assert (
+        f": {named}" in err and "allowed" in err or f": {named}" in err and "Assumption" in err
+    ), err
 
 
 def test_straight_line_says_why(tmp_path, capsys):
@@ -78,7 +105,9 @@ def test_straight_line_says_why(tmp_path, capsys):
     assert "Assumption 2" in err and "persistently exciting" in err
 
 
-@pytest.mark.parametrize("text", ["robots: [1, 2\n", "- just\n- a list\n"], ids=["bad-yaml", "not-a-mapping"])
+@pytest.mark.parametrize(
+    "text", ["robots: [1, 2\n", "- just\n- a list\n"], ids=["bad-yaml", "not-a-mapping"]
+)
 def test_not_a_scenario(tmp_path, capsys, text):
     path = tmp_path / "x.yaml"
     path.write_text(text)
@@ -93,8 +122,11 @@ def test_run_refuses_without_traceback_or_output(tmp_path):
     path = tmp_path / "bad.yaml"
     path.write_text(yaml.safe_dump(data))
     out = tmp_path / "run"
-    proc = subprocess.run([sys.executable, "-m", "coopmj.cli", "run", str(path), "--out", str(out)],
-                          capture_output=True, text=True)
+    proc = subprocess.run(
+        [sys.executable, "-m", "coopmj.cli", "run", str(path), "--out", str(out)],
+        capture_output=True,
+        text=True,
+    )
     assert proc.returncode == 2
     assert "Traceback" not in proc.stderr
     assert proc.stderr.strip().count("\n") == 0 and "robots.mass.spread" in proc.stderr

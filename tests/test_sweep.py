@@ -45,10 +45,23 @@ def test_table_has_every_point_axis_and_metric(tmp_path, capsys):
     csv, parquet = _rows(out), pd.read_parquet(out / "results.parquet")
     assert len(csv) == 4 and csv["point"].tolist() == [0, 1, 2, 3]
     assert set(zip(csv["seed"], csv["controller.initial_estimates.mass"], strict=True)) == {
-        (0, 1.0), (0, 4.0), (1, 1.0), (1, 4.0)}
-    for col in ("formation_error_final", "centroid_error_tail_max", "expect_passed",
-                "expect_formation_error_max_after", "convergence_time", "convergence_time_threshold",
-                "mass_estimate_final_max", "mass_true_mean", "per_robot_json", "wall_time_s"):
+        (0, 1.0),
+        (0, 4.0),
+        (1, 1.0),
+        (1, 4.0),
+    }
+    for col in (
+        "formation_error_final",
+        "centroid_error_tail_max",
+        "expect_passed",
+        "expect_formation_error_max_after",
+        "convergence_time",
+        "convergence_time_threshold",
+        "mass_estimate_final_max",
+        "mass_true_mean",
+        "per_robot_json",
+        "wall_time_s",
+    ):
         assert col in csv, col
     assert csv["error"].isna().all()
     assert (csv["convergence_time_threshold"] == 0.6).all()
@@ -103,12 +116,29 @@ def test_resume_runs_only_missing_points(tmp_path, capsys):
 
 def test_resume_after_kill_9(tmp_path, capsys):
     # Six points in one worker; the whole process group is killed once two are stored.
-    spec = _write_spec(tmp_path, axes={"seed": [0, 1, 2], "controller.initial_estimates.mass": [1.0, 4.0]},
-                       duration=4.0)
+    spec = _write_spec(
+        tmp_path,
+        axes={"seed": [0, 1, 2], "controller.initial_estimates.mass": [1.0, 4.0]},
+        duration=4.0,
+    )
     out = tmp_path / "out"
-    proc = subprocess.Popen([sys.executable, "-m", "coopmj.cli", "sweep", str(spec), "--out", str(out),
-                             "--workers", "1", "--quiet"], start_new_session=True,
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "coopmj.cli",
+            "sweep",
+            str(spec),
+            "--out",
+            str(out),
+            "--workers",
+            "1",
+            "--quiet",
+        ],
+        start_new_session=True,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
     try:
         deadline = time.monotonic() + 60
         while len(list((out / "points").glob("*.json"))) < 2 and time.monotonic() < deadline:
@@ -117,7 +147,9 @@ def test_resume_after_kill_9(tmp_path, capsys):
     finally:
         os.killpg(proc.pid, signal.SIGKILL)
         proc.wait()
-    stored = {p.stem: json.loads(p.read_text())["finished_at"] for p in (out / "points").glob("*.json")}
+    stored = {
+        p.stem: json.loads(p.read_text())["finished_at"] for p in (out / "points").glob("*.json")
+    }
     assert 2 <= len(stored) < 6
     assert main(["sweep", str(spec), "--out", str(out), "--workers", "2", "--quiet"]) == 0
     assert f"{len(stored)} already done" in capsys.readouterr().out
@@ -134,10 +166,16 @@ REFUSED = [
     ("axis not a list", {"axes": {"seed": 3}}, "axes.seed"),
     ("empty axis", {"axes": {"seed": []}}, "axes.seed"),
     ("duplicate value", {"axes": {"seed": [1, 1]}}, "axes.seed"),
-    ("bad value in one point", {"axes": {"seed": [0, 1], "robots.mass.spread": [0.2, 1.5]}},
-     "point 1 (seed=0, robots.mass.spread=1.5): robots.mass.spread"),
-    ("zip of unequal lengths", {"zip": [{"controller.K": [[10, 1]], "controller.Gamma": [[5, 1], [1, 1]]}]},
-     "zip[0]"),
+    (
+        "bad value in one point",
+        {"axes": {"seed": [0, 1], "robots.mass.spread": [0.2, 1.5]}},
+        "point 1 (seed=0, robots.mass.spread=1.5): robots.mass.spread",
+    ),
+    (
+        "zip of unequal lengths",
+        {"zip": [{"controller.K": [[10, 1]], "controller.Gamma": [[5, 1], [1, 1]]}]},
+        "zip[0]",
+    ),
     ("key in set and axes", {"set": {"seed": 3}}, "axes.seed: given more than once"),
     ("unknown set key", {"set": {"durration": 3}}, "set.durration"),
     ("unknown convergence key", {"convergence": {"formation": 0.1}}, "convergence.formation"),
@@ -168,9 +206,23 @@ def test_dask_local_cluster(tmp_path):
     from distributed import LocalCluster
 
     spec, out = _write_spec(tmp_path), tmp_path / "out"
-    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
-        assert main(["sweep", str(spec), "--out", str(out), "--scheduler", cluster.scheduler_address,
-                     "--quiet"]) == 0
+    with LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
+    ) as cluster:
+        assert (
+            main(
+                [
+                    "sweep",
+                    str(spec),
+                    "--out",
+                    str(out),
+                    "--scheduler",
+                    cluster.scheduler_address,
+                    "--quiet",
+                ]
+            )
+            == 0
+        )
     rows = _rows(out)
     assert len(rows) == 4 and rows["error"].isna().all()
     assert rows["formation_error_final"].notna().all()
@@ -181,8 +233,12 @@ def test_convergence_time_definition():
     t = np.arange(6.0)
     assert convergence_time(t, np.array([1, 0.1, 1, 0.1, 0.1, 0.1]), 0.5) == 3.0
     assert convergence_time(t, np.full(6, 0.1), 0.5) == 0.0
-    assert math.isnan(convergence_time(t, np.array([1, 0.1, 0.1, 0.1, 0.1, 1]), 0.5))  # left at the end
-    assert convergence_time(t, np.array([1, 0.1, np.nan, 0.1, 0.1, 0.1]), 0.5) == 3.0  # NaN is not below
+    assert math.isnan(
+        convergence_time(t, np.array([1, 0.1, 0.1, 0.1, 0.1, 1]), 0.5)
+    )  # left at the end
+    assert (
+        convergence_time(t, np.array([1, 0.1, np.nan, 0.1, 0.1, 0.1]), 0.5) == 3.0
+    )  # NaN is not below
     assert math.isnan(convergence_time(t, np.full(6, 0.1), None))
     assert math.isnan(convergence_time(t, np.full(6, 0.1), 0.5, complete=False))
 
@@ -191,8 +247,14 @@ def test_failed_point_is_a_row_and_is_retried(tmp_path):
     from coopmj.sweep.execute import PointStore, run_point
     from coopmj.sweep.spec import Point
 
-    bad = Point(index=0, key="0123456789abcdef", values={"seed": 0}, coords=(0,),
-                scenario={"name": "broken"}, thresholds={})
+    bad = Point(
+        index=0,
+        key="0123456789abcdef",
+        values={"seed": 0},
+        coords=(0,),
+        scenario={"name": "broken"},
+        thresholds={},
+    )
     row = run_point(bad)  # never raises: the sweep goes on and the table says why
     assert row["error"].startswith("ScenarioError") and row["seed"] == 0
     store = PointStore(tmp_path)

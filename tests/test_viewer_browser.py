@@ -30,9 +30,16 @@ import yaml
 CHROMIUM = "/usr/bin/chromium"
 
 ROOT = Path(__file__).resolve().parents[1]
-CHROME_ARGS = ["--no-sandbox", "--disable-gpu", "--use-angle=swiftshader",
-               "--enable-unsafe-swiftshader", "--disable-background-networking",
-               "--disable-component-update", "--disable-sync", "--no-first-run"]
+CHROME_ARGS = [
+    "--no-sandbox",
+    "--disable-gpu",
+    "--use-angle=swiftshader",
+    "--enable-unsafe-swiftshader",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--no-first-run",
+]
 VIEWPORT = {"width": 960, "height": 600}  # small: SwiftShader draws every pixel on the CPU
 TIMEOUT_MS = 60_000
 
@@ -68,9 +75,22 @@ class Viewer:
         self.lines: list[str] = []
         self._q: queue.Queue = queue.Queue()
         self.proc = subprocess.Popen(
-            [sys.executable, "-m", "coopmj.cli", "view", *args, "--port", "0",
-             "--max-seconds", "900"],
-            cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+            [
+                sys.executable,
+                "-m",
+                "coopmj.cli",
+                "view",
+                *args,
+                "--port",
+                "0",
+                "--max-seconds",
+                "900",
+            ],
+            cwd=cwd,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            text=True,
+        )
         threading.Thread(target=self._read, daemon=True).start()
         self.url = re.search(r"at (http://\S+)", self.wait_line(r"coopmj view: .* at http"))[1]
 
@@ -90,8 +110,9 @@ class Viewer:
                 line = self._q.get(timeout=0.2)
             except queue.Empty:
                 if self.proc.poll() is not None:
-                    raise RuntimeError(f"viewer exited ({self.proc.returncode}): "
-                                       + "\n".join(self.lines[-10:])) from None
+                    raise RuntimeError(
+                        f"viewer exited ({self.proc.returncode}): " + "\n".join(self.lines[-10:])
+                    ) from None
                 continue
             if re.search(pattern, line):
                 return line
@@ -184,7 +205,8 @@ def _wait_time(page, predicate, timeout: float = 60.0) -> float:
 def _uplots(page, count: int = 3) -> list[dict]:
     page.wait_for_function(
         f"Object.keys((window.__viserTestpoints||{{}}).uplots||{{}}).length == {count}",
-        timeout=TIMEOUT_MS)
+        timeout=TIMEOUT_MS,
+    )
     return page.evaluate(JS_UPLOTS)
 
 
@@ -196,8 +218,11 @@ def test_live_page_shows_moving_scene_and_plots(live, browser):
     plots = _uplots(page)
     series = {p["title"]: p["series"] for p in plots}
     # x, then formation and centroid error; x, then each robot's estimate and true value.
-    assert series == {"errors (log)": 3, "mass estimate vs true [kg]": 1 + 2 * 4,
-                      "inertia estimate vs true [kg m^2]": 1 + 2 * 4}
+    assert series == {
+        "errors (log)": 3,
+        "mass estimate vs true [kg]": 1 + 2 * 4,
+        "inertia estimate vs true [kg m^2]": 1 + 2 * 4,
+    }
     t0 = _wait_time(page, lambda t: t > 0)
     time.sleep(2.0)
     assert page.evaluate(JS_CANVAS)["hash"] != first["hash"], "the scene must move"
@@ -247,9 +272,13 @@ def test_replay_plays_back_with_a_time_slider(browser, tmp_path, small):
     small["duration"] = 2.0
     scenario = tmp_path / "small.yaml"
     scenario.write_text(yaml.safe_dump(small))
-    run = subprocess.run([sys.executable, "-m", "coopmj.cli", "run", str(scenario), "--out",
-                          "run", "--quiet"], cwd=tmp_path, capture_output=True, text=True,
-                         timeout=300)
+    run = subprocess.run(
+        [sys.executable, "-m", "coopmj.cli", "run", str(scenario), "--out", "run", "--quiet"],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert run.returncode == 0, run.stderr
     viewer = Viewer("--replay", "run", cwd=tmp_path)
     try:
@@ -298,16 +327,24 @@ def test_screenshot(browser, tmp_path):
     assert len(np.unique(pixels[::7], axis=0)) > 200, "the screenshot is (nearly) blank"
 
 
-@pytest.mark.parametrize("args, message", [
-    ([], "view needs a scenario FILE or --replay RUN_DIR"),
-    (["scenarios/mujoco_circle.yaml", "--replay", "runs/x"], "one of them"),
-    (["--replay", "no/such/run"], "no such directory"),
-    (["--replay", "scenarios"], "not a run directory (no timeseries.npz, scenario.yaml)"),
-    (["scenarios/mujoco_circle.yaml", "--port", "70000"], "--port must be in 0-65535"),
-])
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        ([], "view needs a scenario FILE or --replay RUN_DIR"),
+        (["scenarios/mujoco_circle.yaml", "--replay", "runs/x"], "one of them"),
+        (["--replay", "no/such/run"], "no such directory"),
+        (["--replay", "scenarios"], "not a run directory (no timeseries.npz, scenario.yaml)"),
+        (["scenarios/mujoco_circle.yaml", "--port", "70000"], "--port must be in 0-65535"),
+    ],
+)
 def test_view_refuses_bad_input(args, message):
-    done = subprocess.run([sys.executable, "-m", "coopmj.cli", "view", *args], cwd=ROOT,
-                          capture_output=True, text=True, timeout=120)
+    done = subprocess.run(
+        [sys.executable, "-m", "coopmj.cli", "view", *args],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert done.returncode == 2
     assert done.stderr.strip().count("\n") == 0 and message in done.stderr, done.stderr
 

@@ -60,8 +60,26 @@ def local_terms(pose, nu, ref, gains, robot, q3_out, z_out, delta_out, s_out):
 
 
 @numba.njit(**_JIT)
-def cooperative_law(nu, a_hat, ref, gains, flags, robot, indptr, cols, weights, q3, z, s, received,
-                    eta_out, nu_d_out, force_out, tau_out, a_hat_dot_out):
+def cooperative_law(
+    nu,
+    a_hat,
+    ref,
+    gains,
+    flags,
+    robot,
+    indptr,
+    cols,
+    weights,
+    q3,
+    z,
+    s,
+    received,
+    eta_out,
+    nu_d_out,
+    force_out,
+    tau_out,
+    a_hat_dot_out,
+):
     """Laws (13)-(14) / (20)-(21) with ``received`` neighbour broadcasts, then (18)-(19)."""
     k3, K1, K2, G1, G2, h = gains[0], gains[1], gains[2], gains[3], gains[4], gains[5]
     corrected, chained_gain, kinematic, adapt = flags[0], flags[1], flags[2], flags[3]
@@ -79,7 +97,9 @@ def cooperative_law(nu, a_hat, ref, gains, flags, robot, indptr, cols, weights, 
         dis2 = degree * s[j, 1] - acc2
         z2, z3 = z[j, 1], z[j, 2]
         eta1 = -dis1 - mu * s[j, 0] + w1
-        eta2 = -dis2 - mu * s[j, 1] - k3 * z3 * w1_dot - k3 * w1 * (-k3 * w1 * w1 * z3 + w1 * z2) + w2
+        eta2 = (
+            -dis2 - mu * s[j, 1] - k3 * z3 * w1_dot - k3 * w1 * (-k3 * w1 * w1 * z3 + w1 * z2) + w2
+        )
         if corrected:
             eta2 = eta2 - w1 * z3
         nu_d_v = eta2 + eta1 * q3[j]
@@ -119,16 +139,35 @@ TAU, A_HAT_DOT = 0, 2  # first columns of those two fields, for the plant's kern
 
 
 @numba.njit(**_JIT)
-def finish_law(nu, a_hat, ref, gains, flags, robot, indptr, cols, weights, q3, z, delta, s, received,
-               out):
+def finish_law(
+    nu, a_hat, ref, gains, flags, robot, indptr, cols, weights, q3, z, delta, s, received, out
+):
     """:func:`cooperative_law` on the received broadcasts, everything written into ``out``
     (the column layout of ``controller._COLUMNS``): values from the real parts, time
     derivatives from the imaginary ones."""
     m, h = nu.shape[0], gains[5]
     eta = np.empty((m, 2), np.complex128)
     nu_d = np.empty((m, 2), np.complex128)
-    cooperative_law(nu, a_hat, ref, gains, flags, robot, indptr, cols, weights, q3, z, s, received,
-                    eta, nu_d, out[:, 4:6], out[:, 0:2], out[:, 2:4])
+    cooperative_law(
+        nu,
+        a_hat,
+        ref,
+        gains,
+        flags,
+        robot,
+        indptr,
+        cols,
+        weights,
+        q3,
+        z,
+        s,
+        received,
+        eta,
+        nu_d,
+        out[:, 4:6],
+        out[:, 0:2],
+        out[:, 2:4],
+    )
     for j in range(m):
         for i in range(3):
             out[j, 6 + i] = z[j, i].real
@@ -151,4 +190,3 @@ def evaluate_current(pose, nu, a_hat, ref, gains, flags, robot, indptr, cols, we
     delta = np.empty(m, np.complex128)
     local_terms(pose, nu, ref, gains, robot, q3, z, delta, s)
     finish_law(nu, a_hat, ref, gains, flags, robot, indptr, cols, weights, q3, z, delta, s, s, out)
-

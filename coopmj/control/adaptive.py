@@ -45,9 +45,18 @@ def desired_velocity(q: np.ndarray, eta: np.ndarray) -> np.ndarray:
     return chained_to_body(q, eta)
 
 
-def adaptive_law(q: np.ndarray, nu: np.ndarray, nu_d: np.ndarray, nu_d_dot: np.ndarray,
-                 lam: np.ndarray, a_hat: np.ndarray, K: np.ndarray, Gamma: np.ndarray,
-                 adapt: bool = True, gain_frame: GainFrame = "body") -> tuple[np.ndarray, np.ndarray]:
+def adaptive_law(
+    q: np.ndarray,
+    nu: np.ndarray,
+    nu_d: np.ndarray,
+    nu_d_dot: np.ndarray,
+    lam: np.ndarray,
+    a_hat: np.ndarray,
+    K: np.ndarray,
+    Gamma: np.ndarray,
+    adapt: bool = True,
+    gain_frame: GainFrame = "body",
+) -> tuple[np.ndarray, np.ndarray]:
     """Generalised forces F = Bbar tau of control law (18) and the update a_hat' of (19).
 
     ``lam`` is Lambda_j = (z1_j + Delta_j, z2_j); ``K``, ``Gamma`` are the diagonals (2,) of
@@ -87,10 +96,14 @@ def body_forces(tau: np.ndarray, R: np.ndarray, L: np.ndarray) -> np.ndarray:
     return stack_last((tau[..., 0] + tau[..., 1]) / R, L * (tau[..., 0] - tau[..., 1]) / R)
 
 
-def lyapunov_dynamic(z: np.ndarray, e_nu: np.ndarray, a_tilde: np.ndarray, inertia: np.ndarray,
-                     Gamma: np.ndarray) -> np.ndarray:
+def lyapunov_dynamic(
+    z: np.ndarray, e_nu: np.ndarray, a_tilde: np.ndarray, inertia: np.ndarray, Gamma: np.ndarray
+) -> np.ndarray:
     """Per-robot terms of V in the proof of Theorem 1:
     1/2 (|z|^2 + e_nu^T Mbar e_nu + a_tilde^T Gamma^-1 a_tilde); ``inertia`` (m, 2) = (m, I)
     are the true (or effective) parameters, which only an evaluator may know."""
-    return 0.5 * (np.sum(z * z, -1) + np.sum(inertia * e_nu * e_nu, -1)
-                  + np.sum(a_tilde * a_tilde / Gamma, -1))
+    return 0.5 * (
+        np.sum(z * z, -1)
+        + np.sum(inertia * e_nu * e_nu, -1)
+        + np.sum(a_tilde * a_tilde / Gamma, -1)
+    )

@@ -56,9 +56,19 @@ class ControllerParams:
     """``kinematic``: no law (18)-(19); nu_d is tracked by :func:`adaptive.velocity_loop`."""
 
 
-_COLUMNS = {"tau": (0, 2), "a_hat_dot": (2, 4), "force": (4, 6), "z": (6, 9), "z_dot": (9, 12),
-            "delta": (12, 13), "eta": (13, 15), "eta_dot": (15, 17), "nu_d": (17, 19),
-            "nu_d_dot": (19, 21), "e_nu": (21, 23)}
+_COLUMNS = {
+    "tau": (0, 2),
+    "a_hat_dot": (2, 4),
+    "force": (4, 6),
+    "z": (6, 9),
+    "z_dot": (9, 12),
+    "delta": (12, 13),
+    "eta": (13, 15),
+    "eta_dot": (15, 17),
+    "nu_d": (17, 19),
+    "nu_d_dot": (19, 21),
+    "e_nu": (21, 23),
+}
 _WIDTH = 23
 
 
@@ -108,9 +118,17 @@ class CooperativeController:
     ``half_axle`` the robots' R_j and L_j (scalars or (m,)), ``delays`` the constant
     per-sender communication delays delta_i (None or all zero: Theorem 1)."""
 
-    def __init__(self, params: ControllerParams, graph: Graph, offsets: np.ndarray,
-                 wheel_radius, half_axle, trajectory: Trajectory, delays=None,
-                 compiled: bool | None = None):
+    def __init__(
+        self,
+        params: ControllerParams,
+        graph: Graph,
+        offsets: np.ndarray,
+        wheel_radius,
+        half_axle,
+        trajectory: Trajectory,
+        delays=None,
+        compiled: bool | None = None,
+    ):
         m = graph.size
         self.params = params
         self.graph = graph
@@ -122,7 +140,9 @@ class CooperativeController:
         self.L = np.broadcast_to(np.asarray(half_axle, dtype=float), (m,)).copy()
         self.trajectory = trajectory
         delays = None if delays is None else np.broadcast_to(np.asarray(delays, float), (m,))
-        self.history = MessageHistory(delays, _H) if delays is not None and np.any(delays > 0) else None
+        self.history = (
+            MessageHistory(delays, _H) if delays is not None and np.any(delays > 0) else None
+        )
         # The compiled twin (numba) by default; COOPMJ_COMPILED=0 or compiled=False selects
         # the numpy reference implementation.
         if compiled is None:
@@ -135,10 +155,22 @@ class CooperativeController:
             # Packed as the kernels take them (see the layout in :mod:`._compiled`).
             self.compiled_law = (
                 np.array([p.k3, *self.K, *self.Gamma, _H]),
-                np.array([p.law == "corrected", p.gain_frame == "chained", p.dynamics == "kinematic",
-                          p.adapt], dtype=np.int64),
-                np.column_stack([self.offsets, self.mu, self.R, self.L, graph.degree]).astype(float),
-                a.indptr.astype(np.int64), a.indices.astype(np.int64), a.data.astype(float))
+                np.array(
+                    [
+                        p.law == "corrected",
+                        p.gain_frame == "chained",
+                        p.dynamics == "kinematic",
+                        p.adapt,
+                    ],
+                    dtype=np.int64,
+                ),
+                np.column_stack([self.offsets, self.mu, self.R, self.L, graph.degree]).astype(
+                    float
+                ),
+                a.indptr.astype(np.int64),
+                a.indices.astype(np.int64),
+                a.data.astype(float),
+            )
 
     @property
     def compiled(self) -> bool:
@@ -149,7 +181,9 @@ class CooperativeController:
     def size(self) -> int:
         return self.graph.size
 
-    def evaluate(self, t: float, pose: np.ndarray, nu: np.ndarray, a_hat: np.ndarray) -> ControlOutput:
+    def evaluate(
+        self, t: float, pose: np.ndarray, nu: np.ndarray, a_hat: np.ndarray
+    ) -> ControlOutput:
         """Torques (18) and update (19) at time t from poses (m, 3) with continuous headings,
         body velocities nu (m, 2) = (v, omega) and estimates a_hat (m, 2) = (m_hat, I_hat)."""
         if self._kernels is not None:
@@ -178,17 +212,28 @@ class CooperativeController:
         if p.dynamics == "kinematic":
             force, a_hat_dot = adaptive.velocity_loop(nu, nu_d_real, self.K), np.zeros_like(a_hat)
         else:
-            force, a_hat_dot = adaptive.adaptive_law(q, nu, nu_d_real, nu_d_dot, s.real, a_hat,
-                                                     self.K, self.Gamma, p.adapt, p.gain_frame)
+            force, a_hat_dot = adaptive.adaptive_law(
+                q, nu, nu_d_real, nu_d_dot, s.real, a_hat, self.K, self.Gamma, p.adapt, p.gain_frame
+            )
         tau = adaptive.wheel_torques(force, self.R, self.L)
         return ControlOutput.from_fields(
-            s, tau=tau, a_hat_dot=a_hat_dot, force=force, z=z.real, z_dot=z.imag / _H,
-            delta=delta.real, eta=eta.real, eta_dot=eta.imag / _H, nu_d=nu_d_real,
-            nu_d_dot=nu_d_dot, e_nu=nu - nu_d_real,
+            s,
+            tau=tau,
+            a_hat_dot=a_hat_dot,
+            force=force,
+            z=z.real,
+            z_dot=z.imag / _H,
+            delta=delta.real,
+            eta=eta.real,
+            eta_dot=eta.imag / _H,
+            nu_d=nu_d_real,
+            nu_d_dot=nu_d_dot,
+            e_nu=nu - nu_d_real,
         )
 
-    def _evaluate_compiled(self, t: float, pose: np.ndarray, nu: np.ndarray,
-                           a_hat: np.ndarray) -> ControlOutput:
+    def _evaluate_compiled(
+        self, t: float, pose: np.ndarray, nu: np.ndarray, a_hat: np.ndarray
+    ) -> ControlOutput:
         """:meth:`evaluate` through the numba kernels: the same quantities, robot by robot."""
         k, m = self._kernels, self.size
         ref = self.trajectory.chained_reference(t)

@@ -19,8 +19,9 @@ __all__ = ["MessageHistory"]
 class MessageHistory:
     """Past broadcasts of m robots, each received ``delays[i]`` seconds late."""
 
-    def __init__(self, delays: np.ndarray, derivative_scale: float, width: int = 2,
-                 capacity: int = 1024):
+    def __init__(
+        self, delays: np.ndarray, derivative_scale: float, width: int = 2, capacity: int = 1024
+    ):
         """``derivative_scale`` h: a stored value x + i h x' carries its derivative x'."""
         self.delays = np.asarray(delays, dtype=float)
         self._h = float(derivative_scale)
@@ -51,7 +52,10 @@ class MessageHistory:
         if kept > len(self._times) // 2:
             grow = len(self._times) * 2
             times, values = np.empty(grow), np.empty((grow,) + self._values.shape[1:], complex)
-            times[:kept], values[:kept] = self._times[keep_from : self._n], self._values[keep_from : self._n]
+            times[:kept], values[:kept] = (
+                self._times[keep_from : self._n],
+                self._values[keep_from : self._n],
+            )
             self._times, self._values = times, values
         else:
             self._times[:kept] = self._times[keep_from : self._n]
@@ -82,9 +86,17 @@ class MessageHistory:
         x0, x1 = v_lo.real, v_hi.real
         d0, d1 = v_lo.imag / self._h * dt, v_hi.imag / self._h * dt  # derivatives in u
         u2, u3 = u * u, u * u * u
-        value = ((2 * u3 - 3 * u2 + 1) * x0 + (u3 - 2 * u2 + u) * d0
-                 + (-2 * u3 + 3 * u2) * x1 + (u3 - u2) * d1)
-        slope = ((6 * u2 - 6 * u) * x0 + (3 * u2 - 4 * u + 1) * d0
-                 + (-6 * u2 + 6 * u) * x1 + (3 * u2 - 2 * u) * d1)
+        value = (
+            (2 * u3 - 3 * u2 + 1) * x0
+            + (u3 - 2 * u2 + u) * d0
+            + (-2 * u3 + 3 * u2) * x1
+            + (u3 - u2) * d1
+        )
+        slope = (
+            (6 * u2 - 6 * u) * x0
+            + (3 * u2 - 4 * u + 1) * d0
+            + (-6 * u2 + 6 * u) * x1
+            + (3 * u2 - 2 * u) * d1
+        )
         rate = np.where(dt > 0, slope / safe[:, None], v_hi.imag / self._h)
         return value + 1j * self._h * rate

@@ -62,16 +62,19 @@ class Graph:
             raise GraphError(f"edge endpoints must be robot indices 0..{self.size - 1}")
         if np.any(self.edges[:, 0] == self.edges[:, 1]):
             k = int(np.flatnonzero(self.edges[:, 0] == self.edges[:, 1])[0])
-            raise GraphError(f"edge {k} is a self-loop on robot {self.edges[k, 0]}; "
-                             f"Assumption 1 allows none")
+            raise GraphError(
+                f"edge {k} is a self-loop on robot {self.edges[k, 0]}; Assumption 1 allows none"
+            )
         if np.any(~np.isfinite(self.weights)) or np.any(self.weights <= 0):
             k = int(np.flatnonzero(~(self.weights > 0))[0])
             raise GraphError(f"edge {k} has weight {self.weights[k]:g}; weights must be > 0")
         n_comp, labels = connected_components(self.adjacency, directed=False)
         if n_comp > 1:
             apart = np.flatnonzero(labels != labels[0]).tolist()
-            raise GraphError(f"the graph is not connected (Assumption 1): robots {apart} "
-                             f"cannot be reached from robot 0")
+            raise GraphError(
+                f"the graph is not connected (Assumption 1): robots {apart} "
+                f"cannot be reached from robot 0"
+            )
         if np.any(mu < 0) or not mu.sum() > 0:
             raise GraphError("mu must be >= 0 for every robot with sum(mu) > 0 (Lemma 3)")
 
@@ -112,8 +115,9 @@ def _smallest_eigenvalues(matrix: sp.sparray, k: int) -> np.ndarray:
     return np.sort(eigsh(matrix.tocsc(), k=k, sigma=-1e-6, which="LM", return_eigenvectors=False))
 
 
-def make_graph(topology: str, size: int, weight: float = 1.0,
-               edges: list[tuple[int, int, float]] | None = None) -> Graph:
+def make_graph(
+    topology: str, size: int, weight: float = 1.0, edges: list[tuple[int, int, float]] | None = None
+) -> Graph:
     """``ring``, ``line``, ``star`` (hub robot 0), ``complete``, or ``custom`` edges (i, j, w).
 
     A custom edge list may name each undirected edge once or in both directions; both
@@ -125,8 +129,10 @@ def make_graph(topology: str, size: int, weight: float = 1.0,
         for i, j, w in edges:
             key = (min(int(i), int(j)), max(int(i), int(j)))
             if key in seen and seen[key] != float(w):
-                raise GraphError(f"edge {key} is listed with weights {seen[key]:g} and {w:g}; "
-                                 f"allowed: equal weights both ways (Assumption 1, b_ij = b_ji)")
+                raise GraphError(
+                    f"edge {key} is listed with weights {seen[key]:g} and {w:g}; "
+                    f"allowed: equal weights both ways (Assumption 1, b_ij = b_ji)"
+                )
             seen[key] = float(w)
         pairs = np.array(list(seen), dtype=int).reshape(-1, 2)
         return Graph(size, pairs, np.array(list(seen.values()), dtype=float))

@@ -51,8 +51,17 @@ def consensus_state(z: np.ndarray, delta: np.ndarray) -> np.ndarray:
     return stack_last(z[..., 0] + delta, z[..., 1])
 
 
-def kinematic_law(z: np.ndarray, s: np.ndarray, disagreement: np.ndarray, mu: np.ndarray,
-                  k3: float, w1, w1_dot, w2, law: KinematicLaw = "corrected") -> np.ndarray:
+def kinematic_law(
+    z: np.ndarray,
+    s: np.ndarray,
+    disagreement: np.ndarray,
+    mu: np.ndarray,
+    k3: float,
+    w1,
+    w1_dot,
+    w2,
+    law: KinematicLaw = "corrected",
+) -> np.ndarray:
     """Cooperative kinematic law eta_j = (eta1_j, eta2_j): eqs. (13)-(14), or (20)-(21) when
     ``disagreement`` was formed from delayed neighbour values.
 
@@ -63,25 +72,37 @@ def kinematic_law(z: np.ndarray, s: np.ndarray, disagreement: np.ndarray, mu: np
     """
     z2, z3 = z[..., 1], z[..., 2]
     eta1 = -disagreement[..., 0] - mu * s[..., 0] + w1
-    eta2 = (-disagreement[..., 1] - mu * s[..., 1] - k3 * z3 * w1_dot
-            - k3 * w1 * (-k3 * w1 * w1 * z3 + w1 * z2) + w2)
+    eta2 = (
+        -disagreement[..., 1]
+        - mu * s[..., 1]
+        - k3 * z3 * w1_dot
+        - k3 * w1 * (-k3 * w1 * w1 * z3 + w1 * z2)
+        + w2
+    )
     if law == "corrected":
         eta2 = eta2 - w1 * z3
     return stack_last(eta1, eta2)
 
 
-def z_dynamics(q: np.ndarray, z: np.ndarray, u: np.ndarray, k3: float,
-               w1, w1_dot, w2) -> np.ndarray:
+def z_dynamics(
+    q: np.ndarray, z: np.ndarray, u: np.ndarray, k3: float, w1, w1_dot, w2
+) -> np.ndarray:
     """Right-hand side of the error dynamics (11) for n = 3, given chained inputs u:
 
-        z1' = u1 - w1
-        z2' = u2 - w2 + k3 w1' z3 + k3 w1 (w1 z2 - k3 w1^2 z3) + k3 w1 (u1 - w1) e3
-        z3' = -k3 w1^2 z3 + w1 z2 + (u1 - w1) e3,      e3 = q2.
+    z1' = u1 - w1
+    z2' = u2 - w2 + k3 w1' z3 + k3 w1 (w1 z2 - k3 w1^2 z3) + k3 w1 (u1 - w1) e3
+    z3' = -k3 w1^2 z3 + w1 z2 + (u1 - w1) e3,      e3 = q2.
     """
     z2, z3, e3 = z[..., 1], z[..., 2], q[..., 1]
     du1 = u[..., 0] - w1
     dz3 = -k3 * w1 * w1 * z3 + w1 * z2 + du1 * e3
-    dz2 = u[..., 1] - w2 + k3 * w1_dot * z3 + k3 * w1 * (w1 * z2 - k3 * w1 * w1 * z3) + k3 * w1 * du1 * e3
+    dz2 = (
+        u[..., 1]
+        - w2
+        + k3 * w1_dot * z3
+        + k3 * w1 * (w1 * z2 - k3 * w1 * w1 * z3)
+        + k3 * w1 * du1 * e3
+    )
     return stack_last(du1, dz2, dz3)
 
 

@@ -72,8 +72,9 @@ class Trajectory:
         """(q_d1, q_d2, q_d3, w1, w1', w1'', w2, w2') at time(s) t, stacked on the last axis:
         what the control law reads of the reference (eq. 8)."""
         j = self.jet(t)
-        return stack_last(j.qd[..., 0], j.qd[..., 1], j.qd[..., 2], j.w1, j.w1_dot, j.w1_ddot,
-                          j.w2, j.w2_dot).astype(float)
+        return stack_last(
+            j.qd[..., 0], j.qd[..., 1], j.qd[..., 2], j.w1, j.w1_dot, j.w1_ddot, j.w2, j.w2_dot
+        ).astype(float)
 
     def _jet(self, t: np.ndarray) -> ReferenceJet:
         d = self.derivatives(t)
@@ -103,7 +104,9 @@ class Trajectory:
 
 def _harmonic(amplitude: float, rate: float, phase: float, t: np.ndarray) -> np.ndarray:
     """d^k/dt^k of amplitude * sin(rate t + phase), k = 0..4, stacked on axis 0."""
-    return np.stack([amplitude * rate**k * np.sin(rate * t + phase + k * np.pi / 2) for k in range(5)])
+    return np.stack(
+        [amplitude * rate**k * np.sin(rate * t + phase + k * np.pi / 2) for k in range(5)]
+    )
 
 
 class Circle(Trajectory):
@@ -140,12 +143,28 @@ class Circle(Trajectory):
         w, speed = self.rate, abs(self.radius * self.rate)
         if t.ndim == 0:
             x, y, theta, qd2, qd3 = self._closed_form(float(t), math)
-            return ReferenceJet(np.array([x, y, theta]), speed, np.array([theta, qd2, qd3]), w,
-                                0.0, 0.0, speed - w * qd3, -w * w * qd2)
+            return ReferenceJet(
+                np.array([x, y, theta]),
+                speed,
+                np.array([theta, qd2, qd3]),
+                w,
+                0.0,
+                0.0,
+                speed - w * qd3,
+                -w * w * qd2,
+            )
         x, y, theta, qd2, qd3 = self._closed_form(t)
         zero = 0.0 * t
-        return ReferenceJet(stack_last(x, y, theta), speed + zero, stack_last(theta, qd2, qd3),
-                            w + zero, zero, zero, speed - w * qd3, -w * w * qd2)
+        return ReferenceJet(
+            stack_last(x, y, theta),
+            speed + zero,
+            stack_last(theta, qd2, qd3),
+            w + zero,
+            zero,
+            zero,
+            speed - w * qd3,
+            -w * w * qd2,
+        )
 
     def chained_reference(self, t: float | np.ndarray) -> np.ndarray:
         # The closed form without building a jet: the ideal plant asks at every right-hand
@@ -210,8 +229,13 @@ class AssumptionError(ValueError):
     """A reference violates the nonholonomic constraint or the paper's Assumption 2."""
 
 
-def check_assumption2(trajectory: Trajectory, duration: float, window: float = 10.0,
-                      excitation: float = 1e-6, q2_bound: float = 1e4) -> None:
+def check_assumption2(
+    trajectory: Trajectory,
+    duration: float,
+    window: float = 10.0,
+    excitation: float = 1e-6,
+    q2_bound: float = 1e4,
+) -> None:
     """Check numerically, over [0, duration], that the reference is admissible.
 
     - speed stays away from zero (the heading is defined) and the nonholonomic constraint
@@ -228,13 +252,17 @@ def check_assumption2(trajectory: Trajectory, duration: float, window: float = 1
     d = trajectory.derivatives(t)
     speed = np.hypot(d[1, 0], d[1, 1])
     if speed.min() < 1e-6:
-        raise AssumptionError(f"the reference stops (speed {speed.min():.2g} m/s at "
-                              f"t = {t[speed.argmin()]:.3g} s): its heading is undefined there")
+        raise AssumptionError(
+            f"the reference stops (speed {speed.min():.2g} m/s at "
+            f"t = {t[speed.argmin()]:.3g} s): its heading is undefined there"
+        )
     theta = jet.pose[:, 2]
     residual = np.abs(d[1, 0] * np.sin(theta) - d[1, 1] * np.cos(theta))
     if residual.max() > 1e-8 * max(1.0, speed.max()):
-        raise AssumptionError(f"the reference violates the nonholonomic constraint "
-                              f"(side speed {residual.max():.3g} m/s)")
+        raise AssumptionError(
+            f"the reference violates the nonholonomic constraint "
+            f"(side speed {residual.max():.3g} m/s)"
+        )
     span = min(window, duration)
     dt = t[1] - t[0]
     cumulative = np.concatenate([[0.0], np.cumsum(0.5 * (jet.w1[1:] ** 2 + jet.w1[:-1] ** 2) * dt)])
@@ -245,8 +273,10 @@ def check_assumption2(trajectory: Trajectory, duration: float, window: float = 1
             f"violates Assumption 2: w1 = theta_d' is not persistently exciting (the integral "
             f"of w1^2 over a {span:g} s window falls to {worst:.3g}, needs >= {excitation:g}); "
             f"a reference that does not turn, such as a straight line, cannot be tracked by "
-            f"this chained-form law")
+            f"this chained-form law"
+        )
     q2 = np.abs(jet.qd[:, 1]).max()
     if q2 > q2_bound:
-        raise AssumptionError(f"violates Assumption 2: q_d2 is unbounded (reaches {q2:.3g} m, "
-                              f"allowed {q2_bound:g})")
+        raise AssumptionError(
+            f"violates Assumption 2: q_d2 is unbounded (reaches {q2:.3g} m, allowed {q2_bound:g})"
+        )

@@ -28,8 +28,16 @@ from ..control._compiled import A_HAT_DOT, TAU, evaluate_current
 
 _JIT = dict(cache=True, nogil=True)
 
-STATE_COLUMNS = {"pose": (0, 3), "nu": (3, 5), "slip": (5, 7), "raw_heading": (7, 8),
-                 "a_hat": (8, 10), "tau": (10, 12), "saturated": (12, 14), "contact": (14, 15)}
+STATE_COLUMNS = {
+    "pose": (0, 3),
+    "nu": (3, 5),
+    "slip": (5, 7),
+    "raw_heading": (7, 8),
+    "a_hat": (8, 10),
+    "tau": (10, 12),
+    "saturated": (12, 14),
+    "contact": (14, 15),
+}
 """The plant's per-robot state buffer: pose (x, y, continuous heading), body velocity,
 wheel slip, heading as last read (before unwrapping), estimates, applied torques, wheels at
 the torque limit (0/1), floor contact since the last snapshot (0/1)."""
@@ -61,15 +69,19 @@ def read_robots(qpos, qvel, robot_adr, wheel_y, R, raw_theta, pose_out, nu_out, 
         pose_out[j, 0], pose_out[j, 1] = qpos[a], qpos[a + 1]
         pose_out[j, 2] += step
         nu_out[j, 0] = (vx * hx + vy * hy) / math.hypot(hx, hy)
-        nu_out[j, 1] = 2 * (x * z - w * y) * wx + 2 * (y * z + w * x) * wy + (1 - 2 * (x * x + y * y)) * wz
+        nu_out[j, 1] = (
+            2 * (x * z - w * y) * wx + 2 * (y * z + w * x) * wy + (1 - 2 * (x * x + y * y)) * wz
+        )
         forward = hx * vx + hy * vy + hz * vz
         for k in range(2):
             centre = forward - wz * wheel_y[j, k]
             spin = qvel[robot_adr[j, 2 + k]] + wy
             slip_out[j, k] = abs(centre - R * spin)
             peak = max(peak, slip_out[j, k])
-        if not (math.isfinite(pose_out[j, 0] + pose_out[j, 1] + pose_out[j, 2])
-                and math.isfinite(nu_out[j, 0] + nu_out[j, 1] + peak)):
+        if not (
+            math.isfinite(pose_out[j, 0] + pose_out[j, 1] + pose_out[j, 2])
+            and math.isfinite(nu_out[j, 0] + nu_out[j, 1] + peak)
+        ):
             return math.nan
     return peak
 
@@ -101,7 +113,11 @@ def floor_contacts_into(ncon, pairs, points, floor, geom_info, xaxis, xanchor, R
             ry = points[c, 1] - xanchor[jnt, 1]
             rz = points[c, 2] - xanchor[jnt, 2]
             axial = rx * xaxis[jnt, 0] + ry * xaxis[jnt, 1] + rz * xaxis[jnt, 2]
-            px, py, pz = rx - axial * xaxis[jnt, 0], ry - axial * xaxis[jnt, 1], rz - axial * xaxis[jnt, 2]
+            px, py, pz = (
+                rx - axial * xaxis[jnt, 0],
+                ry - axial * xaxis[jnt, 1],
+                rz - axial * xaxis[jnt, 2],
+            )
             radial = math.sqrt(px * px + py * py + pz * pz)
             if radial < R - tol or abs(axial) > tread + tol:
                 hit[robot] = 1
@@ -110,8 +126,26 @@ def floor_contacts_into(ncon, pairs, points, floor, geom_info, xaxis, xanchor, R
 
 
 @numba.njit(**_JIT)
-def observe(ncon, contact_geom, contact_pos, warnings, qpos, qvel, xaxis, xanchor, robot_adr,
-            wheel_y, geom_info, R, tread, floor, slip_threshold, warnings0, state, counters):
+def observe(
+    ncon,
+    contact_geom,
+    contact_pos,
+    warnings,
+    qpos,
+    qvel,
+    xaxis,
+    xanchor,
+    robot_adr,
+    wheel_y,
+    geom_info,
+    R,
+    tread,
+    floor,
+    slip_threshold,
+    warnings0,
+    state,
+    counters,
+):
     """After a control period: the saturation of the torques held over it and the state
     read into ``state`` (:func:`read_robots`), floor contacts (:func:`floor_contacts_into`)
     and the slip statistics, all counted in ``counters``.
@@ -128,12 +162,14 @@ def observe(ncon, contact_geom, contact_pos, warnings, qpos, qvel, xaxis, xancho
     if hits:
         counters[0] += 1
         counters[1] += hits
-    peak = read_robots(qpos, qvel, robot_adr, wheel_y, R, state[:, 7], state[:, 0:3],
-                       state[:, 3:5], state[:, 5:7])
+    peak = read_robots(
+        qpos, qvel, robot_adr, wheel_y, R, state[:, 7], state[:, 0:3], state[:, 3:5], state[:, 5:7]
+    )
     if peak != peak:
         return False
-    if floor_contacts_into(ncon, contact_geom, contact_pos, floor, geom_info, xaxis, xanchor, R,
-                           tread, state[:, 14]):
+    if floor_contacts_into(
+        ncon, contact_geom, contact_pos, floor, geom_info, xaxis, xanchor, R, tread, state[:, 14]
+    ):
         counters[4] = 1.0
     counters[2] = max(counters[2], peak)
     if peak > slip_threshold:
@@ -170,20 +206,78 @@ def hold(tau, limit, robot_adr, ctrl, state):
 
 
 @numba.njit(**_JIT)
-def control_period(ncon, contact_geom, contact_pos, warnings, qpos, qvel, xaxis, xanchor, ctrl,
-                   robot_adr, wheel_y, geom_info, R, tread, floor, slip_threshold, warnings0, limit,
-                   dt, state, counters, ref, gains, flags, robot, indptr, cols, weights, out, s):
+def control_period(
+    ncon,
+    contact_geom,
+    contact_pos,
+    warnings,
+    qpos,
+    qvel,
+    xaxis,
+    xanchor,
+    ctrl,
+    robot_adr,
+    wheel_y,
+    geom_info,
+    R,
+    tread,
+    floor,
+    slip_threshold,
+    warnings0,
+    limit,
+    dt,
+    state,
+    counters,
+    ref,
+    gains,
+    flags,
+    robot,
+    indptr,
+    cols,
+    weights,
+    out,
+    s,
+):
     """End one control period and start the next (law (13)-(14) under (18)-(19), every
     broadcast received at once): :func:`observe`; a_hat integrated with the a_hat' held over
     the ended period (still in ``out``); the law evaluated at the new instant (reference
     ``ref``) into ``out`` and ``s`` (:func:`..control._compiled.evaluate_current`);
     :func:`hold`. Returns False as soon as the state or the torques are not finite or
     MuJoCo has warned (see :func:`observe`)."""
-    if not observe(ncon, contact_geom, contact_pos, warnings, qpos, qvel, xaxis, xanchor,
-                   robot_adr, wheel_y, geom_info, R, tread, floor, slip_threshold, warnings0,
-                   state, counters):
+    if not observe(
+        ncon,
+        contact_geom,
+        contact_pos,
+        warnings,
+        qpos,
+        qvel,
+        xaxis,
+        xanchor,
+        robot_adr,
+        wheel_y,
+        geom_info,
+        R,
+        tread,
+        floor,
+        slip_threshold,
+        warnings0,
+        state,
+        counters,
+    ):
         return False
-    integrate_estimates(out[:, A_HAT_DOT:A_HAT_DOT + 2], dt, state)
-    evaluate_current(state[:, 0:3], state[:, 3:5], state[:, 8:10], ref, gains, flags, robot,
-                     indptr, cols, weights, out, s)
-    return hold(out[:, TAU:TAU + 2], limit, robot_adr, ctrl, state)
+    integrate_estimates(out[:, A_HAT_DOT : A_HAT_DOT + 2], dt, state)
+    evaluate_current(
+        state[:, 0:3],
+        state[:, 3:5],
+        state[:, 8:10],
+        ref,
+        gains,
+        flags,
+        robot,
+        indptr,
+        cols,
+        weights,
+        out,
+        s,
+    )
+    return hold(out[:, TAU : TAU + 2], limit, robot_adr, ctrl, state)

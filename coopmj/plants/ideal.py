@@ -22,14 +22,21 @@ from .base import SimulationDiverged, Snapshot
 
 __all__ = ["IdealPlant"]
 
-_SOLVERS = {"DOP853": integrate.DOP853, "RK45": integrate.RK45, "Radau": integrate.Radau,
-            "BDF": integrate.BDF, "LSODA": integrate.LSODA}
+_SOLVERS = {
+    "DOP853": integrate.DOP853,
+    "RK45": integrate.RK45,
+    "Radau": integrate.Radau,
+    "BDF": integrate.BDF,
+    "LSODA": integrate.LSODA,
+}
 
 
 class IdealPlant:
     """m unicycles with the dynamics (6), true (m_j, I_j) known only here."""
 
-    def __init__(self, setup: Setup, controller: CooperativeController, horizon: float | None = None):
+    def __init__(
+        self, setup: Setup, controller: CooperativeController, horizon: float | None = None
+    ):
         self.setup = setup
         self.controller = controller
         self._m = setup.size
@@ -40,8 +47,14 @@ class IdealPlant:
         max_step = float(positive.min()) if positive.size else np.inf
         self.evaluations = 0
         self._solver = _SOLVERS[cfg.method](
-            self._rhs, 0.0, y0, t_bound=horizon or setup.scenario.duration,
-            rtol=cfg.rtol, atol=cfg.atol, max_step=max_step)
+            self._rhs,
+            0.0,
+            y0,
+            t_bound=horizon or setup.scenario.duration,
+            rtol=cfg.rtol,
+            atol=cfg.atol,
+            max_step=max_step,
+        )
         self._t, self._y = 0.0, y0
         self._dense = None
         self._commit(0.0, y0)
@@ -72,12 +85,14 @@ class IdealPlant:
         solver = self._solver
         while solver.t < t_end - 1e-12:
             if solver.status != "running":
-                raise SimulationDiverged(f"ideal plant: solver stopped at t = {solver.t:.6g} s "
-                                         f"before {t_end:.6g} s")
+                raise SimulationDiverged(
+                    f"ideal plant: solver stopped at t = {solver.t:.6g} s before {t_end:.6g} s"
+                )
             message = solver.step()
             if solver.status == "failed" or not np.all(np.isfinite(solver.y)):
-                raise SimulationDiverged(f"ideal plant diverged at t = {solver.t:.6g} s: "
-                                         f"{message or 'non-finite state'}")
+                raise SimulationDiverged(
+                    f"ideal plant diverged at t = {solver.t:.6g} s: {message or 'non-finite state'}"
+                )
             self._dense = solver.dense_output()
             self._commit(solver.t, solver.y)
         if self._dense is not None and t_end < solver.t:
@@ -89,8 +104,12 @@ class IdealPlant:
     def metrics(self, arrays: dict[str, np.ndarray]) -> dict:
         """Integrator diagnostics for metrics.json."""
         cfg = self.setup.scenario.integrator
-        return {"integrator": cfg.method, "rtol": cfg.rtol, "atol": cfg.atol,
-                "rhs_evaluations": self.evaluations}
+        return {
+            "integrator": cfg.method,
+            "rtol": cfg.rtol,
+            "atol": cfg.atol,
+            "rhs_evaluations": self.evaluations,
+        }
 
     def snapshot(self) -> Snapshot:
         pose, nu, a_hat = (a.copy() for a in self._split(self._y))

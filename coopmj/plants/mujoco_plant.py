@@ -98,35 +98,51 @@ class MujocoPlant:
         self._slip, self._tau, self._saturated = col["slip"], col["tau"], col["saturated"]
         self._contact = col["contact"][:, 0]  # since the last snapshot
         # Index tuples of the columns a snapshot hands out (built once: indexing is cheaper).
-        self._views = tuple((slice(None), slice(*STATE_COLUMNS[name])) for name in
-                            ("pose", "nu", "a_hat", "tau", "slip", "saturated"))
+        self._views = tuple(
+            (slice(None), slice(*STATE_COLUMNS[name]))
+            for name in ("pose", "nu", "a_hat", "tau", "slip", "saturated")
+        )
         self._views += ((slice(None), STATE_COLUMNS["contact"][0]),)
         self.a_hat[:] = setup.a_hat0
         pose, _ = read_states(self.model, self.data, self.index)
         # Continuous heading on the branch of the initial pose (near theta_d(0)).
-        self._pose[:, 2] = setup.pose0[:, 2] + np.angle(np.exp(1j * (pose[:, 2] - setup.pose0[:, 2])))
+        self._pose[:, 2] = setup.pose0[:, 2] + np.angle(
+            np.exp(1j * (pose[:, 2] - setup.pose0[:, 2]))
+        )
         col["raw_heading"][:, 0] = pose[:, 2]
 
         # The kernels' arguments, bound once: MjData's arrays never move, and looking them up
         # again every period would cost more than the kernels themselves.
         d, idx, model = self.data, self.index, self.model
-        robot_adr = np.column_stack([idx.qpos_adr, idx.qvel_adr, idx.wheel_qvel_adr,
-                                     idx.actuator_id]).astype(np.int64)
-        geom_info = np.column_stack([idx.geom_role, idx.geom_robot,
-                                     model.body_jntadr[model.geom_bodyid]]).astype(np.int64)
+        robot_adr = np.column_stack(
+            [idx.qpos_adr, idx.qvel_adr, idx.wheel_qvel_adr, idx.actuator_id]
+        ).astype(np.int64)
+        geom_info = np.column_stack(
+            [idx.geom_role, idx.geom_robot, model.body_jntadr[model.geom_bodyid]]
+        ).astype(np.int64)
         limit = np.inf if self._limit is None else float(self._limit)
         # MuJoCo's warning counters: any rise stops the run (see _compiled.observe).
         self._warnings = d.warning.number
         self._warnings0 = self._warnings.copy()
         read = (self._warnings, d.qpos, d.qvel, d.xaxis, d.xanchor)
-        where = (robot_adr, np.ascontiguousarray(idx.wheel_y, dtype=float), geom_info,
-                 float(idx.geometry.wheel_radius), float(idx.geometry.tread_half_width),
-                 int(idx.floor_geom), SLIP_THRESHOLD, self._warnings0)
+        where = (
+            robot_adr,
+            np.ascontiguousarray(idx.wheel_y, dtype=float),
+            geom_info,
+            float(idx.geometry.wheel_radius),
+            float(idx.geometry.tread_half_width),
+            int(idx.floor_geom),
+            SLIP_THRESHOLD,
+            self._warnings0,
+        )
         self._observe_args = (*read, *where, self._state, self._counters)
         self._hold_args = (limit, robot_adr, d.ctrl, self._state)
         self._period_args = (*read, d.ctrl, *where, limit, self._dt, self._state, self._counters)
-        possible = (controller.compiled_law is not None and controller.history is None
-                    and not self._noise.active)
+        possible = (
+            controller.compiled_law is not None
+            and controller.history is None
+            and not self._noise.active
+        )
         self.fused = possible if fused is None else (fused and possible)
         self._law_args = (*(controller.compiled_law or ()), self._out, self._broadcast)
         self._references, self._reference_k0 = np.empty((0, 8)), 0
@@ -168,16 +184,22 @@ class MujocoPlant:
         finite, or MuJoCo has warned."""
         contact = self.data.contact  # a view of the current ncon contacts
         if self.fused:
-            return control_period(self.data.ncon, contact.geom, contact.pos, *self._period_args,
-                                  self._reference(self._k), *self._law_args)
+            return control_period(
+                self.data.ncon,
+                contact.geom,
+                contact.pos,
+                *self._period_args,
+                self._reference(self._k),
+                *self._law_args,
+            )
         if not observe(self.data.ncon, contact.geom, contact.pos, *self._observe_args):
             return False
-        integrate_estimates(self._out[:, A_HAT_DOT:A_HAT_DOT + 2], self._dt, self._state)
+        integrate_estimates(self._out[:, A_HAT_DOT : A_HAT_DOT + 2], self._dt, self._state)
         t = self.time
         out = self.controller.evaluate(t, *self._measure(self._pose, self._nu), self.a_hat)
         self.controller.commit(t, out)
         self._out[:], self._broadcast[:] = out.values, out.broadcast
-        return hold(self._out[:, TAU:TAU + 2], *self._hold_args)
+        return hold(self._out[:, TAU : TAU + 2], *self._hold_args)
 
     def _measure(self, pose: np.ndarray, nu: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         n = self._noise
@@ -202,8 +224,9 @@ class MujocoPlant:
     def _unstable(self, reason: str) -> None:
         warned = np.flatnonzero(self._warnings > self._warnings0)
         names = [mujoco.mjtWarning(i).name for i in warned]
-        raise SimulationDiverged(f"MuJoCo physics went unstable at t = {self.time:.4g} s: "
-                                 f"{', '.join(names) or reason}")
+        raise SimulationDiverged(
+            f"MuJoCo physics went unstable at t = {self.time:.4g} s: {', '.join(names) or reason}"
+        )
 
     def snapshot(self) -> Snapshot:
         # One copy of the state buffer, handed out as views: a snapshot is taken every
@@ -211,9 +234,16 @@ class MujocoPlant:
         state = self._state.copy()
         self._contact.fill(0.0)  # contacts are reported per sample
         pose, nu, a_hat, tau, slip, saturated, contact = (state[v] for v in self._views)
-        return Snapshot(self.time, pose, nu, a_hat, ControlOutput(self._out.copy(), self._broadcast.copy()),
-                        tau, self._params,
-                        {"wheel_slip": slip, "saturated": saturated, "floor_contact": contact})
+        return Snapshot(
+            self.time,
+            pose,
+            nu,
+            a_hat,
+            ControlOutput(self._out.copy(), self._broadcast.copy()),
+            tau,
+            self._params,
+            {"wheel_slip": slip, "saturated": saturated, "floor_contact": contact},
+        )
 
     def metrics(self, arrays: dict[str, np.ndarray]) -> dict:
         """Physics honesty: torque limits, traction, chassis contacts."""

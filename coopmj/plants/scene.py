@@ -168,8 +168,10 @@ def compose_scene(
     poses = np.asarray(poses, dtype=float).reshape(-1, 3)
     m = poses.shape[0]
     if masses.shape != (m,) or inertias.shape != (m,):
-        raise ValueError(f"need one mass and one inertia per pose: {m} poses, "
-                         f"{masses.size} masses, {inertias.size} inertias")
+        raise ValueError(
+            f"need one mass and one inertia per pose: {m} poses, "
+            f"{masses.size} masses, {inertias.size} inertias"
+        )
     if m == 0:
         raise ValueError("a scene needs at least one robot")
 
@@ -188,11 +190,13 @@ def compose_scene(
         if not np.isfinite(chassis_mass) or chassis_mass <= 1e-6:
             raise ValueError(
                 f"robot {j}: total mass {masses[j]:.6g} kg must exceed the wheels' and "
-                f"casters' {parts_mass:.6g} kg")
+                f"casters' {parts_mass:.6g} kg"
+            )
         if not np.isfinite(chassis_izz) or chassis_izz <= 1e-9:
             raise ValueError(
                 f"robot {j}: total yaw inertia {inertias[j]:.6g} kg m^2 must exceed the "
-                f"wheels' and casters' {parts_yaw:.6g} kg m^2 about the axle midpoint")
+                f"wheels' and casters' {parts_yaw:.6g} kg m^2 about the axle midpoint"
+            )
         copy = robot.copy()
         chassis = copy.body(_ROBOT_ROOT)
         chassis.mass = chassis_mass
@@ -231,8 +235,12 @@ def settle(model: mujoco.MjModel, data: mujoco.MjData, seconds: float = 0.2) -> 
 def _build_index(model: mujoco.MjModel, m: int) -> SceneIndex:
     def ids(kind, names_per_robot):
         return np.array(
-            [[mujoco.mj_name2id(model, kind, f"robot{j}/{n}") for n in names_per_robot]
-             for j in range(m)], dtype=np.int64)
+            [
+                [mujoco.mj_name2id(model, kind, f"robot{j}/{n}") for n in names_per_robot]
+                for j in range(m)
+            ],
+            dtype=np.int64,
+        )
 
     obj = mujoco.mjtObj
     body, geom, joint = obj.mjOBJ_BODY, obj.mjOBJ_GEOM, obj.mjOBJ_JOINT
@@ -249,8 +257,12 @@ def _build_index(model: mujoco.MjModel, m: int) -> SceneIndex:
         "wheel_geom": ids(geom, WHEELS),
         "caster_geom": ids(geom, CASTERS),
         "chassis_geom": np.array(
-            [np.flatnonzero((model.geom_bodyid == b) & (model.geom_contype != 0))
-             for b in chassis_body], dtype=np.int64),
+            [
+                np.flatnonzero((model.geom_bodyid == b) & (model.geom_contype != 0))
+                for b in chassis_body
+            ],
+            dtype=np.int64,
+        ),
     }
     index_arrays["qpos_idx"] = index_arrays["qpos_adr"][:, None] + np.arange(7)
     index_arrays["qvel_idx"] = index_arrays["qvel_adr"][:, None] + np.arange(6)
@@ -283,9 +295,7 @@ def _build_index(model: mujoco.MjModel, m: int) -> SceneIndex:
 # Read-out
 
 
-def effective_parameters(
-    model: mujoco.MjModel, index: SceneIndex
-) -> tuple[np.ndarray, np.ndarray]:
+def effective_parameters(model: mujoco.MjModel, index: SceneIndex) -> tuple[np.ndarray, np.ndarray]:
     """Per-robot (m_eff, I_eff) of the reduced model (6) as the compiled model realises it.
 
     m_eff = m + (I_wr + I_wl) / R^2 and I_eff = I + (I_wr + I_wl) L^2 / R^2, with m the
@@ -300,8 +310,9 @@ def effective_parameters(
     wheel = index.wheel_body.reshape(-1)
     joint = model.body_jntadr[wheel]
     # Rows of Q^T: the inertial axes in the body frame; (Q^T a)_k = sum_i Q_ik a_i.
-    axis_in_inertial = np.einsum("bik,bi->bk", _rotmats(model.body_iquat[wheel]),
-                                 model.jnt_axis[joint])
+    axis_in_inertial = np.einsum(
+        "bik,bi->bk", _rotmats(model.body_iquat[wheel]), model.jnt_axis[joint]
+    )
     spin = np.einsum("bk,bk->b", axis_in_inertial**2, model.body_inertia[wheel])
     spin = spin.reshape(-1, 2).sum(axis=1)
     r2 = geo.wheel_radius**2
@@ -316,20 +327,31 @@ def _yaw_inertia(model: mujoco.MjModel, index: SceneIndex) -> np.ndarray:
     """
     data = mujoco.MjData(model)
     mujoco.mj_kinematics(model, data)
-    return np.array([
-        _yaw_terms(model, data, root, np.flatnonzero(model.body_rootid == root)).sum()
-        for root in index.chassis_body
-    ])
+    return np.array(
+        [
+            _yaw_terms(model, data, root, np.flatnonzero(model.body_rootid == root)).sum()
+            for root in index.chassis_body
+        ]
+    )
 
 
 def _rotmats(quat: np.ndarray) -> np.ndarray:
     """Rotation matrices (..., 3, 3) of unit quaternions (..., 4) ordered (w, x, y, z)."""
     w, x, y, z = np.moveaxis(quat, -1, 0)
-    return np.stack([
-        1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y),
-        2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x),
-        2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y),
-    ], axis=-1).reshape(quat.shape[:-1] + (3, 3))
+    return np.stack(
+        [
+            1 - 2 * (y * y + z * z),
+            2 * (x * y - w * z),
+            2 * (x * z + w * y),
+            2 * (x * y + w * z),
+            1 - 2 * (x * x + z * z),
+            2 * (y * z - w * x),
+            2 * (x * z - w * y),
+            2 * (y * z + w * x),
+            1 - 2 * (x * x + y * y),
+        ],
+        axis=-1,
+    ).reshape(quat.shape[:-1] + (3, 3))
 
 
 def read_states(
@@ -352,8 +374,11 @@ def read_states(
     v = (qd[:, 0] * hx + qd[:, 1] * hy) / np.hypot(hx, hy)
     # Angular velocity is in the body frame: its world-z component is the yaw rate, exact
     # also while the chassis pitches a little on its casters.
-    omega = (2 * (x * z - w * y) * qd[:, 3] + 2 * (y * z + w * x) * qd[:, 4]
-             + (1 - 2 * (x * x + y * y)) * qd[:, 5])
+    omega = (
+        2 * (x * z - w * y) * qd[:, 3]
+        + 2 * (y * z + w * x) * qd[:, 4]
+        + (1 - 2 * (x * x + y * y)) * qd[:, 5]
+    )
     return np.column_stack([q[:, 0], q[:, 1], theta]), np.column_stack([v, omega])
 
 
@@ -369,8 +394,11 @@ def wheel_slip(model: mujoco.MjModel, data: mujoco.MjData, index: SceneIndex) ->
     w, x, y, z = q[:, 3], q[:, 4], q[:, 5], q[:, 6]
     # The chassis' forward axis (first column of its rotation matrix), written out as the
     # loop's compiled twin (_compiled.read_robots) does.
-    forward_speed = ((1 - 2 * (y * y + z * z)) * qd[:, 0] + 2 * (x * y + w * z) * qd[:, 1]
-                     + 2 * (x * z - w * y) * qd[:, 2])
+    forward_speed = (
+        (1 - 2 * (y * y + z * z)) * qd[:, 0]
+        + 2 * (x * y + w * z) * qd[:, 1]
+        + 2 * (x * z - w * y) * qd[:, 2]
+    )
     omega = qd[:, 3:]  # body frame
     # Wheel centres sit at (0, -+L, 0) in the chassis frame: omega x r adds -w_z * y.
     centre = forward_speed[:, None] - omega[:, 2:3] * index.wheel_y

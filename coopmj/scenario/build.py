@@ -56,7 +56,9 @@ def formation_offsets(cfg: FormationCfg, count: int) -> np.ndarray:
         # Robot 0 at the apex, the others alternately on the two arms, 60 degrees apart.
         rank = (j + 1) // 2
         side = np.where(j % 2 == 1, 1.0, -1.0)
-        p = cfg.radius * np.stack([-rank * np.cos(np.pi / 6), side * rank * np.sin(np.pi / 6)], axis=1)
+        p = cfg.radius * np.stack(
+            [-rank * np.cos(np.pi / 6), side * rank * np.sin(np.pi / 6)], axis=1
+        )
     else:
         p = np.asarray(cfg.offsets, dtype=float)
     return p - p.mean(axis=0)
@@ -84,9 +86,13 @@ def build(s: Scenario) -> Setup:
         # Controllers need a continuous heading: start on the branch nearest theta_d(0).
         pose0[:, 2] = jet.pose[2] + np.angle(np.exp(1j * (pose0[:, 2] - jet.pose[2])))
     else:
-        pose0 = np.column_stack([jet.pose[0] + offsets[:, 0] + position_noise[:, 0],
-                                 jet.pose[1] + offsets[:, 1] + position_noise[:, 1],
-                                 jet.pose[2] + heading_noise])
+        pose0 = np.column_stack(
+            [
+                jet.pose[0] + offsets[:, 0] + position_noise[:, 0],
+                jet.pose[1] + offsets[:, 1] + position_noise[:, 1],
+                jet.pose[2] + heading_noise,
+            ]
+        )
     if init.velocity == "reference":
         nu0 = np.tile([float(jet.speed), float(jet.w1)], (m, 1))
     else:
@@ -96,7 +102,14 @@ def build(s: Scenario) -> Setup:
     mu = np.broadcast_to(np.asarray(s.controller.mu, dtype=float), (m,)).copy()
     delays = np.broadcast_to(np.asarray(s.graph.delays, dtype=float), (m,)).copy()
     c = s.controller
-    params = ControllerParams(law=c.law, k3=c.k, mu=mu, K=np.asarray(c.K, float),
-                              Gamma=np.asarray(c.Gamma, float), adapt=c.adapt,
-                              gain_frame=c.gain_frame, dynamics=c.dynamics)
+    params = ControllerParams(
+        law=c.law,
+        k3=c.k,
+        mu=mu,
+        K=np.asarray(c.K, float),
+        Gamma=np.asarray(c.Gamma, float),
+        adapt=c.adapt,
+        gain_frame=c.gain_frame,
+        dynamics=c.dynamics,
+    )
     return Setup(s, graph, trajectory, offsets, mass, inertia, pose0, nu0, a_hat0, delays, params)

@@ -19,8 +19,15 @@ import yaml
 
 from .schema import Scenario
 
-__all__ = ["ScenarioError", "apply_overrides", "from_mapping", "load_scenario", "read_mapping",
-           "set_key", "to_mapping"]
+__all__ = [
+    "ScenarioError",
+    "apply_overrides",
+    "from_mapping",
+    "load_scenario",
+    "read_mapping",
+    "set_key",
+    "to_mapping",
+]
 
 
 class ScenarioError(ValueError):
@@ -105,7 +112,9 @@ def _describe(tp: Any) -> str:
         return "null"
     if dataclasses.is_dataclass(tp):
         return "a mapping"
-    return {float: "a number", int: "an integer", bool: "true or false", str: "a string"}.get(tp, str(tp))
+    return {float: "a number", int: "an integer", bool: "true or false", str: "a string"}.get(
+        tp, str(tp)
+    )
 
 
 def _convert(tp: Any, value: Any, path: str) -> Any:
@@ -146,7 +155,11 @@ def _convert(tp: Any, value: Any, path: str) -> Any:
             raise ScenarioError(path, f"got {value!r}; allowed: an integer")
         return value
     if tp is float:
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        if (
+            isinstance(value, bool)
+            or not isinstance(value, (int, float))
+            or not math.isfinite(value)
+        ):
             raise ScenarioError(path, f"got {value!r}; allowed: a finite number")
         return float(value)
     if tp is str:
@@ -160,12 +173,18 @@ def _check_bounds(f: dataclasses.Field, value: Any, path: str) -> None:
     if value is None or not isinstance(value, (int, float)) or isinstance(value, bool):
         return
     meta = f.metadata
-    checks = [("gt", lambda a, b: a > b, ">"), ("ge", lambda a, b: a >= b, ">="),
-              ("lt", lambda a, b: a < b, "<"), ("le", lambda a, b: a <= b, "<=")]
+    checks = [
+        ("gt", lambda a, b: a > b, ">"),
+        ("ge", lambda a, b: a >= b, ">="),
+        ("lt", lambda a, b: a < b, "<"),
+        ("le", lambda a, b: a <= b, "<="),
+    ]
     for key, ok, _ in checks:
         limit = meta.get(key)
         if limit is not None and not ok(value, limit):
-            allowed = " and ".join(f"{s} {meta[k]:g}" for k, _, s in checks if meta.get(k) is not None)
+            allowed = " and ".join(
+                f"{s} {meta[k]:g}" for k, _, s in checks if meta.get(k) is not None
+            )
             raise ScenarioError(path, f"got {value:g}; allowed: {allowed}")
 
 
@@ -173,14 +192,19 @@ def from_mapping(cls: type, data: Any, path: str) -> Any:
     """Build dataclass ``cls`` from a YAML mapping, recursively, checking keys, types, ranges."""
     where = path or "scenario"
     if not isinstance(data, dict):
-        raise ScenarioError(path, f"expected a mapping, got {data!r}" if path
-                            else f"the file must hold a mapping at top level, got {type(data).__name__}")
+        raise ScenarioError(
+            path,
+            f"expected a mapping, got {data!r}"
+            if path
+            else f"the file must hold a mapping at top level, got {type(data).__name__}",
+        )
     hints = typing.get_type_hints(cls)
     fields = {f.name: f for f in dataclasses.fields(cls)}
     unknown = [k for k in data if k not in fields]
     if unknown:
-        raise ScenarioError(_join(path, str(unknown[0])),
-                            f"unknown key in {where}; allowed: {', '.join(fields)}")
+        raise ScenarioError(
+            _join(path, str(unknown[0])), f"unknown key in {where}; allowed: {', '.join(fields)}"
+        )
     kwargs = {}
     for name, f in fields.items():
         sub = _join(path, name)

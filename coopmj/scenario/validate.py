@@ -17,17 +17,22 @@ def _per_robot(value, count: int, path: str, ge: float | None = None) -> np.ndar
     if arr.size == 1:
         arr = np.full(count, arr[0])
     if arr.shape != (count,):
-        raise ScenarioError(path, f"has {arr.size} values; allowed: a scalar or one per robot ({count})")
+        raise ScenarioError(
+            path, f"has {arr.size} values; allowed: a scalar or one per robot ({count})"
+        )
     if ge is not None and np.any(arr < ge):
         k = int(np.flatnonzero(arr < ge)[0])
-        raise ScenarioError(f"{path}[{k}]" if np.ndim(value) else path,
-                            f"got {arr[k]:g}; allowed: >= {ge:g}")
+        raise ScenarioError(
+            f"{path}[{k}]" if np.ndim(value) else path, f"got {arr[k]:g}; allowed: >= {ge:g}"
+        )
     return arr
 
 
 def _rows(rows, width: int, count: int | None, path: str, what: str) -> None:
     if count is not None and len(rows) != count:
-        raise ScenarioError(path, f"has {len(rows)} entries; allowed: one {what} per robot ({count})")
+        raise ScenarioError(
+            path, f"has {len(rows)} entries; allowed: one {what} per robot ({count})"
+        )
     for k, row in enumerate(rows):
         if len(row) != width:
             raise ScenarioError(f"{path}[{k}]", f"has {len(row)} numbers; allowed: {what}")
@@ -37,13 +42,19 @@ def validate(s: Scenario) -> None:
     """Raise :class:`ScenarioError` (with the key path) for anything the run cannot honour."""
     m = s.robots.count
     if len(s.controller.K) != 2 or min(s.controller.K) <= 0:
-        raise ScenarioError("controller.K", f"got {s.controller.K}; allowed: two numbers > 0 (diagonal of K_j)")
+        raise ScenarioError(
+            "controller.K", f"got {s.controller.K}; allowed: two numbers > 0 (diagonal of K_j)"
+        )
     if len(s.controller.Gamma) != 2 or min(s.controller.Gamma) <= 0:
-        raise ScenarioError("controller.Gamma",
-                            f"got {s.controller.Gamma}; allowed: two numbers > 0 (diagonal of Gamma_j)")
+        raise ScenarioError(
+            "controller.Gamma",
+            f"got {s.controller.Gamma}; allowed: two numbers > 0 (diagonal of Gamma_j)",
+        )
     mu = _per_robot(s.controller.mu, m, "controller.mu", ge=0.0)
     if not mu.sum() > 0:
-        raise ScenarioError("controller.mu", "all zero; allowed: mu_j >= 0 with sum(mu) > 0 (Lemma 3)")
+        raise ScenarioError(
+            "controller.mu", "all zero; allowed: mu_j >= 0 with sum(mu) > 0 (Lemma 3)"
+        )
     _per_robot(s.graph.delays, m, "graph.delays", ge=0.0)
     if len(s.trajectory.center) != 2:
         raise ScenarioError("trajectory.center", "allowed: [x, y]")
@@ -51,23 +62,33 @@ def validate(s: Scenario) -> None:
         _rows(s.robots.initial.poses, 3, m, "robots.initial.poses", "[x, y, theta]")
     if s.formation.shape == "custom":
         if s.formation.offsets is None:
-            raise ScenarioError("formation.offsets", "missing; allowed: [[x, y], ...] one per robot "
-                                "(required when shape is custom)")
+            raise ScenarioError(
+                "formation.offsets",
+                "missing; allowed: [[x, y], ...] one per robot (required when shape is custom)",
+            )
         _rows(s.formation.offsets, 2, m, "formation.offsets", "[x, y]")
     elif s.formation.offsets is not None:
-        raise ScenarioError("formation.offsets", f"only allowed with shape: custom (shape is {s.formation.shape})")
+        raise ScenarioError(
+            "formation.offsets", f"only allowed with shape: custom (shape is {s.formation.shape})"
+        )
 
     if s.graph.topology == "custom":
         if not s.graph.edges:
-            raise ScenarioError("graph.edges", "missing; allowed: [[i, j, weight], ...] "
-                                "(required when topology is custom)")
+            raise ScenarioError(
+                "graph.edges",
+                "missing; allowed: [[i, j, weight], ...] (required when topology is custom)",
+            )
         _rows(s.graph.edges, 3, None, "graph.edges", "[i, j, weight]")
         for k, (i, j, _) in enumerate(s.graph.edges):
             for end in (i, j):
                 if end != int(end) or not 0 <= end < m:
-                    raise ScenarioError(f"graph.edges[{k}]", f"robot index {end:g}; allowed: integers 0..{m - 1}")
+                    raise ScenarioError(
+                        f"graph.edges[{k}]", f"robot index {end:g}; allowed: integers 0..{m - 1}"
+                    )
     elif s.graph.edges is not None:
-        raise ScenarioError("graph.edges", f"only allowed with topology: custom (topology is {s.graph.topology})")
+        raise ScenarioError(
+            "graph.edges", f"only allowed with topology: custom (topology is {s.graph.topology})"
+        )
     try:
         graph = make_graph(s.graph.topology, m, s.graph.weight, s.graph.edges)
         graph.validate(mu)
@@ -75,27 +96,46 @@ def validate(s: Scenario) -> None:
         raise ScenarioError("graph", str(exc)) from None
 
     if s.control_dt > s.duration:
-        raise ScenarioError("control_dt", f"got {s.control_dt:g}; allowed: <= duration ({s.duration:g})")
+        raise ScenarioError(
+            "control_dt", f"got {s.control_dt:g}; allowed: <= duration ({s.duration:g})"
+        )
     if s.record_dt is not None and s.record_dt < s.control_dt:
-        raise ScenarioError("record_dt", f"got {s.record_dt:g}; allowed: >= control_dt ({s.control_dt:g})")
+        raise ScenarioError(
+            "record_dt", f"got {s.record_dt:g}; allowed: >= control_dt ({s.control_dt:g})"
+        )
     if s.plant == "mujoco":
         ratio = s.control_dt / s.physics_dt
         if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
-            raise ScenarioError("control_dt", f"got {s.control_dt:g}; allowed: a multiple of "
-                                f"physics_dt ({s.physics_dt:g})")
+            raise ScenarioError(
+                "control_dt",
+                f"got {s.control_dt:g}; allowed: a multiple of physics_dt ({s.physics_dt:g})",
+            )
     if s.plant == "ideal" and s.sensing.noise.active:
-        raise ScenarioError("sensing.noise", "is applied by the MuJoCo plant only; allowed with "
-                            "plant: ideal: zeros")
+        raise ScenarioError(
+            "sensing.noise", "is applied by the MuJoCo plant only; allowed with plant: ideal: zeros"
+        )
     if s.plant == "ideal" and s.robots.torque_limit is not None:
-        raise ScenarioError("robots.torque_limit", "is applied by the MuJoCo plant only; allowed "
-                            "with plant: ideal: null")
+        raise ScenarioError(
+            "robots.torque_limit",
+            "is applied by the MuJoCo plant only; allowed with plant: ideal: null",
+        )
     if s.expect is not None and s.expect.after >= s.duration:
-        raise ScenarioError("expect.after", f"got {s.expect.after:g}; allowed: < duration ({s.duration:g})")
+        raise ScenarioError(
+            "expect.after", f"got {s.expect.after:g}; allowed: < duration ({s.duration:g})"
+        )
     if s.expect is not None and not any(
-            v is not None for v in (s.expect.formation_error_below, s.expect.centroid_error_below,
-                                    s.expect.heading_error_below)):
-        raise ScenarioError("expect", "names no bound; allowed: formation_error_below, "
-                            "centroid_error_below, heading_error_below")
+        v is not None
+        for v in (
+            s.expect.formation_error_below,
+            s.expect.centroid_error_below,
+            s.expect.heading_error_below,
+        )
+    ):
+        raise ScenarioError(
+            "expect",
+            "names no bound; allowed: formation_error_below, "
+            "centroid_error_below, heading_error_below",
+        )
 
     from .build import make_trajectory
 

@@ -40,8 +40,11 @@ def _paths(a: dict, edges: np.ndarray, out: Path, name: str) -> None:
 def _errors(a: dict, out: Path) -> None:
     fig, ax = plt.subplots(figsize=(8, 4))
     floor = 1e-12  # a log axis cannot show the exact zeros of t = 0
-    for key, label in (("formation_error", "formation [m]"), ("centroid_error", "centroid [m]"),
-                       ("heading_error", "heading [rad]")):
+    for key, label in (
+        ("formation_error", "formation [m]"),
+        ("centroid_error", "centroid [m]"),
+        ("heading_error", "heading [rad]"),
+    ):
         ax.semilogy(a["time"], np.maximum(a[key], floor), label=label)
     ax.set_xlabel("t [s]")
     ax.set_ylabel("error")
@@ -54,9 +57,11 @@ def _errors(a: dict, out: Path) -> None:
 def _estimates(a: dict, out: Path) -> None:
     fig, axes = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
     t = a["time"]
-    for col, (ax, label) in enumerate(zip(axes, ("mass [kg]", "yaw inertia [kg m^2]"), strict=True)):
+    for col, (ax, label) in enumerate(
+        zip(axes, ("mass [kg]", "yaw inertia [kg m^2]"), strict=True)
+    ):
         for j in range(a["estimates"].shape[1]):
-            line, = ax.plot(t, a["estimates"][:, j, col], lw=1)
+            (line,) = ax.plot(t, a["estimates"][:, j, col], lw=1)
             ax.axhline(a["params_true"][-1, j, col], color=line.get_color(), ls="--", lw=0.8)
         ax.set_ylabel(label)
         ax.grid(True, alpha=0.3)
@@ -69,7 +74,9 @@ def _estimates(a: dict, out: Path) -> None:
 def _lyapunov(a: dict, out: Path) -> None:
     fig, ax = plt.subplots(figsize=(8, 4))
     ax.semilogy(a["time"], np.maximum(a["lyapunov"], 1e-300), label="V (Theorem 1)")
-    ax.semilogy(a["time"], np.maximum(a["lyapunov_kinematic"], 1e-300), label="1/2 sum |z|^2 (Lemma 3)")
+    ax.semilogy(
+        a["time"], np.maximum(a["lyapunov_kinematic"], 1e-300), label="1/2 sum |z|^2 (Lemma 3)"
+    )
     ax.set_xlabel("t [s]")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend()

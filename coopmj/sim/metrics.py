@@ -15,7 +15,9 @@ def completed(setup: Setup, arrays: dict[str, np.ndarray], diverged: str | None)
     return bool(diverged is None and len(t) and t[-1] >= setup.scenario.duration - 1e-9)
 
 
-def evaluate_expect(setup: Setup, arrays: dict[str, np.ndarray], diverged: str | None) -> dict | None:
+def evaluate_expect(
+    setup: Setup, arrays: dict[str, np.ndarray], diverged: str | None
+) -> dict | None:
     """Each bound of ``expect`` must hold at every recorded time t >= after (the max over the
     window, not just the final value). A diverged or truncated run fails."""
     e = setup.scenario.expect
@@ -30,16 +32,25 @@ def evaluate_expect(setup: Setup, arrays: dict[str, np.ndarray], diverged: str |
         if bound is None:
             continue
         worst = float(np.max(arrays[key][window])) if window.any() else float("nan")
-        checks[key] = {"max_after": worst, "below": bound, "passed": bool(complete and worst < bound)}
-    return {"after": e.after, "checks": checks, "passed": bool(complete and all(c["passed"] for c in checks.values()))}
+        checks[key] = {
+            "max_after": worst,
+            "below": bound,
+            "passed": bool(complete and worst < bound),
+        }
+    return {
+        "after": e.after,
+        "checks": checks,
+        "passed": bool(complete and all(c["passed"] for c in checks.values())),
+    }
 
 
 def _final(arrays, key):
     return float(arrays[key][-1]) if len(arrays[key]) else float("nan")
 
 
-def compute_metrics(setup: Setup, arrays: dict[str, np.ndarray], wall_time: float,
-                    diverged: str | None, plant) -> dict:
+def compute_metrics(
+    setup: Setup, arrays: dict[str, np.ndarray], wall_time: float, diverged: str | None, plant
+) -> dict:
     t = arrays["time"]
     sim_time = float(t[-1]) if len(t) else 0.0
     tail = t >= 0.9 * setup.scenario.duration
@@ -54,10 +65,14 @@ def compute_metrics(setup: Setup, arrays: dict[str, np.ndarray], wall_time: floa
         "diverged": diverged,
         "formation_error_initial": float(arrays["formation_error"][0]) if len(t) else float("nan"),
         "formation_error_final": _final(arrays, "formation_error"),
-        "formation_error_tail_max": float(np.max(arrays["formation_error"][tail])) if tail.any() else float("nan"),
+        "formation_error_tail_max": float(np.max(arrays["formation_error"][tail]))
+        if tail.any()
+        else float("nan"),
         "heading_error_final": _final(arrays, "heading_error"),
         "centroid_error_final": _final(arrays, "centroid_error"),
-        "centroid_error_tail_max": float(np.max(arrays["centroid_error"][tail])) if tail.any() else float("nan"),
+        "centroid_error_tail_max": float(np.max(arrays["centroid_error"][tail]))
+        if tail.any()
+        else float("nan"),
         "lyapunov_initial": float(arrays["lyapunov"][0]) if len(t) else float("nan"),
         "lyapunov_final": _final(arrays, "lyapunov"),
         "torque_peak": float(np.max(np.abs(arrays["torque"]))) if len(t) else float("nan"),
@@ -75,8 +90,12 @@ def compute_metrics(setup: Setup, arrays: dict[str, np.ndarray], wall_time: floa
             "inertia_effective": true[:, 1].tolist(),
             "mass_estimate_final": est[:, 0].tolist(),
             "inertia_estimate_final": est[:, 1].tolist(),
-            "mass_estimate_max_abs": np.max(np.abs(arrays["estimates"][..., 0]), axis=0).tolist() if len(t) else [],
-            "inertia_estimate_max_abs": np.max(np.abs(arrays["estimates"][..., 1]), axis=0).tolist() if len(t) else [],
+            "mass_estimate_max_abs": np.max(np.abs(arrays["estimates"][..., 0]), axis=0).tolist()
+            if len(t)
+            else [],
+            "inertia_estimate_max_abs": np.max(np.abs(arrays["estimates"][..., 1]), axis=0).tolist()
+            if len(t)
+            else [],
         },
     }
     extra = getattr(plant, "metrics", None)

@@ -23,9 +23,11 @@ __all__ = ["Recorder", "sample_errors"]
 def sample_errors(snap: Snapshot, offsets: np.ndarray, trajectory) -> dict[str, float]:
     """Formation, centroid and heading errors of one snapshot (for live consumers)."""
     ref = trajectory.jet(snap.t).pose
-    return {"formation_error": formation_error(snap.pose, offsets),
-            "centroid_error": centroid_error(snap.pose, ref[:2]),
-            "heading_error": heading_error(snap.pose)}
+    return {
+        "formation_error": formation_error(snap.pose, offsets),
+        "centroid_error": centroid_error(snap.pose, ref[:2]),
+        "heading_error": heading_error(snap.pose),
+    }
 
 
 def _formation_errors(pose: np.ndarray, offsets: np.ndarray) -> np.ndarray:
@@ -40,13 +42,26 @@ def _formation_errors(pose: np.ndarray, offsets: np.ndarray) -> np.ndarray:
 class Recorder:
     """Samples snapshots at fixed times; per robot arrays are (samples, m, ...)."""
 
-    def __init__(self, n_samples: int, m: int, offsets: np.ndarray, trajectory, Gamma: np.ndarray,
-                 extras: dict[str, tuple] | None = None):
+    def __init__(
+        self,
+        n_samples: int,
+        m: int,
+        offsets: np.ndarray,
+        trajectory,
+        Gamma: np.ndarray,
+        extras: dict[str, tuple] | None = None,
+    ):
         self.offsets, self.trajectory, self.Gamma = offsets, trajectory, Gamma
         self.n = 0
         shapes = {
-            "time": (), "pose": (m, 3), "velocity": (m, 2), "torque": (m, 2), "z": (m, 3),
-            "e_nu": (m, 2), "estimates": (m, 2), "params_true": (m, 2),
+            "time": (),
+            "pose": (m, 3),
+            "velocity": (m, 2),
+            "torque": (m, 2),
+            "z": (m, 3),
+            "e_nu": (m, 2),
+            "estimates": (m, 2),
+            "params_true": (m, 2),
         }
         shapes.update(extras or {})
         self._data = {k: np.full((n_samples,) + tuple(s), np.nan) for k, s in shapes.items()}
@@ -71,10 +86,14 @@ class Recorder:
         a_tilde = a["params_true"] - a["estimates"]
         return {
             "reference": reference,
-            "lyapunov": lyapunov_dynamic(a["z"], a["e_nu"], a_tilde, a["params_true"], self.Gamma).sum(-1),
+            "lyapunov": lyapunov_dynamic(
+                a["z"], a["e_nu"], a_tilde, a["params_true"], self.Gamma
+            ).sum(-1),
             "lyapunov_kinematic": lyapunov_kinematic(a["z"]).sum(-1),
             "formation_error": _formation_errors(pose, self.offsets),
-            "centroid_error": np.linalg.norm(pose[:, :, :2].mean(axis=1) - reference[:, :2], axis=-1),
+            "centroid_error": np.linalg.norm(
+                pose[:, :, :2].mean(axis=1) - reference[:, :2], axis=-1
+            ),
             "heading_error": pose[:, :, 2].max(axis=1) - pose[:, :, 2].min(axis=1),
         }
 

@@ -29,8 +29,14 @@ def make_plant(setup: Setup, horizon: float | None = None) -> Plant:
 
     geometry = robot_geometry()
     controller = CooperativeController(
-        setup.params, setup.graph, setup.offsets, geometry.wheel_radius, geometry.half_axle,
-        setup.trajectory, delays=setup.delays)
+        setup.params,
+        setup.graph,
+        setup.offsets,
+        geometry.wheel_radius,
+        geometry.half_axle,
+        setup.trajectory,
+        delays=setup.delays,
+    )
     if setup.scenario.plant == "ideal":
         from ..plants.ideal import IdealPlant
 
@@ -57,21 +63,36 @@ class RunResult:
     diverged: str | None
 
 
-def simulate(setup: Setup, *, progress: bool | None = None,
-             on_sample: Callable[[Snapshot, dict], None] | None = None) -> RunResult:
+def simulate(
+    setup: Setup,
+    *,
+    progress: bool | None = None,
+    on_sample: Callable[[Snapshot, dict], None] | None = None,
+) -> RunResult:
     """Run a scenario to its end (or until it diverges) and compute its metrics.
 
     ``progress``: show a progress bar (None: only on a terminal). ``on_sample`` is called with
     each recorded snapshot and its errors (the video renderer hooks in here)."""
     plant = make_plant(setup)
     times = record_times(setup)
-    recorder = Recorder(len(times), setup.size, setup.offsets, setup.trajectory,
-                        setup.params.Gamma, getattr(plant, "extra_shapes", None))
+    recorder = Recorder(
+        len(times),
+        setup.size,
+        setup.offsets,
+        setup.trajectory,
+        setup.params.Gamma,
+        getattr(plant, "extra_shapes", None),
+    )
     diverged = None
     start = time.perf_counter()
-    bar = tqdm(total=float(times[-1]), unit="sim s", disable=None if progress is None else not progress,
-               bar_format="{l_bar}{bar}| {n:.2f}/{total:.2f} sim s [{elapsed}<{remaining}]",
-               desc=setup.scenario.name, leave=False)
+    bar = tqdm(
+        total=float(times[-1]),
+        unit="sim s",
+        disable=None if progress is None else not progress,
+        bar_format="{l_bar}{bar}| {n:.2f}/{total:.2f} sim s [{elapsed}<{remaining}]",
+        desc=setup.scenario.name,
+        leave=False,
+    )
     try:
         for k, t in enumerate(times):
             if k:

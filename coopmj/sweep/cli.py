@@ -14,21 +14,32 @@ DESCRIPTION = (
     "Run every point of a sweep spec (a base scenario plus axes, see coopmj/sweep/spec.py) in "
     "its own process, store each as it finishes, and write results.csv, results.parquet, "
     "summary.json and summary.png. Points already stored in the output folder are not run "
-    "again, so an interrupted sweep resumes with the same command.")
+    "again, so an interrupted sweep resumes with the same command."
+)
 
 
 def add_sweep_parser(sub, refused: type[Exception]) -> None:
     """Register ``sweep`` on the ``coopmj`` subparsers; ``refused`` is the CLI's one-line,
     exit-2 error."""
-    p = sub.add_parser("sweep", help="run a parameter sweep (resumable) and summarise it",
-                       description=DESCRIPTION)
+    p = sub.add_parser(
+        "sweep", help="run a parameter sweep (resumable) and summarise it", description=DESCRIPTION
+    )
     p.add_argument("spec", help="sweep spec (YAML): base scenario, axes, ...")
     p.add_argument("--out", help="output folder (default runs/sweeps/<name>/)")
-    p.add_argument("--workers", type=_positive, metavar="N",
-                   help="local worker processes (default: one per core)")
-    p.add_argument("--scheduler", metavar="ADDRESS",
-                   help="run on this Dask distributed scheduler (e.g. tcp://host:8786) instead")
-    p.add_argument("--dry-run", action="store_true", help="check the spec, count the points, run none")
+    p.add_argument(
+        "--workers",
+        type=_positive,
+        metavar="N",
+        help="local worker processes (default: one per core)",
+    )
+    p.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="run on this Dask distributed scheduler (e.g. tcp://host:8786) instead",
+    )
+    p.add_argument(
+        "--dry-run", action="store_true", help="check the spec, count the points, run none"
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=lambda args: _cmd_sweep(args, refused))
 
@@ -70,8 +81,10 @@ def _cmd_sweep(args, refused) -> int:
     if args.dry_run:
         store = PointStore(out) if (out / "points").is_dir() else None
         done = store.done(spec.points) if store else set()
-        print(f"{args.spec}: ok, {len(spec.points)} points over {', '.join(spec.axis_keys)}; "
-              f"{len(done)} already done in {out}")
+        print(
+            f"{args.spec}: ok, {len(spec.points)} points over {', '.join(spec.axis_keys)}; "
+            f"{len(done)} already done in {out}"
+        )
         return 0
     client = None
     if args.scheduler:
@@ -85,15 +98,24 @@ def _cmd_sweep(args, refused) -> int:
     done = store.done(spec.points)
     todo = [p for p in spec.points if p.key not in done]
     where = f"Dask scheduler {args.scheduler}" if client else "local processes"
-    print(f"sweep {spec.name}: {len(spec.points)} points, {len(done)} already done in {out}, "
-          f"running {len(todo)} on {where}", flush=True)
+    print(
+        f"sweep {spec.name}: {len(spec.points)} points, {len(done)} already done in {out}, "
+        f"running {len(todo)} on {where}",
+        flush=True,
+    )
 
     from concurrent.futures.process import BrokenProcessPool
 
     from tqdm import tqdm
 
-    bar = tqdm(total=len(spec.points), initial=len(done), unit="point", desc=spec.name,
-               disable=True if args.quiet else None, file=sys.stderr)
+    bar = tqdm(
+        total=len(spec.points),
+        initial=len(done),
+        unit="point",
+        desc=spec.name,
+        disable=True if args.quiet else None,
+        file=sys.stderr,
+    )
     stopped = None
     try:
         runner = run_dask(todo, client) if client else run_local(todo, args.workers)
@@ -109,8 +131,11 @@ def _cmd_sweep(args, refused) -> int:
         bar.close()
         rows, summary = _finish(spec, store, out)  # also when stopped: the table so far
     if stopped:
-        print(f"coopmj: sweep {stopped}; {summary['finished']} of {summary['points']} points stored "
-              f"in {out}, the same command resumes", file=sys.stderr)
+        print(
+            f"coopmj: sweep {stopped}; {summary['finished']} of {summary['points']} points stored "
+            f"in {out}, the same command resumes",
+            file=sys.stderr,
+        )
         if stopped == "interrupted":
             raise KeyboardInterrupt
         return 1

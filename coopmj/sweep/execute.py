@@ -24,15 +24,28 @@ import numpy as np
 
 from .spec import Point
 
-__all__ = ["PointStore", "connect", "convergence_time", "flatten_metrics", "replace_atomically",
-           "run_dask", "run_local", "run_point", "run_points"]
+__all__ = [
+    "PointStore",
+    "connect",
+    "convergence_time",
+    "flatten_metrics",
+    "replace_atomically",
+    "run_dask",
+    "run_local",
+    "run_point",
+    "run_points",
+]
 
 ERRORS = {"formation_error_below": "formation_error", "centroid_error_below": "centroid_error"}
-COLUMN = {"formation_error_below": "convergence_time", "centroid_error_below": "centroid_convergence_time"}
+COLUMN = {
+    "formation_error_below": "convergence_time",
+    "centroid_error_below": "centroid_convergence_time",
+}
 
 
-def convergence_time(time_s: np.ndarray, error: np.ndarray, threshold: float | None,
-                     complete: bool = True) -> float:
+def convergence_time(
+    time_s: np.ndarray, error: np.ndarray, threshold: float | None, complete: bool = True
+) -> float:
     """The first recorded time after which ``error`` stays below ``threshold`` to the end of
     the run: ``t_k`` with ``error[j] < threshold`` for all ``j >= k``. NaN if the last sample
     is not below it, if there is no threshold, or if the run did not complete."""
@@ -49,7 +62,11 @@ def _stats(values: list) -> dict[str, float]:
     arr = np.asarray(values, dtype=float)
     if arr.size == 0 or not np.isfinite(arr).any():
         return {"min": math.nan, "mean": math.nan, "max": math.nan}
-    return {"min": float(np.nanmin(arr)), "mean": float(np.nanmean(arr)), "max": float(np.nanmax(arr))}
+    return {
+        "min": float(np.nanmin(arr)),
+        "mean": float(np.nanmean(arr)),
+        "max": float(np.nanmax(arr)),
+    }
 
 
 def flatten_metrics(metrics: dict) -> dict:
@@ -135,7 +152,9 @@ class PointStore:
 
     def done(self, points: Iterable[Point]) -> set[str]:
         """Keys of points with a stored row and no error (errors are retried)."""
-        return {p.key for p in points if (row := self.load(p.key)) is not None and not row.get("error")}
+        return {
+            p.key for p in points if (row := self.load(p.key)) is not None and not row.get("error")
+        }
 
     def write(self, row: dict) -> None:
         replace_atomically(self._file(row["key"]), lambda p: p.write_text(json.dumps(row) + "\n"))
@@ -173,9 +192,11 @@ def run_local(points: list[Point], workers: int | None) -> Iterator[dict]:
 
     workers = workers or os.cpu_count() or 1
     # spawn: fresh interpreters, as on a cluster; fork would copy tqdm's and MuJoCo's threads.
-    pool = ProcessPoolExecutor(max_workers=min(workers, len(points)) or 1,
-                               mp_context=multiprocessing.get_context("spawn"),
-                               initializer=_init_worker)
+    pool = ProcessPoolExecutor(
+        max_workers=min(workers, len(points)) or 1,
+        mp_context=multiprocessing.get_context("spawn"),
+        initializer=_init_worker,
+    )
     try:
         futures = [pool.submit(run_point, p) for p in points]
         for future in as_completed(futures):
@@ -206,8 +227,9 @@ def run_dask(points: list[Point], client) -> Iterator[dict]:
     from distributed import as_completed
 
     with client:
-        futures = [client.submit(run_point, p, key=f"coopmj-point-{p.key}", pure=False)
-                   for p in points]
+        futures = [
+            client.submit(run_point, p, key=f"coopmj-point-{p.key}", pure=False) for p in points
+        ]
         try:
             for future in as_completed(futures, loop=client.loop):  # this client's loop
                 yield future.result()
@@ -215,8 +237,11 @@ def run_dask(points: list[Point], client) -> Iterator[dict]:
             client.cancel([f for f in futures if not f.done()])  # only on an interrupt
 
 
-def run_points(store: PointStore, runner: Generator[dict, None, None],
-               on_row: Callable[[dict], None] | None = None) -> None:
+def run_points(
+    store: PointStore,
+    runner: Generator[dict, None, None],
+    on_row: Callable[[dict], None] | None = None,
+) -> None:
     """Store each row as it arrives (the table is rebuilt from the store afterwards)."""
     try:
         for row in runner:

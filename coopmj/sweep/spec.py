@@ -108,8 +108,9 @@ def check_key_path(key: Any, where: str) -> None:
             raise SpecError(f"{where}.{key}: {'.'.join(done)} is a value, not a section")
         if part not in fields:
             section = ".".join(done) or "scenario"
-            raise SpecError(f"{where}.{key}: unknown key {part!r} in {section}; "
-                            f"allowed: {', '.join(fields)}")
+            raise SpecError(
+                f"{where}.{key}: unknown key {part!r} in {section}; allowed: {', '.join(fields)}"
+            )
         done.append(part)
         fields = _scenario_fields(fields[part])
 
@@ -202,20 +203,31 @@ def load_spec(path: str | Path) -> Spec:
     if unknown:
         raise SpecError(f"{unknown[0]}: unknown key in the spec; allowed: {', '.join(KEYS)}")
     if not isinstance(data.get("base"), str) or not data["base"]:
-        raise SpecError(f"base: got {data.get('base')!r}; allowed: a scenario file path "
-                        "(relative to the spec file)")
+        raise SpecError(
+            f"base: got {data.get('base')!r}; allowed: a scenario file path "
+            "(relative to the spec file)"
+        )
     name = data.get("name", path.stem)
     if not isinstance(name, str) or not name or "/" in name or name in (".", ".."):
         raise SpecError(f"name: got {name!r}; allowed: a non-empty string without '/'")
     if not isinstance(data.get("description", ""), str):
         raise SpecError(f"description: got {data['description']!r}; allowed: a string")
-    conv = _mapping(data.get("convergence") or {}, "convergence",
-                    f"a mapping with {' and/or '.join(CONVERGENCE_KEYS)}")
+    conv = _mapping(
+        data.get("convergence") or {},
+        "convergence",
+        f"a mapping with {' and/or '.join(CONVERGENCE_KEYS)}",
+    )
     for key, value in conv.items():
         if key not in CONVERGENCE_KEYS:
-            raise SpecError(f"convergence.{key}: unknown key; allowed: {', '.join(CONVERGENCE_KEYS)}")
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0 \
-                or not math.isfinite(value):
+            raise SpecError(
+                f"convergence.{key}: unknown key; allowed: {', '.join(CONVERGENCE_KEYS)}"
+            )
+        if (
+            isinstance(value, bool)
+            or not isinstance(value, (int, float))
+            or not value > 0
+            or not math.isfinite(value)
+        ):
             raise SpecError(f"convergence.{key}: got {value!r}; allowed: a number > 0")
 
     base_path = (path.parent / data["base"]).resolve()
@@ -240,8 +252,10 @@ def load_spec(path: str | Path) -> Spec:
 
     points = []
     # Each dimension contributes one of its rows; itertools.product keeps the first slowest.
-    rows = [[{k: vals[i] for k, vals in dim.items()} for i in range(len(next(iter(dim.values()))))]
-            for dim in dims]
+    rows = [
+        [{k: vals[i] for k, vals in dim.items()} for i in range(len(next(iter(dim.values()))))]
+        for dim in dims
+    ]
     grid = itertools.product(*[range(len(r)) for r in rows])
     for index, coords in enumerate(grid):
         combo = [rows[d][i] for d, i in enumerate(coords)]
@@ -254,13 +268,16 @@ def load_spec(path: str | Path) -> Spec:
         except ScenarioError as exc:
             raise SpecError(f"point {index} ({_describe(values)}): {exc}") from None
         thresholds = _thresholds(conv, resolved)
-        points.append(Point(index, _point_key(resolved, thresholds), values, coords, resolved,
-                            thresholds))
+        points.append(
+            Point(index, _point_key(resolved, thresholds), values, coords, resolved, thresholds)
+        )
     if base_scenario is None:
         base_scenario = {"note": f"the base alone is not valid ({base_error}); see the axes"}
     keys = [p.key for p in points]
     if len(set(keys)) != len(keys):
         dup = next(p for p in points if keys.count(p.key) > 1)
-        raise SpecError(f"axes: point {dup.index} ({_describe(dup.values)}) resolves to the same "
-                        "scenario as another point; allowed: axes that change the scenario")
+        raise SpecError(
+            f"axes: point {dup.index} ({_describe(dup.values)}) resolves to the same "
+            "scenario as another point; allowed: axes that change the scenario"
+        )
     return Spec(path, name, base_path, [list(d) for d in dims], rows, points, text, base_scenario)

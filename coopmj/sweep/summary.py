@@ -56,6 +56,7 @@ def _label(level: dict) -> str:
         if isinstance(v, float):
             return f"{v:g}"
         return v if isinstance(v, str) else json.dumps(v)
+
     return ", ".join(one(v) for v in level.values())
 
 
@@ -71,10 +72,15 @@ def _times(rows: list[dict], column: str) -> dict:
     values = [_num(r.get(column)) for r in rows]
     done = np.array([v for v in values if v is not None])
     thresholds = sorted({t for r in rows if (t := _num(r.get(f"{column}_threshold"))) is not None})
-    out = {"thresholds": thresholds, "points": len(rows), "converged": int(done.size),
-           "converged_fraction": done.size / len(rows) if rows else None}
-    out["percentiles_s"] = {f"p{q}": float(np.percentile(done, q)) if done.size else None
-                            for q in PERCENTILES}
+    out = {
+        "thresholds": thresholds,
+        "points": len(rows),
+        "converged": int(done.size),
+        "converged_fraction": done.size / len(rows) if rows else None,
+    }
+    out["percentiles_s"] = {
+        f"p{q}": float(np.percentile(done, q)) if done.size else None for q in PERCENTILES
+    }
     out["max_s"] = float(done.max()) if done.size else None
     return out
 
@@ -82,10 +88,12 @@ def _times(rows: list[dict], column: str) -> dict:
 def _cell(rows: list[dict]) -> dict:
     judged = [r["expect_passed"] for r in rows if r.get("expect_passed") in (True, False)]
     times = [t for r in rows if (t := _num(r.get("convergence_time"))) is not None]
-    return {"points": len(rows),
-            "success_rate": sum(judged) / len(judged) if judged else None,
-            "converged_fraction": len(times) / len(rows) if rows else None,
-            "convergence_time_median_s": float(np.median(times)) if times else None}
+    return {
+        "points": len(rows),
+        "success_rate": sum(judged) / len(judged) if judged else None,
+        "converged_fraction": len(times) / len(rows) if rows else None,
+        "convergence_time_median_s": float(np.median(times)) if times else None,
+    }
 
 
 def summarize(rows: list[dict], spec: Spec) -> dict:
@@ -95,27 +103,48 @@ def summarize(rows: list[dict], spec: Spec) -> dict:
     ok = [r for r in rows if not r.get("error")]
     judged = [r["expect_passed"] for r in ok if r.get("expect_passed") in (True, False)]
     summary = {
-        "name": spec.name, "points": len(spec.points), "finished": len(ok),
-        "errors": len(rows) - len(ok), "missing": len(spec.points) - len(rows),
-        "expect": {"evaluated": len(judged), "passed": int(sum(judged)),
-                   "success_rate": sum(judged) / len(judged) if judged else None},
+        "name": spec.name,
+        "points": len(spec.points),
+        "finished": len(ok),
+        "errors": len(rows) - len(ok),
+        "missing": len(spec.points) - len(rows),
+        "expect": {
+            "evaluated": len(judged),
+            "passed": int(sum(judged)),
+            "success_rate": sum(judged) / len(judged) if judged else None,
+        },
         "convergence_time": _times(ok, "convergence_time"),
         "centroid_convergence_time": _times(ok, "centroid_convergence_time"),
     }
 
     def ok_rows(select) -> list[dict]:
-        return [r for p in spec.points if select(p)
-                and (r := by_index.get(p.index)) is not None and not r.get("error")]
+        return [
+            r
+            for p in spec.points
+            if select(p) and (r := by_index.get(p.index)) is not None and not r.get("error")
+        ]
 
     summary["by_dimension"] = {
-        " + ".join(keys): [{"value": _label(level), **_cell(ok_rows(lambda p, d=d, i=i: p.coords[d] == i))}
-                           for i, level in enumerate(spec.levels[d])]
-        for d, keys in enumerate(spec.dimensions)}
+        " + ".join(keys): [
+            {"value": _label(level), **_cell(ok_rows(lambda p, d=d, i=i: p.coords[d] == i))}
+            for i, level in enumerate(spec.levels[d])
+        ]
+        for d, keys in enumerate(spec.dimensions)
+    }
     rows_dim, cols_dim = 0, (1 if len(spec.dimensions) > 1 else None)
-    grid = [[_cell(ok_rows(lambda p, i=i, j=j: p.coords[rows_dim] == i
-                           and (cols_dim is None or p.coords[cols_dim] == j)))
-             for j in range(len(spec.levels[cols_dim]) if cols_dim is not None else 1)]
-            for i in range(len(spec.levels[rows_dim]))]
+    grid = [
+        [
+            _cell(
+                ok_rows(
+                    lambda p, i=i, j=j: (
+                        p.coords[rows_dim] == i and (cols_dim is None or p.coords[cols_dim] == j)
+                    )
+                )
+            )
+            for j in range(len(spec.levels[cols_dim]) if cols_dim is not None else 1)
+        ]
+        for i in range(len(spec.levels[rows_dim]))
+    ]
     summary["grid"] = {
         "rows": " + ".join(spec.dimensions[rows_dim]),
         "row_values": [_label(v) for v in spec.levels[rows_dim]],
@@ -138,8 +167,10 @@ def grid_markdown(summary: dict) -> str:
     """The grid as a markdown table: cells 'success rate (median convergence time)'."""
     g = summary["grid"]
     cols = g["column_values"] or ["all"]
-    lines = [f"| {g['rows']} \\ {g['columns'] or ''} | " + " | ".join(cols) + " |",
-             "|---" * (len(cols) + 1) + "|"]
+    lines = [
+        f"| {g['rows']} \\ {g['columns'] or ''} | " + " | ".join(cols) + " |",
+        "|---" * (len(cols) + 1) + "|",
+    ]
     for value, cells in zip(g["row_values"], g["cells"], strict=True):
         text = []
         for c in cells:
@@ -151,30 +182,44 @@ def grid_markdown(summary: dict) -> str:
 
 def summary_text(summary: dict) -> str:
     s = summary
-    lines = [f"sweep {s['name']}: {s['points']} points, {s['finished']} finished, "
-             f"{s['errors']} errors, {s['missing']} not run"]
+    lines = [
+        f"sweep {s['name']}: {s['points']} points, {s['finished']} finished, "
+        f"{s['errors']} errors, {s['missing']} not run"
+    ]
     e = s["expect"]
     if e["evaluated"]:
-        lines.append(f"expect passed: {e['passed']} of {e['evaluated']} ({_pct(e['success_rate'])})")
-    for key, what in (("convergence_time", "formation error"), ("centroid_convergence_time", "centroid error")):
+        lines.append(
+            f"expect passed: {e['passed']} of {e['evaluated']} ({_pct(e['success_rate'])})"
+        )
+    for key, what in (
+        ("convergence_time", "formation error"),
+        ("centroid_convergence_time", "centroid error"),
+    ):
         c = s[key]
         if not c["thresholds"]:
             continue
         bound = "/".join(f"{t:g}" for t in c["thresholds"])
         p = c["percentiles_s"]
-        lines.append(f"convergence time ({what} stays < {bound} m): {c['converged']} of {c['points']} "
-                     f"converged; " + ", ".join(f"{k} {_sec(v)}" for k, v in p.items())
-                     + f", max {_sec(c['max_s'])}")
+        lines.append(
+            f"convergence time ({what} stays < {bound} m): {c['converged']} of {c['points']} "
+            f"converged; "
+            + ", ".join(f"{k} {_sec(v)}" for k, v in p.items())
+            + f", max {_sec(c['max_s'])}"
+        )
     measure = "expect success rate" if e["evaluated"] else "converged fraction"
-    lines.append(f"{measure} (median convergence time) by {s['grid']['rows']} (rows)"
-                 + (f" and {s['grid']['columns']} (columns):" if s["grid"]["columns"] else ":"))
+    lines.append(
+        f"{measure} (median convergence time) by {s['grid']['rows']} (rows)"
+        + (f" and {s['grid']['columns']} (columns):" if s["grid"]["columns"] else ":")
+    )
     lines.append(grid_markdown(summary))
     return "\n".join(lines)
 
 
 def write_summary(summary: dict, out: Path) -> None:
-    replace_atomically(out / "summary.json",
-             lambda p: p.write_text(json.dumps(json_safe(summary), indent=2) + "\n"))
+    replace_atomically(
+        out / "summary.json",
+        lambda p: p.write_text(json.dumps(json_safe(summary), indent=2) + "\n"),
+    )
 
 
 def write_figure(rows: list[dict], summary: dict, out: Path) -> None:
@@ -194,25 +239,38 @@ def write_figure(rows: list[dict], summary: dict, out: Path) -> None:
     im = ax.imshow(rate, vmin=0, vmax=1, cmap="RdYlGn", aspect="auto", origin="lower")
     for i, r in enumerate(g["cells"]):
         for j, c in enumerate(r):
-            ax.text(j, i, f"{_pct(c[field])}\n{_sec(c['convergence_time_median_s'])}",
-                    ha="center", va="center", fontsize=8,
-                    bbox={"boxstyle": "round", "facecolor": "white", "alpha": 0.6, "lw": 0})
+            ax.text(
+                j,
+                i,
+                f"{_pct(c[field])}\n{_sec(c['convergence_time_median_s'])}",
+                ha="center",
+                va="center",
+                fontsize=8,
+                bbox={"boxstyle": "round", "facecolor": "white", "alpha": 0.6, "lw": 0},
+            )
     ax.set_yticks(range(len(g["row_values"])), g["row_values"])
     ax.set_ylabel(g["rows"])
     cols = g["column_values"] or ["all"]
     ax.set_xticks(range(len(cols)), cols)
     ax.set_xlabel(g["columns"] or "")
-    ax.set_title(f"{summary['name']}: {'expect success rate' if judged else 'converged fraction'}"
-                 " (median convergence time)", fontsize=10)
+    ax.set_title(
+        f"{summary['name']}: {'expect success rate' if judged else 'converged fraction'}"
+        " (median convergence time)",
+        fontsize=10,
+    )
     fig.colorbar(im, ax=ax, shrink=0.8)
     c = summary["convergence_time"]
-    times = [t for r in rows if not r.get("error") and (t := _num(r.get("convergence_time"))) is not None]
+    times = [
+        t for r in rows if not r.get("error") and (t := _num(r.get("convergence_time"))) is not None
+    ]
     if times:
         hx.hist(times, bins=min(30, max(5, len(times) // 3)), color="tab:blue")
     never = c["points"] - c["converged"]
     bound = "/".join(f"{t:g}" for t in c["thresholds"]) or "?"
-    hx.set_title(f"convergence time (formation error < {bound} m); never: {never} of {c['points']}",
-                 fontsize=10)
+    hx.set_title(
+        f"convergence time (formation error < {bound} m); never: {never} of {c['points']}",
+        fontsize=10,
+    )
     hx.set_xlabel("time [s]")
     hx.set_ylabel("points")
     replace_atomically(out / "summary.png", lambda p: fig.savefig(p, dpi=110, format="png"))

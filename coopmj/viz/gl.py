@@ -46,8 +46,9 @@ def probe(name: str, timeout: float = 60.0) -> str | None:
     env = dict(os.environ, MUJOCO_GL=name)
     env.pop("PYOPENGL_PLATFORM", None)  # mujoco.egl / mujoco.osmesa set it themselves
     try:
-        proc = subprocess.run([sys.executable, "-c", _PROBE], env=env, capture_output=True,
-                              text=True, timeout=timeout)
+        proc = subprocess.run(
+            [sys.executable, "-c", _PROBE], env=env, capture_output=True, text=True, timeout=timeout
+        )
     except subprocess.TimeoutExpired:
         return f"no image within {timeout:g} s"
     if proc.returncode == 0 and "OK" in proc.stdout:
@@ -115,12 +116,15 @@ def select_backend() -> str | None:
             return name
         failures.append(f"{name}: {reason}")
     if not failures:
-        _state["error"] = ("mujoco was imported with a window-system OpenGL backend before "
-                           "coopmj.viz could choose one: set MUJOCO_GL=egl (or osmesa)")
+        _state["error"] = (
+            "mujoco was imported with a window-system OpenGL backend before "
+            "coopmj.viz could choose one: set MUJOCO_GL=egl (or osmesa)"
+        )
     else:
         needed = " or ".join(_LIBRARY[n] for n in OFFSCREEN)
-        _state["error"] = (f"no off-screen OpenGL backend works ({'; '.join(failures)}); "
-                           f"install {needed}")
+        _state["error"] = (
+            f"no off-screen OpenGL backend works ({'; '.join(failures)}); install {needed}"
+        )
     return None
 
 

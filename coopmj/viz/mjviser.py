@@ -54,7 +54,7 @@ def geom_mesh(model: mujoco.MjModel, gid: int) -> tuple[np.ndarray, np.ndarray] 
         mid = model.geom_dataid[gid]
         va, vn = model.mesh_vertadr[mid], model.mesh_vertnum[mid]
         fa, fn = model.mesh_faceadr[mid], model.mesh_facenum[mid]
-        return model.mesh_vert[va:va + vn].astype(np.float32), model.mesh_face[fa:fa + fn]
+        return model.mesh_vert[va : va + vn].astype(np.float32), model.mesh_face[fa : fa + fn]
     else:
         return None
     return tm.vertices.astype(np.float32), tm.faces.astype(np.uint32)
@@ -73,8 +73,9 @@ class RobotMeshes:
     Parts named ``deck`` take the robot's colour from ``colours`` (m, 3) uint8.
     """
 
-    def __init__(self, server, model: mujoco.MjModel, index, colours: np.ndarray,
-                 root: str = "/robots"):
+    def __init__(
+        self, server, model: mujoco.MjModel, index, colours: np.ndarray, root: str = "/robots"
+    ):
         m = index.n_robots
         per_robot = [np.flatnonzero(index.geom_robot == j) for j in range(m)]
         if len({len(g) for g in per_robot}) != 1:
@@ -85,7 +86,7 @@ class RobotMeshes:
             mesh = geom_mesh(model, gid)
             if model.geom_group[gid] not in _VISIBLE_GROUPS or rgba[3] == 0 or mesh is None:
                 continue
-            name = (mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, gid) or f"geom{k}")
+            name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_GEOM, gid) or f"geom{k}"
             name = name.split("/", 1)[-1]
             bodies = np.array([model.geom_bodyid[g[k]] for g in per_robot])
             if name == "deck":
@@ -94,10 +95,15 @@ class RobotMeshes:
                 colour = np.tile((rgba[:3] * 255).astype(np.uint8), (m, 1))
             vertices, faces = mesh
             handle = server.scene.add_batched_meshes_simple(
-                f"{root}/{name}", _to_body_frame(model, gid, vertices), faces,
-                batched_wxyzs=np.tile([1.0, 0, 0, 0], (m, 1)), batched_positions=np.zeros((m, 3)),
-                batched_colors=colour, lod="off",
-                flat_shading=bool(model.geom_type[gid] in (_G.mjGEOM_BOX, _G.mjGEOM_MESH)))
+                f"{root}/{name}",
+                _to_body_frame(model, gid, vertices),
+                faces,
+                batched_wxyzs=np.tile([1.0, 0, 0, 0], (m, 1)),
+                batched_positions=np.zeros((m, 3)),
+                batched_colors=colour,
+                lod="off",
+                flat_shading=bool(model.geom_type[gid] in (_G.mjGEOM_BOX, _G.mjGEOM_MESH)),
+            )
             self._parts.append((handle, bodies))
 
     def update(self, data: mujoco.MjData, offset=(0.0, 0.0, 0.0)) -> None:
@@ -128,43 +134,80 @@ class FormationScene:
         centre, half = scene_bounds(setup)
         cell = float(10 ** np.floor(np.log10(2.6 * half / 20)))
         # Infinite and fading with distance: a following view never reaches the edge.
-        sc.add_grid("/world/floor", position=(*centre, 0.0), cell_size=cell,
-                    section_size=5 * cell, infinite_grid=True, fade_distance=10 * half,
-                    plane_color=(235, 238, 242), plane_opacity=1.0)
+        sc.add_grid(
+            "/world/floor",
+            position=(*centre, 0.0),
+            cell_size=cell,
+            section_size=5 * cell,
+            infinite_grid=True,
+            fade_distance=10 * half,
+            plane_color=(235, 238, 242),
+            plane_opacity=1.0,
+        )
         path = reference_path(setup, 400)
         path3 = np.column_stack([path, np.full(len(path), 0.005)])
-        sc.add_line_segments("/world/path", np.stack([path3[:-1], path3[1:]], axis=1),
-                             colors=(120, 120, 120), thickness=2.0, thickness_units="screen")
+        sc.add_line_segments(
+            "/world/path",
+            np.stack([path3[:-1], path3[1:]], axis=1),
+            colors=(120, 120, 120),
+            thickness=2.0,
+            thickness_units="screen",
+        )
         scale = self._scale()
         self._ref = sc.add_icosphere("/reference/point", radius=0.08 * scale, color=(30, 30, 30))
-        self._heading = sc.add_line_segments("/reference/heading", np.zeros((1, 2, 3)),
-                                             colors=(30, 30, 30), thickness=3.0,
-                                             thickness_units="screen")
+        self._heading = sc.add_line_segments(
+            "/reference/heading",
+            np.zeros((1, 2, 3)),
+            colors=(30, 30, 30),
+            thickness=3.0,
+            thickness_units="screen",
+        )
         disc = trimesh.creation.cylinder(radius=0.2 * scale, height=0.004, sections=32)
         self._slots = sc.add_batched_meshes_simple(
-            "/slots", disc.vertices, disc.faces, batched_wxyzs=np.tile([1.0, 0, 0, 0], (m, 1)),
-            batched_positions=np.zeros((m, 3)), batched_colors=colours, opacity=0.5,
-            lod="off", cast_shadow=False)
+            "/slots",
+            disc.vertices,
+            disc.faces,
+            batched_wxyzs=np.tile([1.0, 0, 0, 0], (m, 1)),
+            batched_positions=np.zeros((m, 3)),
+            batched_colors=colours,
+            opacity=0.5,
+            lod="off",
+            cast_shadow=False,
+        )
         self._robots = RobotMeshes(server, view.model, view.index, colours, root="/robots")
         n_edges = len(setup.graph.edges)
-        self._edges = sc.add_line_segments("/graph", np.zeros((max(n_edges, 1), 2, 3)),
-                                           colors=(60, 60, 60), thickness=2.0,
-                                           thickness_units="screen", visible=n_edges > 0)
+        self._edges = sc.add_line_segments(
+            "/graph",
+            np.zeros((max(n_edges, 1), 2, 3)),
+            colors=(60, 60, 60),
+            thickness=2.0,
+            thickness_units="screen",
+            visible=n_edges > 0,
+        )
         k = self.trails.length - 1
         trail_colours = np.repeat(colours, k, axis=0)[:, None, :].repeat(2, axis=1)
-        self._trail = sc.add_line_segments("/trails", np.zeros((m * k, 2, 3)),
-                                           colors=trail_colours, thickness=2.0,
-                                           thickness_units="screen")
-        self._labels = [sc.add_label(f"/labels/{j}", f"robot {j}", font_screen_scale=0.8,
-                                     anchor="bottom-center") for j in range(m)]
+        self._trail = sc.add_line_segments(
+            "/trails",
+            np.zeros((m * k, 2, 3)),
+            colors=trail_colours,
+            thickness=2.0,
+            thickness_units="screen",
+        )
+        self._labels = [
+            sc.add_label(
+                f"/labels/{j}", f"robot {j}", font_screen_scale=0.8, anchor="bottom-center"
+            )
+            for j in range(m)
+        ]
 
     def _scale(self) -> float:
         """Marker size: robots are ~0.3 m, but a formation may span tens of metres."""
         reach = float(np.max(np.linalg.norm(self.setup.offsets, axis=1), initial=1.0))
         return max(1.0, reach / 5)
 
-    def update(self, t: float, pose: np.ndarray, data: mujoco.MjData, *, follow: bool,
-               labels: bool = True) -> np.ndarray:
+    def update(
+        self, t: float, pose: np.ndarray, data: mujoco.MjData, *, follow: bool, labels: bool = True
+    ) -> np.ndarray:
         """Show robots posed in ``data`` and the overlays of ``pose`` (m, 3) at ``t``, all in
         one client-side update; returns the formation's centroid (2,)."""
         ov = overlay(self.setup, t, pose)
@@ -180,11 +223,13 @@ class FormationScene:
             th, s = ov.reference[2], 0.5 * self._scale()
             self._ref.position = (x, y, 0.1)
             self._heading.points = np.array(
-                [[[x, y, 0.1], [x + s * np.cos(th), y + s * np.sin(th), 0.1]]])
+                [[[x, y, 0.1], [x + s * np.cos(th), y + s * np.sin(th), 0.1]]]
+            )
             if len(ov.edges):
                 edges = ov.edges - o
                 self._edges.points = np.concatenate(
-                    [edges, np.full(edges.shape[:2] + (1,), 0.15)], axis=2)
+                    [edges, np.full(edges.shape[:2] + (1,), 0.15)], axis=2
+                )
             self._trail.points = self._trail_segments(o)
             if labels:
                 for j, label in enumerate(self._labels):
@@ -197,8 +242,8 @@ class FormationScene:
         n = self.trails.length - 1
         seg = np.zeros((m, n, 2, 3))
         if k >= 2:
-            seg[:, n - (k - 1):, 0, :2] = pts[:, :-1]
-            seg[:, n - (k - 1):, 1, :2] = pts[:, 1:]
+            seg[:, n - (k - 1) :, 0, :2] = pts[:, :-1]
+            seg[:, n - (k - 1) :, 1, :2] = pts[:, 1:]
             # Unused segments collapse onto the oldest point: a fixed count keeps the
             # client's buffers the same size.
             seg[:, : n - (k - 1), :, :2] = pts[:, :1, None, :]

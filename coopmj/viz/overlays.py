@@ -17,14 +17,34 @@ import numpy as np
 
 from ..scenario.build import Setup
 
-__all__ = ["Overlay", "PoseScene", "Trails", "display_scene", "overlay", "palette", "reference_path",
-           "scene_bounds", "trail_seconds"]
+__all__ = [
+    "Overlay",
+    "PoseScene",
+    "Trails",
+    "display_scene",
+    "overlay",
+    "palette",
+    "reference_path",
+    "scene_bounds",
+    "trail_seconds",
+]
 
 # Tableau-like colours: distinct on the dark floor and in the uPlot legend.
-_COLOURS = np.array([
-    [31, 119, 180], [255, 127, 14], [44, 160, 44], [214, 39, 40], [148, 103, 189],
-    [140, 86, 75], [227, 119, 194], [188, 189, 34], [23, 190, 207], [127, 127, 127],
-], dtype=np.uint8)
+_COLOURS = np.array(
+    [
+        [31, 119, 180],
+        [255, 127, 14],
+        [44, 160, 44],
+        [214, 39, 40],
+        [148, 103, 189],
+        [140, 86, 75],
+        [227, 119, 194],
+        [188, 189, 34],
+        [23, 190, 207],
+        [127, 127, 127],
+    ],
+    dtype=np.uint8,
+)
 
 
 def palette(m: int) -> np.ndarray:
@@ -48,8 +68,13 @@ def overlay(setup: Setup, t: float, pose: np.ndarray) -> Overlay:
     reference = np.asarray(setup.trajectory.jet(float(t)).pose, dtype=float)
     xy = np.asarray(pose, dtype=float)[:, :2]
     edges = setup.graph.edges
-    return Overlay(float(t), xy, reference, reference[:2] + setup.offsets,
-                   np.stack([xy[edges[:, 0]], xy[edges[:, 1]]], axis=1))
+    return Overlay(
+        float(t),
+        xy,
+        reference,
+        reference[:2] + setup.offsets,
+        np.stack([xy[edges[:, 0]], xy[edges[:, 1]]], axis=1),
+    )
 
 
 def reference_path(setup: Setup, samples: int = 600) -> np.ndarray:
@@ -148,8 +173,9 @@ class PoseScene:
         """Paint robot j's top plate (geom ``robot{j}/deck``) with ``rgba[j]`` (floats 0-1),
         so that a robot, its slot and its trail share a colour. Visual only."""
         for j, colour in enumerate(np.asarray(rgba, dtype=float)):
-            gid = self._mujoco.mj_name2id(self.model, self._mujoco.mjtObj.mjOBJ_GEOM,
-                                          f"robot{j}/deck")
+            gid = self._mujoco.mj_name2id(
+                self.model, self._mujoco.mjtObj.mjOBJ_GEOM, f"robot{j}/deck"
+            )
             if gid >= 0:
                 self.model.geom_rgba[gid] = colour
 
@@ -157,8 +183,17 @@ class PoseScene:
         """Place the robots at (m, 3) = (x, y, theta), upright on their wheels."""
         pose = np.asarray(pose, dtype=float)
         half = pose[:, 2] / 2
-        q = np.column_stack([pose[:, 0], pose[:, 1], self._height, np.cos(half),
-                             np.zeros_like(half), np.zeros_like(half), np.sin(half)])
+        q = np.column_stack(
+            [
+                pose[:, 0],
+                pose[:, 1],
+                self._height,
+                np.cos(half),
+                np.zeros_like(half),
+                np.zeros_like(half),
+                np.sin(half),
+            ]
+        )
         self.data.qpos[self._qpos] = q
         self._mujoco.mj_kinematics(self.model, self.data)
 

@@ -39,8 +39,15 @@ from .overlays import (  # noqa: E402
     trail_seconds,
 )
 
-__all__ = ["CAMERAS", "FrameRenderer", "GLUnavailable", "RenderResult", "frame_times", "render",
-           "video_hook"]
+__all__ = [
+    "CAMERAS",
+    "FrameRenderer",
+    "GLUnavailable",
+    "RenderResult",
+    "frame_times",
+    "render",
+    "video_hook",
+]
 
 CAMERAS = ("follow", "top")
 _G = mujoco.mjtGeom
@@ -58,8 +65,14 @@ def _add(scene, gtype, size, pos, rgba, label: str = ""):
     if scene.ngeom >= scene.maxgeom:  # a full scene is not an error: drop the extra
         return
     g = scene.geoms[scene.ngeom]
-    mujoco.mjv_initGeom(g, int(gtype), np.asarray(size, float), np.asarray(pos, float),
-                        _IDENTITY, np.asarray(rgba, np.float32))
+    mujoco.mjv_initGeom(
+        g,
+        int(gtype),
+        np.asarray(size, float),
+        np.asarray(pos, float),
+        _IDENTITY,
+        np.asarray(rgba, np.float32),
+    )
     g.label = label
     scene.ngeom += 1
 
@@ -68,8 +81,9 @@ def _connect(scene, gtype, width, p0, p1, rgba):
     if scene.ngeom >= scene.maxgeom:
         return
     g = scene.geoms[scene.ngeom]
-    mujoco.mjv_initGeom(g, int(gtype), np.zeros(3), np.zeros(3), _IDENTITY,
-                        np.asarray(rgba, np.float32))
+    mujoco.mjv_initGeom(
+        g, int(gtype), np.zeros(3), np.zeros(3), _IDENTITY, np.asarray(rgba, np.float32)
+    )
     mujoco.mjv_connector(g, int(gtype), float(width), np.asarray(p0, float), np.asarray(p1, float))
     scene.ngeom += 1
 
@@ -77,8 +91,14 @@ def _connect(scene, gtype, width, p0, p1, rgba):
 class FrameRenderer:
     """Frames of one display scene (``PoseScene``) with the overlays, from a camera."""
 
-    def __init__(self, setup: Setup, view: PoseScene, width: int = 640, height: int = 480,
-                 camera: str = "follow"):
+    def __init__(
+        self,
+        setup: Setup,
+        view: PoseScene,
+        width: int = 640,
+        height: int = 480,
+        camera: str = "follow",
+    ):
         if camera not in CAMERAS:
             raise ValueError(f"camera must be one of {', '.join(CAMERAS)}, not {camera!r}")
         model = view.model
@@ -91,8 +111,13 @@ class FrameRenderer:
         self._colours = np.column_stack([palette(m) / 255.0, np.ones(m)])
         view.colour_decks(self._colours)
         self._path = reference_path(setup, 121)
-        max_geom = (model.ngeom + m * (self._trails.length + 4) + len(setup.graph.edges)
-                    + len(self._path) + 64)
+        max_geom = (
+            model.ngeom
+            + m * (self._trails.length + 4)
+            + len(setup.graph.edges)
+            + len(self._path)
+            + 64
+        )
         self._renderer = mujoco.Renderer(model, height=height, width=width, max_geom=max_geom)
         self._aspect, self._height = width / height, height
         self._camera = self._make_camera(model, self._aspect)
@@ -133,20 +158,33 @@ class FrameRenderer:
         """Overlays sized by ``s``, a length that looks the same at any camera distance."""
         col = self._colours
         for j, (x, y) in enumerate(ov.slots):
-            _add(scene, _G.mjGEOM_CYLINDER, [max(0.12, 1.5 * s), 0.002, 0], [x, y, 0.004],
-                 [*col[j, :3], 0.45], label=str(j))
+            _add(
+                scene,
+                _G.mjGEOM_CYLINDER,
+                [max(0.12, 1.5 * s), 0.002, 0],
+                [x, y, 0.004],
+                [*col[j, :3], 0.45],
+                label=str(j),
+            )
             px, py = ov.positions[j]
             _add(scene, _G.mjGEOM_CYLINDER, [0.5 * s, 0.002, 0], [px, py, 0.008], col[j])
         path = self._path
         for i in range(1, len(path)):
-            _connect(scene, _G.mjGEOM_LINE, 1, [*path[i - 1], 0.006], [*path[i], 0.006],
-                     [1, 1, 1, 0.35])
+            _connect(
+                scene, _G.mjGEOM_LINE, 1, [*path[i - 1], 0.006], [*path[i], 0.006], [1, 1, 1, 0.35]
+            )
         x, y, th = ov.reference
         _add(scene, _G.mjGEOM_SPHERE, [0.6 * s, 0, 0], [x, y, 0.15], [1, 1, 1, 0.9])
         # MuJoCo draws text only as a geom's label: pin an invisible one to the view's
         # top-left corner so the clock never covers the robots.
-        _add(scene, _G.mjGEOM_SPHERE, [1e-3, 0, 0], self._corner(scene), [0, 0, 0, 0],
-             label=f"t = {ov.t:.1f} s")
+        _add(
+            scene,
+            _G.mjGEOM_SPHERE,
+            [1e-3, 0, 0],
+            self._corner(scene),
+            [0, 0, 0, 0],
+            label=f"t = {ov.t:.1f} s",
+        )
         tip = [x + 5 * s * math.cos(th), y + 5 * s * math.sin(th), 0.15]
         _connect(scene, _G.mjGEOM_ARROW, 0.25 * s, [x, y, 0.15], tip, [1, 1, 1, 0.9])
         for a, b in ov.edges:
@@ -156,8 +194,14 @@ class FrameRenderer:
         for i in range(1, k):
             alpha = 0.1 + 0.8 * i / k
             for j in range(len(pts)):
-                _connect(scene, _G.mjGEOM_LINE, 2, [*pts[j, i - 1], 0.01], [*pts[j, i], 0.01],
-                         [*col[j, :3], alpha])
+                _connect(
+                    scene,
+                    _G.mjGEOM_LINE,
+                    2,
+                    [*pts[j, i - 1], 0.01],
+                    [*pts[j, i], 0.01],
+                    [*col[j, :3], alpha],
+                )
 
     def _corner(self, scene) -> np.ndarray:
         """A point near the top-left corner of the image, at the look-at distance."""
@@ -187,17 +231,26 @@ class _Writer:
         else:
             # Sizes that are not multiples of 16 are scaled up by imageio (with a warning):
             # with macro_block_size=1 an odd size makes libx264 write an empty file silently.
-            self._w = imageio.get_writer(str(path), fps=fps, codec="libx264", quality=7,
-                                         macro_block_size=16, pixelformat="yuv420p",
-                                         ffmpeg_log_level="error")
+            self._w = imageio.get_writer(
+                str(path),
+                fps=fps,
+                codec="libx264",
+                quality=7,
+                macro_block_size=16,
+                pixelformat="yuv420p",
+                ffmpeg_log_level="error",
+            )
 
     def append(self, frame: np.ndarray) -> None:
         if self._gif:
             from PIL import Image
 
             # Palette frames take a third of the memory of RGB ones until the file is written.
-            self._images.append(Image.fromarray(frame).quantize(
-                colors=128, method=Image.Quantize.FASTOCTREE, dither=Image.Dither.NONE))
+            self._images.append(
+                Image.fromarray(frame).quantize(
+                    colors=128, method=Image.Quantize.FASTOCTREE, dither=Image.Dither.NONE
+                )
+            )
         else:
             self._w.append_data(frame)
         self.frames += 1
@@ -206,8 +259,14 @@ class _Writer:
         if self._gif:
             if self._images:
                 # GIF stores delays in 10 ms steps; loop=0 repeats forever.
-                self._images[0].save(self.path, save_all=True, append_images=self._images[1:],
-                                     duration=round(1000 / self.fps), loop=0, optimize=False)
+                self._images[0].save(
+                    self.path,
+                    save_all=True,
+                    append_images=self._images[1:],
+                    duration=round(1000 / self.fps),
+                    loop=0,
+                    optimize=False,
+                )
             self._images = []
         else:
             self._w.close()
@@ -223,9 +282,17 @@ class RenderResult:
     diverged: str | None
 
 
-def render(setup: Setup, out_path: Path | str, width: int = 640, height: int = 480,
-           fps: float = 30.0, camera: str = "follow", duration: float | None = None,
-           speed: float = 1.0, progress: bool | None = None) -> RenderResult:
+def render(
+    setup: Setup,
+    out_path: Path | str,
+    width: int = 640,
+    height: int = 480,
+    fps: float = 30.0,
+    camera: str = "follow",
+    duration: float | None = None,
+    speed: float = 1.0,
+    progress: bool | None = None,
+) -> RenderResult:
     """Simulate ``setup`` (its first ``duration`` seconds if given) and write a video of it,
     ``speed`` simulated seconds per second of video.
 
@@ -243,8 +310,13 @@ def render(setup: Setup, out_path: Path | str, width: int = 640, height: int = 4
     writer = _Writer(out_path, fps)
     diverged, last = None, 0.0
     try:
-        for t in tqdm(times, unit="frame", desc=out_path.name, leave=False,
-                      disable=None if progress is None else not progress):
+        for t in tqdm(
+            times,
+            unit="frame",
+            desc=out_path.name,
+            leave=False,
+            disable=None if progress is None else not progress,
+        ):
             try:
                 if t > plant.time:
                     plant.advance(float(t))
@@ -261,8 +333,15 @@ def render(setup: Setup, out_path: Path | str, width: int = 640, height: int = 4
     return RenderResult(out_path, writer.frames, last, diverged)
 
 
-def video_hook(setup: Setup, out_path: Path | str, width: int = 640, height: int = 480,
-               fps: float = 30.0, camera: str = "follow", speed: float = 1.0):
+def video_hook(
+    setup: Setup,
+    out_path: Path | str,
+    width: int = 640,
+    height: int = 480,
+    fps: float = 30.0,
+    camera: str = "follow",
+    speed: float = 1.0,
+):
     """``(hook, finish)`` for ``simulate(setup, on_sample=hook)``: frames are drawn from the
     recorded snapshots at the video's frame times (a snapshot is repeated when samples are
     sparser than frames); ``finish()`` closes the file and returns the frame count.

@@ -88,8 +88,13 @@ class LiveSource:
     def frame(self) -> Frame:
         snap = self.plant.snapshot()
         e = sample_errors(snap, self.setup.offsets, self.setup.trajectory)
-        return Frame(snap.t, snap.pose, snap.a_hat, snap.params_true,
-                     (e["formation_error"], e["centroid_error"], e["heading_error"]))
+        return Frame(
+            snap.t,
+            snap.pose,
+            snap.a_hat,
+            snap.params_true,
+            (e["formation_error"], e["centroid_error"], e["heading_error"]),
+        )
 
     def pose_view(self, frame: Frame) -> None:
         self._sync(frame.pose)
@@ -129,9 +134,17 @@ class ReplaySource:
 
     def frame(self) -> Frame:
         a, k = self.arrays, self.index
-        return Frame(float(a["time"][k]), a["pose"][k], a["estimates"][k], a["params_true"][k],
-                     (float(a["formation_error"][k]), float(a["centroid_error"][k]),
-                      float(a["heading_error"][k])))
+        return Frame(
+            float(a["time"][k]),
+            a["pose"][k],
+            a["estimates"][k],
+            a["params_true"][k],
+            (
+                float(a["formation_error"][k]),
+                float(a["centroid_error"][k]),
+                float(a["heading_error"][k]),
+            ),
+        )
 
     def pose_view(self, frame: Frame) -> None:
         self.view.set_poses(frame.pose)
@@ -156,9 +169,17 @@ class _History:
             self.clear()
         if not self.due(frame.t):
             return
-        self.rows.append(np.concatenate([[frame.t, *frame.errors[:2]], frame.a_hat[:, 0],
-                                         frame.params_true[:, 0], frame.a_hat[:, 1],
-                                         frame.params_true[:, 1]]))
+        self.rows.append(
+            np.concatenate(
+                [
+                    [frame.t, *frame.errors[:2]],
+                    frame.a_hat[:, 0],
+                    frame.params_true[:, 0],
+                    frame.a_hat[:, 1],
+                    frame.params_true[:, 1],
+                ]
+            )
+        )
         self._last = frame.t
         if len(self.rows) > PLOT_POINTS:
             self.rows, self.spacing = self.rows[::2], 2 * self.spacing
@@ -199,8 +220,9 @@ class Viewer:
 
     def _push_scene(self, frame: Frame, labels: bool) -> None:
         self.src.pose_view(frame)
-        self._centre = self.scene.update(frame.t, frame.pose, self.src.view.data,
-                                         follow=self.follow, labels=labels)
+        self._centre = self.scene.update(
+            frame.t, frame.pose, self.src.view.data, follow=self.follow, labels=labels
+        )
 
     def _set_follow(self, follow: bool) -> None:
         """Switch following on or off without a jump: the view's origin moves by the
@@ -221,25 +243,37 @@ class Viewer:
     def _build_gui(self, name: str) -> None:
         gui, q, s = self.server.gui, self.commands, self.setup.scenario
         kind = "live" if self.src.live else "replay"
-        gui.add_markdown(f"### {name}\n{kind}: {s.plant} plant, {self.setup.size} robots, "
-                         f"{self.src.duration:g} s")
+        gui.add_markdown(
+            f"### {name}\n{kind}: {s.plant} plant, {self.setup.size} robots, "
+            f"{self.src.duration:g} s"
+        )
         with gui.add_folder("Simulation"):
             self._play = gui.add_button("Play", hint="play / pause (at the end: start over)")
             reset = gui.add_button("Reset", hint="back to t = 0")
-            step = gui.add_button("Step", hint="pause and advance one control period"
-                                  if self.src.live else "pause and show the next sample")
+            step = gui.add_button(
+                "Step",
+                hint="pause and advance one control period"
+                if self.src.live
+                else "pause and show the next sample",
+            )
             speed = gui.add_slider("Speed", min=0.1, max=10.0, step=0.1, initial_value=1.0)
             follow = gui.add_checkbox("Follow formation", initial_value=True)
             self._time = gui.add_number("Time [s]", initial_value=0.0, step=0.01, disabled=True)
             self._seek = None
             if not self.src.live:
-                self._seek = gui.add_slider("Seek [s]", min=0.0, max=max(self.src.duration, 1e-3),
-                                            step=self.src.step_dt, initial_value=0.0)
+                self._seek = gui.add_slider(
+                    "Seek [s]",
+                    min=0.0,
+                    max=max(self.src.duration, 1e-3),
+                    step=self.src.step_dt,
+                    initial_value=0.0,
+                )
 
                 @self._seek.on_update
                 def _(event) -> None:
                     if event.client is not None:  # the loop's own updates come with None
                         q.put(("seek", float(self._seek.value)))
+
         self._readout = gui.add_markdown("")
         self._plots = self._build_plots(gui)
 
@@ -262,23 +296,39 @@ class Viewer:
             for j in range(m):
                 series.append({"label": f"{symbol}\u0302{j}", "stroke": colours[j], "width": 2})
             for j in range(m):
-                series.append({"label": f"{symbol}{j} true", "stroke": colours[j], "width": 1,
-                               "dash": (6, 4)})
+                series.append(
+                    {"label": f"{symbol}{j} true", "stroke": colours[j], "width": 1, "dash": (6, 4)}
+                )
             return tuple(series)
 
         empty = np.zeros(1)
-        plots = [gui.add_uplot(
-            data=(empty, empty + 1, empty + 1),
-            series=(x, {"label": "formation [m]", "stroke": "rgb(214,39,40)", "width": 2},
-                    {"label": "centroid [m]", "stroke": "rgb(31,119,180)", "width": 2}),
-            scales={"x": {"time": False, "auto": True}, "y": {"distr": 3, "log": 10}},
-            title="errors (log)", aspect=1.5)]
-        for symbol, title in (("m", "mass estimate vs true [kg]"),
-                              ("I", "inertia estimate vs true [kg m^2]")):
-            plots.append(gui.add_uplot(
-                data=(empty,) + (empty,) * (2 * m), series=est(symbol),
-                scales={"x": {"time": False, "auto": True}, "y": {"auto": True}},
-                title=title, aspect=1.5, legend=legend))
+        plots = [
+            gui.add_uplot(
+                data=(empty, empty + 1, empty + 1),
+                series=(
+                    x,
+                    {"label": "formation [m]", "stroke": "rgb(214,39,40)", "width": 2},
+                    {"label": "centroid [m]", "stroke": "rgb(31,119,180)", "width": 2},
+                ),
+                scales={"x": {"time": False, "auto": True}, "y": {"distr": 3, "log": 10}},
+                title="errors (log)",
+                aspect=1.5,
+            )
+        ]
+        for symbol, title in (
+            ("m", "mass estimate vs true [kg]"),
+            ("I", "inertia estimate vs true [kg m^2]"),
+        ):
+            plots.append(
+                gui.add_uplot(
+                    data=(empty,) + (empty,) * (2 * m),
+                    series=est(symbol),
+                    scales={"x": {"time": False, "auto": True}, "y": {"auto": True}},
+                    title=title,
+                    aspect=1.5,
+                    legend=legend,
+                )
+            )
         return plots
 
     def _push_plots(self, frame: Frame) -> None:
@@ -286,7 +336,7 @@ class Viewer:
         m = self.setup.size
         t = cols[0]
         errs = np.maximum(np.nan_to_num(cols[1:3], nan=EPS), EPS)
-        mass, inertia = cols[3:3 + 2 * m], cols[3 + 2 * m:3 + 4 * m]
+        mass, inertia = cols[3 : 3 + 2 * m], cols[3 + 2 * m : 3 + 4 * m]
         f, c, h = frame.errors
         now = time.perf_counter()
         t0, s0, rate = self._rate
@@ -305,7 +355,8 @@ class Viewer:
             self._readout.content = (
                 f"**{self.status}** at t = {frame.t:.2f} s, {rate:.2f}x real time\n\n"
                 f"| error | now |\n|---|---|\n| formation | {f:.3g} m |\n"
-                f"| centroid | {c:.3g} m |\n| heading | {h:.3g} rad |")
+                f"| centroid | {c:.3g} m |\n| heading | {h:.3g} rad |"
+            )
 
     def _plot_columns(self, frame: Frame) -> np.ndarray:
         if self.src.live:
@@ -318,9 +369,17 @@ class Viewer:
         n = len(a["time"])
         idx = np.unique(np.linspace(0, n - 1, min(n, PLOT_POINTS)).astype(int))
         idx = np.append(idx[idx < k], k) if k > 0 else np.array([0, 0])
-        return np.vstack([a["time"][idx], a["formation_error"][idx], a["centroid_error"][idx],
-                          a["estimates"][idx, :, 0].T, a["params_true"][idx, :, 0].T,
-                          a["estimates"][idx, :, 1].T, a["params_true"][idx, :, 1].T])
+        return np.vstack(
+            [
+                a["time"][idx],
+                a["formation_error"][idx],
+                a["centroid_error"][idx],
+                a["estimates"][idx, :, 0].T,
+                a["params_true"][idx, :, 0].T,
+                a["estimates"][idx, :, 1].T,
+                a["params_true"][idx, :, 1].T,
+            ]
+        )
 
     # ---------------------------------------------------------------- loop
     def _drain(self) -> bool:
@@ -382,8 +441,11 @@ class Viewer:
         if not (self.src.diverged or self._at_end()):
             return False
         self._set_playing(False)
-        self.status = (f"diverged: {self.src.diverged}" if self.src.diverged
-                       else "finished (Reset or Play to start over)")
+        self.status = (
+            f"diverged: {self.src.diverged}"
+            if self.src.diverged
+            else "finished (Reset or Play to start over)"
+        )
         return True
 
     def _sample(self) -> None:
@@ -427,8 +489,15 @@ def _say(line: str) -> None:
         sys.stdout.flush()
 
 
-def serve(setup: Setup, *, name: str, replay: dict[str, np.ndarray] | None = None,
-          host: str = "127.0.0.1", port: int = 8080, max_seconds: float | None = None) -> int:
+def serve(
+    setup: Setup,
+    *,
+    name: str,
+    replay: dict[str, np.ndarray] | None = None,
+    host: str = "127.0.0.1",
+    port: int = 8080,
+    max_seconds: float | None = None,
+) -> int:
     """Serve the viewer until Ctrl-C (KeyboardInterrupt propagates, after a clean stop),
     SIGTERM or ``max_seconds``; returns 0. ``replay``: the arrays of a run's
     ``timeseries.npz`` to play back instead of simulating."""
@@ -443,8 +512,10 @@ def serve(setup: Setup, *, name: str, replay: dict[str, np.ndarray] | None = Non
         viewer = Viewer(server, source, name)
         everywhere = host in ("", "0.0.0.0", "::")
         url = f"http://{'127.0.0.1' if everywhere else host}:{server.get_port()}/"
-        _say(f"coopmj view: {name} at {url}{' (all interfaces)' if everywhere else ''} "
-             f"(Ctrl-C to stop)")
+        _say(
+            f"coopmj view: {name} at {url}{' (all interfaces)' if everywhere else ''} "
+            f"(Ctrl-C to stop)"
+        )
         viewer.run(stop, max_seconds)
     finally:
         server.stop()
