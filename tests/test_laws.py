@@ -166,7 +166,7 @@ def test_full_lyapunov_decreases_and_estimates_stay_bounded(small, seed):
     assert np.all(np.diff(V) <= 1e-7 * V[0]), f"V rose by {np.diff(V).max():.3g}"
     assert V[-1] < V[0]
     a_tilde = a["params_true"] - a["estimates"]
-    bound = np.sqrt(2 * setup.params.Gamma * V[0])
+    bound = np.sqrt(2 * np.asarray(setup.controller.Gamma) * V[0])
     assert np.all(np.abs(a_tilde) <= bound + 1e-9)
     assert result.metrics["formation_error_final"] < result.metrics["formation_error_initial"]
 

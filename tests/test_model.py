@@ -13,6 +13,7 @@ from coopmj.plants.scene import (
     floor_contacts,
     read_states,
     robot_geometry,
+    robot_spec,
     settle,
     wheel_slip,
 )
@@ -23,7 +24,7 @@ WINDOW = 0.2  # s over which the acceleration is fitted
 
 def _open_loop(tau_right: float, tau_left: float, mass=3.0, inertia=0.08):
     """Forward and yaw acceleration of one robot from rest under constant wheel torques."""
-    model, index = compose_scene([mass], [inertia], [[0.5, -0.3, 0.4]])
+    model, index = compose_scene(robot_spec(), [mass], [inertia], [[0.5, -0.3, 0.4]])
     data = mujoco.MjData(model)
     settle(model, data, SETTLE)
     data.ctrl[index.actuator_id[0]] = [tau_right, tau_left]
@@ -39,7 +40,7 @@ def _open_loop(tau_right: float, tau_left: float, mass=3.0, inertia=0.08):
 
 
 def test_timestep_and_geometry():
-    model, index = compose_scene([3.0], [0.08], [[0, 0, 0]])
+    model, index = compose_scene(robot_spec(), [3.0], [0.08], [[0, 0, 0]])
     assert model.opt.timestep == pytest.approx(0.002)
     geo = robot_geometry()
     assert geo == index.geometry
@@ -74,7 +75,7 @@ def test_composition_sets_total_mass_and_yaw_inertia():
     masses = np.array([2.0, 3.5, 6.0])
     inertias = np.array([0.05, 0.09, 0.2])
     poses = np.array([[0.0, 0.0, 0.0], [2.0, -1.0, 1.0], [-3.0, 4.0, -2.5]])
-    model, index = compose_scene(masses, inertias, poses)
+    model, index = compose_scene(robot_spec(), masses, inertias, poses)
     data = mujoco.MjData(model)
     mujoco.mj_forward(model, data)
 
@@ -123,14 +124,14 @@ def test_composition_sets_total_mass_and_yaw_inertia():
 
 def test_infeasible_parameters_name_the_robot():
     with pytest.raises(ValueError, match="robot 1"):
-        compose_scene([3.0, 0.2], [0.08, 0.08], np.zeros((2, 3)))
+        compose_scene(robot_spec(), [3.0, 0.2], [0.08, 0.08], np.zeros((2, 3)))
     with pytest.raises(ValueError, match="robot 0"):
-        compose_scene([3.0], [1e-4], np.zeros((1, 3)))
+        compose_scene(robot_spec(), [3.0], [1e-4], np.zeros((1, 3)))
 
 
 def test_no_chassis_or_hub_floor_contact_while_driving():
     poses = np.array([[0, 0, 0], [3, 0, 1], [0, 3, 2], [3, 3, -1.0]])
-    model, index = compose_scene([2.0, 3.0, 4.5, 6.0], [0.05, 0.08, 0.12, 0.2], poses)
+    model, index = compose_scene(robot_spec(), [2.0, 3.0, 4.5, 6.0], [0.05, 0.08, 0.12, 0.2], poses)
     data = mujoco.MjData(model)
     settle(model, data)
     pose0, _ = read_states(model, data, index)
@@ -161,7 +162,7 @@ def test_no_chassis_or_hub_floor_contact_while_driving():
 def test_robots_collide_only_when_asked():
     for collide in (False, True):
         model, index = compose_scene(
-            [3.0, 3.0], [0.08, 0.08], [[0, 0, 0], [0.2, 0, 0]], collide_robots=collide
+            robot_spec(), [3.0, 3.0], [0.08, 0.08], [[0, 0, 0], [0.2, 0, 0]], collide_robots=collide
         )
         data = mujoco.MjData(model)
         mujoco.mj_forward(model, data)
@@ -175,7 +176,7 @@ def test_robots_collide_only_when_asked():
 
 def test_floor_contact_detector_flags_chassis_and_hub():
     poses = [[0, 0, 0], [2, 0, 0], [4, 0, 0]]
-    model, index = compose_scene([3.0] * 3, [0.08] * 3, poses)
+    model, index = compose_scene(robot_spec(), [3.0] * 3, [0.08] * 3, poses)
     data = mujoco.MjData(model)
     a = index.qpos_adr
     data.qpos[a[0] + 2] = 0.02  # robot 0 sunk: the chassis box meets the floor
@@ -191,7 +192,7 @@ def test_floor_contact_detector_flags_chassis_and_hub():
 
 
 def test_read_states_and_slip_match_set_state():
-    model, index = compose_scene([3.0, 4.0], [0.08, 0.1], [[0, 0, 0], [1, 1, 0]])
+    model, index = compose_scene(robot_spec(), [3.0, 4.0], [0.08, 0.1], [[0, 0, 0], [1, 1, 0]])
     data = mujoco.MjData(model)
     geo = index.geometry
     theta = np.array([3.5, -0.7])  # 3.5 rad must come back wrapped
@@ -224,3 +225,64 @@ def test_read_states_and_slip_match_set_state():
         assert vel[3:5] @ [np.cos(theta[j]), np.sin(theta[j])] == pytest.approx(v[j])
 
     np.testing.assert_allclose(wheel_slip(model, data, index), [[0, 0], [0.1, 0]], atol=1e-12)
+
+
+# A robot of other dimensions, inline, as a test fixture: R = 0.08 m, L = 0.25 m.
+_INLINE_ROBOT = """
+<mujoco model="inline">
+  <default><default class="c"><geom contype="2" conaffinity="1" density="0"/></default></default>
+  <worldbody>
+    <body name="chassis">
+      <inertial pos="0 0 0" mass="2" diaginertia="0.02 0.02 0.03"/>
+      <geom name="box" class="c" type="box" size="0.2 0.15 0.03" pos="0 0 0.02"/>
+      <body name="wheel_right" pos="0 -0.25 0">
+        <joint name="wheel_right" type="hinge" axis="0 1 0"/>
+        <inertial pos="0 0 0" mass="0.2" diaginertia="3.5e-4 6.4e-4 3.5e-4"/>
+        <geom name="wheel_right" class="c" type="sphere" size="0.08"/>
+        <geom name="wheel_right_tyre" type="cylinder" size="0.08 0.02" zaxis="0 1 0"
+              contype="0" conaffinity="0"/>
+      </body>
+      <body name="wheel_left" pos="0 0.25 0">
+        <joint name="wheel_left" type="hinge" axis="0 1 0"/>
+        <inertial pos="0 0 0" mass="0.2" diaginertia="3.5e-4 6.4e-4 3.5e-4"/>
+        <geom name="wheel_left" class="c" type="sphere" size="0.08"/>
+        <geom name="wheel_left_tyre" type="cylinder" size="0.08 0.02" zaxis="0 1 0"
+              contype="0" conaffinity="0"/>
+      </body>
+      <body name="caster_front" pos="0.15 0 -0.059">
+        <geom name="caster_front" class="c" type="sphere" size="0.02" mass="0.05" condim="1"
+              priority="1" friction="0 0 0"/>
+      </body>
+      <body name="caster_rear" pos="-0.15 0 -0.059">
+        <geom name="caster_rear" class="c" type="sphere" size="0.02" mass="0.05" condim="1"
+              priority="1" friction="0 0 0"/>
+      </body>
+    </body>
+  </worldbody>
+  <actuator>
+    <motor name="motor_right" joint="wheel_right"/>
+    <motor name="motor_left" joint="wheel_left"/>
+  </actuator>
+</mujoco>
+"""
+
+
+def test_compose_scene_takes_an_inline_robot_spec():
+    """Any robot spec with the named parts composes: its own R and L are read from it, the
+    true mass lands in the model, and an open-loop push accelerates it as F / m_eff."""
+    robot = mujoco.MjSpec.from_string(_INLINE_ROBOT)
+    model, index = compose_scene(robot, [5.0, 6.0], [0.2, 0.25], [[0, 0, 0], [2, 0, 0]])
+    assert index.geometry.wheel_radius == pytest.approx(0.08)
+    assert index.geometry.half_axle == pytest.approx(0.25)
+    m_eff, _ = effective_parameters(model, index)
+    R = 0.08
+    np.testing.assert_allclose(m_eff, np.array([5.0, 6.0]) + 2 * 6.4e-4 / R**2, rtol=1e-6)
+    data = mujoco.MjData(model)
+    settle(model, data, SETTLE)
+    data.ctrl[index.actuator_id[0]] = [0.2, 0.2]
+    v0 = read_states(model, data, index)[1][0, 0]
+    for _ in range(round(WINDOW / model.opt.timestep)):
+        mujoco.mj_step(model, data)
+    acc = (read_states(model, data, index)[1][0, 0] - v0) / WINDOW
+    assert acc == pytest.approx(2 * 0.2 / R / m_eff[0], rel=0.03)
+    assert robot.body("chassis").mass == pytest.approx(2.0)  # the caller's spec is untouched

@@ -1,13 +1,19 @@
 """The MuJoCo plant: hidden parameters, determinism, honest physics reporting, divergence."""
 
 import copy
+import dataclasses
 
 import numpy as np
 import pytest
 
 from coopmj.plants.base import SimulationDiverged
 from coopmj.scenario import build, load_scenario
-from coopmj.sim.runner import make_plant, simulate
+from coopmj.sim.loop import build_controller, make_plant
+from coopmj.sim.runner import simulate
+
+
+def _plant(setup):
+    return make_plant(setup, build_controller(setup))
 
 
 @pytest.fixture
@@ -22,11 +28,11 @@ def mj(small):
 def test_true_parameters_are_hidden_from_the_controller(mj):
     """Changing the true masses and inertias changes nothing the controller reads at t = 0:
     measured poses, velocities, its estimates, and so its torques."""
-    light = make_plant(build(load_scenario(mj)))
+    light = _plant(build(load_scenario(mj)))
     heavy_cfg = copy.deepcopy(mj)
     heavy_cfg["robots"]["mass"] = {"nominal": 9.0, "spread": 0.1}
     heavy_cfg["robots"]["inertia"] = {"nominal": 0.3, "spread": 0.1}
-    heavy = make_plant(build(load_scenario(heavy_cfg)))
+    heavy = _plant(build(load_scenario(heavy_cfg)))
     assert not np.allclose(light.snapshot().params_true, heavy.snapshot().params_true)
     a, b = light.snapshot(), heavy.snapshot()
     np.testing.assert_allclose(a.pose, b.pose, atol=1e-9)
@@ -65,30 +71,26 @@ def test_estimates_are_reported_against_effective_values(mj):
 
 def test_unstable_physics_stops_and_keeps_the_record(mj):
     setup = build(load_scenario(mj))
-    plant = make_plant(setup)
+    plant = _plant(setup)
     plant.advance(0.5)
     plant.data.qvel[0] = np.nan
     with pytest.raises(SimulationDiverged, match="MuJoCo"):
         plant.advance(0.6)
 
 
-def test_run_that_diverges_keeps_what_it_recorded(mj, tmp_path, monkeypatch):
+def test_run_that_diverges_keeps_what_it_recorded(mj, tmp_path):
     """Physics blown up at t = 1 s: the run stops with a message, keeps 1 s of record, and
     its files are written."""
-    import coopmj.sim.runner as runner
     from coopmj.sim.output import write_run
 
     setup = build(load_scenario(mj))
-    plants = []
-    monkeypatch.setattr(
-        runner, "make_plant", lambda s, horizon=None: plants.append(make_plant(s)) or plants[-1]
-    )
+    plant = _plant(setup)
 
     def corrupt(snap, errors):
         if snap.t >= 1.0:
-            plants[0].data.qvel[:] = np.inf
+            plant.data.qvel[:] = np.inf
 
-    result = simulate(setup, progress=False, on_sample=corrupt)
+    result = simulate(setup, plant=plant, progress=False, on_sample=corrupt)
     assert result.diverged and "MuJoCo physics went unstable" in result.diverged
     assert 0.99 <= result.arrays["time"][-1] < 1.02
     assert result.metrics["expect_passed"] in (None, False)
@@ -102,12 +104,12 @@ def test_sensor_noise_reaches_the_controller_only(mj):
     mj["sensing"] = {
         "noise": {"position": 0.01, "heading": 0.005, "velocity": 0.02, "yaw_rate": 0.01}
     }
-    noisy = make_plant(build(load_scenario(mj)))
-    clean = make_plant(build(load_scenario({**mj, "sensing": {}})))
+    noisy = _plant(build(load_scenario(mj)))
+    clean = _plant(build(load_scenario({**mj, "sensing": {}})))
     a, b = noisy.snapshot(), clean.snapshot()
     np.testing.assert_allclose(a.pose, b.pose, atol=1e-12)  # the true state is the same
     assert np.abs(a.control.z - b.control.z).max() > 1e-4  # the controller saw noise
-    again = make_plant(build(load_scenario(mj))).snapshot()
+    again = _plant(build(load_scenario(mj))).snapshot()
     np.testing.assert_array_equal(again.control.tau, a.control.tau)
     result = simulate(build(load_scenario(mj)), progress=False)
     assert result.diverged is None
@@ -122,8 +124,10 @@ def test_fused_control_period_matches_step_by_step_path(mj):
 
     mj["robots"]["torque_limit"] = 0.1  # low enough to be reached
     setup = build(load_scenario(mj))
-    fused = make_plant(setup)
-    stepwise = MujocoPlant(setup, make_plant(setup).controller, fused=False)
+    fused = _plant(setup)
+    stepwise = MujocoPlant(
+        dataclasses.replace(setup.plant, fused=False), setup.initial, build_controller(setup)
+    )
     assert fused.fused and not stepwise.fused
     for t in np.arange(1, 51) * 0.02:
         fused.advance(t)
@@ -135,8 +139,8 @@ def test_fused_control_period_matches_step_by_step_path(mj):
             getattr(a, name), getattr(b, name), rtol=1e-9, atol=1e-11, err_msg=name
         )
     np.testing.assert_allclose(a.control.values, b.control.values, rtol=1e-9, atol=1e-9)
-    assert np.any(a.a_hat != setup.a_hat0)  # the estimates did move
-    ma, mb = fused.metrics({}), stepwise.metrics({})
+    assert np.any(a.a_hat != setup.initial.a_hat)  # the estimates did move
+    ma, mb = fused.metrics(), stepwise.metrics()
     assert 0 < ma["torque_saturation_fraction"] < 1
     for key in (
         "torque_saturation_fraction",
@@ -156,7 +160,7 @@ def test_mujoco_warnings_are_collected_not_printed(mj, capfd, tmp_path, monkeypa
     from coopmj.plants.mujoco_plant import mujoco_warnings
 
     monkeypatch.chdir(tmp_path)
-    plant = make_plant(build(load_scenario(mj)))
+    plant = _plant(build(load_scenario(mj)))
     plant.data.qvel[:] = np.inf
     before = mujoco.get_mju_user_warning()
     with mujoco_warnings() as messages, pytest.raises(SimulationDiverged, match="MuJoCo"):

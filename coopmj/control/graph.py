@@ -9,12 +9,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import cached_property
+from typing import Literal
 
 import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
-__all__ = ["Graph", "GraphError", "make_graph"]
+__all__ = ["Graph", "GraphError", "Topology", "make_graph"]
 
 
 class GraphError(ValueError):
@@ -115,8 +116,15 @@ def _smallest_eigenvalues(matrix: sp.sparray, k: int) -> np.ndarray:
     return np.sort(eigsh(matrix.tocsc(), k=k, sigma=-1e-6, which="LM", return_eigenvectors=False))
 
 
+Topology = Literal["ring", "line", "star", "complete", "custom"]
+"""The graphs :func:`make_graph` builds: named ones with one weight on every edge, or custom."""
+
+
 def make_graph(
-    topology: str, size: int, weight: float = 1.0, edges: list[tuple[int, int, float]] | None = None
+    topology: Topology,
+    size: int,
+    weight: float = 1.0,
+    edges: list[tuple[int, int, float]] | None = None,
 ) -> Graph:
     """``ring``, ``line``, ``star`` (hub robot 0), ``complete``, or ``custom`` edges (i, j, w).
 

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 
@@ -24,9 +25,14 @@ __all__ = [
     "Line",
     "ReferenceJet",
     "Trajectory",
+    "TrajectoryKind",
     "AssumptionError",
     "check_assumption2",
 ]
+
+
+TrajectoryKind = Literal["circle", "figure8", "line"]
+"""The reference families: :class:`Circle`, :class:`Figure8`, :class:`Line`."""
 
 
 @dataclass(frozen=True)

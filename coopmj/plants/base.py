@@ -9,7 +9,7 @@ MuJoCo). Consumers only call :meth:`Plant.advance` and read :class:`Snapshot` ob
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -39,14 +39,32 @@ class Snapshot:
 
 
 class Plant(Protocol):
-    """A closed loop of robots and the controller."""
+    """A closed loop of robots and the controller: everything the drive loop
+    (:func:`coopmj.sim.loop.drive`), the recorder and the displays use of a plant."""
+
+    extra_shapes: dict[str, tuple[int, ...]]
+    """Per-sample shapes of the plant-specific diagnostics in :attr:`Snapshot.extras`
+    (empty when the plant has none)."""
 
     @property
-    def time(self) -> float: ...
+    def time(self) -> float:
+        """Simulated time [s] of the current state."""
+        ...
 
     def advance(self, t_end: float) -> None:
         """Run the closed loop up to ``t_end``; raise :class:`SimulationDiverged` on failure,
         a non-finite state among them (the runner records snapshots unchecked)."""
+        ...
 
     def snapshot(self) -> Snapshot:
         """The state at :attr:`time`."""
+        ...
+
+    def metrics(self) -> dict[str, Any]:
+        """Plant-specific entries of ``metrics.json`` (physics honesty, solver statistics)."""
+        ...
+
+    def physics_view(self) -> tuple[Any, Any, Any] | None:
+        """The plant's ``(MjModel, MjData, SceneIndex)`` for a display to mirror (read only),
+        or None when the plant has no MuJoCo model (the ideal plant)."""
+        ...

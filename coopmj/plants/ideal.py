@@ -12,13 +12,15 @@ positive delay so that every delayed value lies in the stored history (method of
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 from scipy import integrate
 
 from ..control.adaptive import body_forces
 from ..control.controller import CooperativeController
-from ..scenario.build import Setup
 from .base import SimulationDiverged, Snapshot
+from .config import IdealPlantCfg, InitialState
 
 __all__ = ["IdealPlant"]
 
@@ -32,28 +34,37 @@ _SOLVERS = {
 
 
 class IdealPlant:
-    """m unicycles with the dynamics (6), true (m_j, I_j) known only here."""
+    """m unicycles with the dynamics (6), true (m_j, I_j) known only here.
+
+    Parameters
+    ----------
+    cfg
+        True parameters, solver and tolerances, horizon and longest step.
+    initial
+        The closed loop's state at t = 0.
+    controller
+        The controller in the loop, evaluated in continuous time.
+    """
 
     def __init__(
-        self, setup: Setup, controller: CooperativeController, horizon: float | None = None
+        self, cfg: IdealPlantCfg, initial: InitialState, controller: CooperativeController
     ):
-        self.setup = setup
+        self.cfg = cfg
         self.controller = controller
-        self._m = setup.size
-        self._params = np.column_stack([setup.mass_true, setup.inertia_true])
-        cfg = setup.scenario.integrator
-        y0 = np.concatenate([setup.pose0.ravel(), setup.nu0.ravel(), setup.a_hat0.ravel()])
-        positive = setup.delays[setup.delays > 0]
-        max_step = float(positive.min()) if positive.size else np.inf
+        self._m = initial.size
+        self._params = np.column_stack([cfg.mass, cfg.inertia])
+        solver = cfg.integrator
+        y0 = np.concatenate([initial.pose.ravel(), initial.nu.ravel(), initial.a_hat.ravel()])
         self.evaluations = 0
-        self._solver = _SOLVERS[cfg.method](
+        self.extra_shapes: dict[str, tuple[int, ...]] = {}  # no plant-specific diagnostics
+        self._solver = _SOLVERS[solver.method](
             self._rhs,
             0.0,
             y0,
-            t_bound=horizon or setup.scenario.duration,
-            rtol=cfg.rtol,
-            atol=cfg.atol,
-            max_step=max_step,
+            t_bound=cfg.horizon,
+            rtol=solver.rtol,
+            atol=solver.atol,
+            max_step=cfg.max_step,
         )
         self._t, self._y = 0.0, y0
         self._dense = None
@@ -101,9 +112,13 @@ class IdealPlant:
             self._y = solver.y.copy()
         self._t = t_end
 
-    def metrics(self, arrays: dict[str, np.ndarray]) -> dict:
+    def physics_view(self) -> tuple[Any, Any, Any] | None:
+        """No MuJoCo model: displays pose a scene of their own."""
+        return None
+
+    def metrics(self) -> dict:
         """Integrator diagnostics for metrics.json."""
-        cfg = self.setup.scenario.integrator
+        cfg = self.cfg.integrator
         return {
             "integrator": cfg.method,
             "rtol": cfg.rtol,

@@ -17,13 +17,13 @@ from __future__ import annotations
 import math
 from collections.abc import Iterator
 from contextlib import contextmanager
+from typing import Any
 
 import mujoco
 import numpy as np
 
 from ..control._compiled import A_HAT_DOT, TAU, WIDTH
 from ..control.controller import ControlOutput, CooperativeController
-from ..scenario.build import Setup
 from ._compiled import (
     COUNTERS,
     STATE_COLUMNS,
@@ -34,7 +34,8 @@ from ._compiled import (
     observe,
 )
 from .base import SimulationDiverged, Snapshot
-from .scene import compose_scene, effective_parameters, read_states, settle
+from .config import InitialState, MujocoPlantCfg
+from .scene import compose_scene, effective_parameters, read_states, robot_spec, settle
 
 __all__ = ["MujocoPlant", "SLIP_THRESHOLD", "mujoco_warnings"]
 
@@ -63,18 +64,37 @@ def mujoco_warnings() -> Iterator[list[str]]:
 class MujocoPlant:
     """m MJCF robots in one MuJoCo model with the cooperative controller in the loop.
 
-    ``fused``: None takes the single compiled call per control period whenever the scenario
-    allows it; False forces the step-by-step path."""
+    Parameters
+    ----------
+    cfg
+        The plant's configuration: true parameters, time steps, torque limit, sensor noise,
+        and whether to take the single compiled call per control period (``cfg.fused``)
+        whenever the controller allows it.
+    initial
+        The closed loop's state at t = 0.
+    controller
+        The controller in the loop; it sees only what it measures.
+    robot
+        The robot's MJCF spec (default: the shipped robot, :func:`.scene.robot_spec`).
+    """
 
-    def __init__(self, setup: Setup, controller: CooperativeController, fused: bool | None = None):
-        s = setup.scenario
-        m = setup.size
-        self.setup, self.controller = setup, controller
-        self.model, self.index = compose_scene(setup.mass_true, setup.inertia_true, setup.pose0)
-        self.model.opt.timestep = s.physics_dt
+    def __init__(
+        self,
+        cfg: MujocoPlantCfg,
+        initial: InitialState,
+        controller: CooperativeController,
+        *,
+        robot: mujoco.MjSpec | None = None,
+    ):
+        m = initial.size
+        self.cfg, self.controller = cfg, controller
+        self.model, self.index = compose_scene(
+            robot_spec() if robot is None else robot, cfg.mass, cfg.inertia, initial.pose
+        )
+        self.model.opt.timestep = cfg.physics_dt
         self.data = mujoco.MjData(self.model)
         settle(self.model, self.data)
-        self._set_velocity(setup.nu0)
+        self._set_velocity(initial.nu)
         mujoco.mj_forward(self.model, self.data)
         # Per-robot diagnostics recorded with every sample (see snapshot()); the last two as
         # 0/1: a wheel at the torque limit, a floor contact since the previous sample.
@@ -82,11 +102,12 @@ class MujocoPlant:
         # What the reduced model (6) sees: wheel spin inertia adds to mass and inertia.
         m_eff, i_eff = effective_parameters(self.model, self.index)
         self._params = np.column_stack([m_eff, i_eff])
-        self._substeps = int(round(s.control_dt / s.physics_dt))
-        self._dt = s.control_dt
-        self._limit = s.robots.torque_limit
-        self._noise = s.sensing.noise
-        self._rng = np.random.default_rng([s.seed, 1])
+        self._substeps = int(round(cfg.control_dt / cfg.physics_dt))
+        self._dt = cfg.control_dt
+        self._limit = cfg.torque_limit
+        self._noise = cfg.noise
+        self._rng = np.random.default_rng([cfg.noise_seed, 1])
+        fused = cfg.fused
         self._k = 0  # control steps taken; time = k * control_dt, no drift
 
         # Everything the loop updates lives in three buffers the kernels write in place.
@@ -103,11 +124,11 @@ class MujocoPlant:
             for name in ("pose", "nu", "a_hat", "tau", "slip", "saturated")
         )
         self._views += ((slice(None), STATE_COLUMNS["contact"][0]),)
-        self.a_hat[:] = setup.a_hat0
+        self.a_hat[:] = initial.a_hat
         pose, _ = read_states(self.model, self.data, self.index)
         # Continuous heading on the branch of the initial pose (near theta_d(0)).
-        self._pose[:, 2] = setup.pose0[:, 2] + np.angle(
-            np.exp(1j * (pose[:, 2] - setup.pose0[:, 2]))
+        self._pose[:, 2] = initial.pose[:, 2] + np.angle(
+            np.exp(1j * (pose[:, 2] - initial.pose[:, 2]))
         )
         col["raw_heading"][:, 0] = pose[:, 2]
 
@@ -245,10 +266,14 @@ class MujocoPlant:
             {"wheel_slip": slip, "saturated": saturated, "floor_contact": contact},
         )
 
-    def metrics(self, arrays: dict[str, np.ndarray]) -> dict:
+    def physics_view(self) -> tuple[Any, Any, Any] | None:
+        """The live model and data, for displays to mirror (never written)."""
+        return self.model, self.data, self.index
+
+    def metrics(self) -> dict:
         """Physics honesty: torque limits, traction, chassis contacts."""
         steps = max(self._k, 1)  # control periods run
-        wheels = steps * 2 * self.setup.size
+        wheels = steps * 2 * self._state.shape[0]
         saturated_steps, saturated_wheels, slip_peak, slip_over, contact = self._counters
         return {
             "torque_limit": self._limit,

@@ -16,6 +16,7 @@ body frame).
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import mujoco
@@ -93,7 +94,8 @@ class SceneIndex:
 # Robot model facts
 
 
-def _robot_spec() -> mujoco.MjSpec:
+def robot_spec() -> mujoco.MjSpec:
+    """A fresh spec of the shipped robot (``models/diffdrive.xml``), for :func:`compose_scene`."""
     return mujoco.MjSpec.from_file(str(model_path(ROBOT_FILE)))
 
 
@@ -113,9 +115,10 @@ def _geometry_of(model: mujoco.MjModel, prefix: str = "") -> RobotGeometry:
     return RobotGeometry(radius.pop(), half_axle.pop(), half_width.pop())
 
 
+@functools.cache
 def robot_geometry() -> RobotGeometry:
     """Wheel radius R and half axle L of the shipped robot, read from its compiled model."""
-    return _geometry_of(_robot_spec().compile())
+    return _geometry_of(robot_spec().compile())
 
 
 def _parts_mass_and_yaw_inertia(model: mujoco.MjModel) -> tuple[float, float]:
@@ -148,13 +151,19 @@ def _yaw_quat(theta: float) -> np.ndarray:
 
 
 def compose_scene(
+    robot: mujoco.MjSpec,
     masses: np.ndarray,
     inertias: np.ndarray,
     poses: np.ndarray,
     *,
     collide_robots: bool = False,
 ) -> tuple[mujoco.MjModel, SceneIndex]:
-    """Compile the arena with one robot per row of ``poses`` (m, 3) = (x, y, theta).
+    """Compile the arena with one copy of ``robot`` per row of ``poses`` (m, 3) = (x, y, theta).
+
+    ``robot`` is the robot's spec (:func:`robot_spec` for the shipped one; tests may pass
+    ``mujoco.MjSpec.from_string`` of inline MJCF): a root body ``chassis``, wheel bodies and
+    sphere contact geoms named as in :data:`WHEELS` (with ``*_tyre`` visual geoms), motors
+    :data:`MOTORS` and casters :data:`CASTERS`. It is not modified.
 
     ``masses[j]`` (kg) is robot j's total mass (chassis + wheels + casters) and
     ``inertias[j]`` (kg m^2) its total yaw inertia about the vertical axis through the axle
@@ -175,8 +184,7 @@ def compose_scene(
     if m == 0:
         raise ValueError("a scene needs at least one robot")
 
-    robot = _robot_spec()
-    robot_model = robot.compile()
+    robot_model = robot.copy().compile()
     parts_mass, parts_yaw = _parts_mass_and_yaw_inertia(robot_model)
     base = robot.body(_ROBOT_ROOT)
     base_mass = float(base.mass)

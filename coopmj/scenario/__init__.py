@@ -3,7 +3,8 @@ key (:mod:`.loader`), cross-field and assumption checks (:mod:`.validate`), and 
 a run is made of (:mod:`.build`)."""
 
 from .build import Setup, build
-from .loader import ScenarioError, load_scenario, to_mapping
+from .errors import ScenarioError
+from .loader import load_scenario, to_mapping
 from .schema import Scenario
 
 __all__ = ["Scenario", "ScenarioError", "Setup", "build", "load_scenario", "to_mapping"]

@@ -1,39 +1,70 @@
-"""From a validated scenario to the objects a run needs: graph, reference, offsets, the
-hidden true parameters and the initial states, all drawn from the scenario's seed."""
+"""From a validated scenario to the objects a run is made of: graph, reference, offsets, the
+plant's own configuration (with the hidden true parameters) and the initial state, all
+drawn from the scenario's seed.
+
+This is the one place that reads the scenario on behalf of the other layers: the
+controller is built from :attr:`Setup.controller` and the plant from :attr:`Setup.plant`
+(:mod:`coopmj.sim.loop`), and neither reads the scenario itself.
+"""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..control.controller import ControllerParams
+from ..control.config import ControllerCfg
 from ..control.graph import Graph, make_graph
 from ..control.reference import Circle, Figure8, Line, Trajectory
+from ..plants.config import IdealPlantCfg, InitialState, MujocoPlantCfg, PlantCfg
 from .schema import FormationCfg, Scenario, TrajectoryCfg
+
+if TYPE_CHECKING:
+    from ..plants.scene import RobotGeometry
 
 __all__ = ["Setup", "build", "formation_offsets", "make_trajectory"]
 
 
 @dataclass(frozen=True)
 class Setup:
-    """Everything a plant and the runner need for one scenario."""
+    """Everything the controller, the plant and the runner need for one scenario."""
 
     scenario: Scenario
+    """The validated scenario (names, duration, expect: what the runner reports against)."""
     graph: Graph
     trajectory: Trajectory
-    offsets: np.ndarray  # (m, 2), sum zero
-    mass_true: np.ndarray  # (m,) hidden from the controller
-    inertia_true: np.ndarray  # (m,) hidden from the controller
-    pose0: np.ndarray  # (m, 3)
-    nu0: np.ndarray  # (m, 2)
-    a_hat0: np.ndarray  # (m, 2)
-    delays: np.ndarray  # (m,)
-    params: ControllerParams
+    offsets: np.ndarray
+    """(m, 2) formation offsets p_j, summing to zero."""
+    geometry: RobotGeometry
+    """The robots' wheel radius R and half axle L, the only robot constants the controller
+    knows."""
+    controller: ControllerCfg
+    mu: np.ndarray
+    """(m,) damping mu_j, the scenario's scalar or list broadcast to every robot."""
+    delays: np.ndarray
+    """(m,) constant per-sender communication delays [s] (Theorem 2)."""
+    plant: PlantCfg
+    """The plant's own configuration, with the true parameters hidden from the controller."""
+    initial: InitialState
 
     @property
     def size(self) -> int:
         return self.graph.size
+
+    @property
+    def mass_true(self) -> np.ndarray:
+        """(m,) true masses [kg] (for reports; the controller never sees them)."""
+        return self.plant.mass
+
+    @property
+    def inertia_true(self) -> np.ndarray:
+        """(m,) true yaw inertias [kg m^2] (for reports)."""
+        return self.plant.inertia
+
+    @property
+    def pose0(self) -> np.ndarray:
+        return self.initial.pose
 
 
 def make_trajectory(cfg: TrajectoryCfg) -> Trajectory:
@@ -101,15 +132,47 @@ def build(s: Scenario) -> Setup:
     a_hat0 = np.tile([est.mass, est.inertia], (m, 1))
     mu = np.broadcast_to(np.asarray(s.controller.mu, dtype=float), (m,)).copy()
     delays = np.broadcast_to(np.asarray(s.graph.delays, dtype=float), (m,)).copy()
-    c = s.controller
-    params = ControllerParams(
-        law=c.law,
-        k3=c.k,
+    return Setup(
+        scenario=s,
+        graph=graph,
+        trajectory=trajectory,
+        offsets=offsets,
+        # The ideal plant is the reduced model of the same robot: R and L from the same MJCF.
+        geometry=_robot_geometry(),
+        controller=s.controller,
         mu=mu,
-        K=np.asarray(c.K, float),
-        Gamma=np.asarray(c.Gamma, float),
-        adapt=c.adapt,
-        gain_frame=c.gain_frame,
-        dynamics=c.dynamics,
+        delays=delays,
+        plant=plant_cfg(s, mass, inertia, delays),
+        initial=InitialState(pose=pose0, nu=nu0, a_hat=a_hat0),
     )
-    return Setup(s, graph, trajectory, offsets, mass, inertia, pose0, nu0, a_hat0, delays, params)
+
+
+def plant_cfg(
+    s: Scenario, mass: np.ndarray, inertia: np.ndarray, delays: np.ndarray
+) -> MujocoPlantCfg | IdealPlantCfg:
+    """The configuration of the scenario's plant, with the drawn true parameters."""
+    if s.plant == "mujoco":
+        return MujocoPlantCfg(
+            mass=mass,
+            inertia=inertia,
+            physics_dt=s.physics_dt,
+            control_dt=s.control_dt,
+            torque_limit=s.robots.torque_limit,
+            noise=s.sensing.noise,
+            # A stream of its own: noise never shifts the draws of the true parameters.
+            noise_seed=s.seed,
+        )
+    positive = delays[delays > 0]
+    return IdealPlantCfg(
+        mass=mass,
+        inertia=inertia,
+        integrator=s.integrator,
+        horizon=s.duration,
+        max_step=float(positive.min()) if positive.size else np.inf,
+    )
+
+
+def _robot_geometry() -> RobotGeometry:
+    from ..plants.scene import robot_geometry  # loads mujoco: only when a run is built
+
+    return robot_geometry()

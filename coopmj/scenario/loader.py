@@ -17,25 +17,22 @@ from typing import Any, Literal, get_args, get_origin
 
 import yaml
 
+from .errors import ScenarioError
 from .schema import Scenario
+from .validate import validate
 
 __all__ = [
+    "check_key_path",
+    "field_types",
     "ScenarioError",
     "apply_overrides",
     "from_mapping",
     "load_scenario",
+    "parse_yaml",
     "read_mapping",
     "set_key",
     "to_mapping",
 ]
-
-
-class ScenarioError(ValueError):
-    """A scenario is refused. ``path`` is the dotted key path, e.g. ``robots.mass.spread``."""
-
-    def __init__(self, path: str, message: str):
-        super().__init__(f"{path}: {message}" if path else message)
-        self.path = path
 
 
 def read_mapping(path: str | Path) -> Any:
@@ -45,6 +42,11 @@ def read_mapping(path: str | Path) -> Any:
         text = path.read_text()
     except OSError as exc:
         raise ScenarioError("", f"cannot read {path}: {exc.strerror}") from None
+    return parse_yaml(text)
+
+
+def parse_yaml(text: str) -> Any:
+    """YAML text parsed with ``yaml.safe_load``; a syntax error is refused with its place."""
     try:
         return yaml.safe_load(text)
     except yaml.YAMLError as exc:
@@ -88,8 +90,6 @@ def load_scenario(source: str | Path | dict, overrides: list[str] | None = None)
 
     Raises :class:`ScenarioError` naming the offending key; nothing runs before this passes.
     """
-    from .validate import validate
-
     data = source if isinstance(source, dict) else read_mapping(source)
     if overrides:
         if not isinstance(data, dict):
@@ -108,6 +108,10 @@ def _describe(tp: Any) -> str:
         return " or ".join(_describe(a) for a in get_args(tp))
     if origin is list:
         return f"a list of {_describe(get_args(tp)[0])}"
+    if origin is dict:
+        return f"a mapping key -> {_describe(get_args(tp)[1])}"
+    if tp is Any:
+        return "any value"
     if tp is type(None):
         return "null"
     if dataclasses.is_dataclass(tp):
@@ -119,6 +123,8 @@ def _describe(tp: Any) -> str:
 
 def _convert(tp: Any, value: Any, path: str) -> Any:
     origin = get_origin(tp)
+    if tp is Any:
+        return value
     if dataclasses.is_dataclass(tp):
         return from_mapping(tp, value, path)
     if origin in (typing.Union, types.UnionType):
@@ -146,6 +152,13 @@ def _convert(tp: Any, value: Any, path: str) -> Any:
             raise ScenarioError(path, f"got {value!r}; allowed: {_describe(tp)}")
         (item,) = get_args(tp)
         return [_convert(item, v, f"{path}[{i}]") for i, v in enumerate(value)]
+    if origin is dict:
+        if not isinstance(value, dict):
+            raise ScenarioError(path, f"got {value!r}; allowed: {_describe(tp)}")
+        key_type, item = get_args(tp)
+        for key in value:
+            _convert(key_type, key, path)
+        return {k: _convert(item, v, _join(path, str(k))) for k, v in value.items()}
     if tp is bool:
         if not isinstance(value, bool):
             raise ScenarioError(path, f"got {value!r}; allowed: true or false")
@@ -188,9 +201,12 @@ def _check_bounds(f: dataclasses.Field, value: Any, path: str) -> None:
             raise ScenarioError(path, f"got {value:g}; allowed: {allowed}")
 
 
-def from_mapping(cls: type, data: Any, path: str) -> Any:
-    """Build dataclass ``cls`` from a YAML mapping, recursively, checking keys, types, ranges."""
-    where = path or "scenario"
+def from_mapping(cls: type, data: Any, path: str = "", *, root: str = "scenario") -> Any:
+    """Build dataclass ``cls`` from a YAML mapping, recursively, checking keys, types, ranges.
+
+    ``path`` is the key path of ``data`` in its file (empty at top level), ``root`` what the
+    file is called in messages ("scenario", "the spec")."""
+    where = path or root
     if not isinstance(data, dict):
         raise ScenarioError(
             path,
@@ -216,6 +232,36 @@ def from_mapping(cls: type, data: Any, path: str) -> Any:
         _check_bounds(f, value, sub)
         kwargs[name] = value
     return cls(**kwargs)
+
+
+def field_types(tp: Any) -> dict[str, Any] | None:
+    """Field name -> type of a configuration section (``X | None`` unwrapped), or None when
+    ``tp`` is a value, not a section."""
+    if get_origin(tp) in (typing.Union, types.UnionType):
+        sections = [a for a in get_args(tp) if dataclasses.is_dataclass(a)]
+        tp = sections[0] if len(sections) == 1 else None
+    if tp is None or not dataclasses.is_dataclass(tp):
+        return None
+    return typing.get_type_hints(tp)
+
+
+def check_key_path(key: Any, cls: type = Scenario) -> None:
+    """Refuse (:class:`ScenarioError` with ``path`` = the key) a key path such as
+    ``robots.mass.spread`` that names no field of ``cls``'s vocabulary."""
+    if not isinstance(key, str) or not key:
+        raise ScenarioError("", f"key {key!r}; allowed: a key path such as robots.mass.spread")
+    fields = field_types(cls)
+    done: list[str] = []
+    for part in key.split("."):
+        if fields is None:
+            raise ScenarioError(key, f"{'.'.join(done)} is a value, not a section")
+        if part not in fields:
+            section = ".".join(done) or "scenario"
+            raise ScenarioError(
+                key, f"unknown key {part!r} in {section}; allowed: {', '.join(fields)}"
+            )
+        done.append(part)
+        fields = field_types(fields[part])
 
 
 def _join(path: str, key: str) -> str:

@@ -7,16 +7,39 @@ classes and refuses anything else with the key path and what is allowed.
 
 from __future__ import annotations
 
-from dataclasses import MISSING, dataclass, field
+from dataclasses import dataclass, field
 from typing import Literal
 
+from ..control.config import ControllerCfg, EstimatesCfg
+from ..control.graph import Topology
+from ..control.reference import TrajectoryKind
+from ..fields import bound
+from ..plants.config import IntegratorCfg, NoiseCfg
 
-def bound(default=MISSING, *, gt=None, ge=None, lt=None, le=None, factory=None):
-    """A dataclass field with an allowed range, checked by the loader."""
-    meta = {"gt": gt, "ge": ge, "lt": lt, "le": le}
-    if factory is not None:
-        return field(default_factory=factory, metadata=meta)
-    return field(default=default, metadata=meta)
+PlantKind = Literal["ideal", "mujoco"]
+"""``ideal``: the paper's reduced model (:mod:`coopmj.plants.ideal`); ``mujoco``: MJCF robots
+in MuJoCo (:mod:`coopmj.plants.mujoco_plant`)."""
+
+FormationShape = Literal["polygon", "line", "wedge", "custom"]
+"""The formation patterns :func:`coopmj.scenario.build.formation_offsets` draws."""
+
+__all__ = [
+    "ControllerCfg",
+    "EstimatesCfg",
+    "ExpectCfg",
+    "FormationCfg",
+    "FormationShape",
+    "GraphCfg",
+    "InitialCfg",
+    "IntegratorCfg",
+    "NoiseCfg",
+    "PlantKind",
+    "RobotsCfg",
+    "Scenario",
+    "SensingCfg",
+    "Spread",
+    "TrajectoryCfg",
+]
 
 
 @dataclass(kw_only=True)
@@ -55,7 +78,7 @@ class RobotsCfg:
 
 @dataclass(kw_only=True)
 class FormationCfg:
-    shape: Literal["polygon", "line", "wedge", "custom"] = "polygon"
+    shape: FormationShape = "polygon"
     radius: float = bound(1.0, gt=0.0)
     """polygon: circumradius; line and wedge: spacing between neighbouring robots [m]."""
     offsets: list[list[float]] | None = None
@@ -64,7 +87,7 @@ class FormationCfg:
 
 @dataclass(kw_only=True)
 class GraphCfg:
-    topology: Literal["ring", "line", "star", "complete", "custom"] = "ring"
+    topology: Topology = "ring"
     weight: float = bound(1.0, gt=0.0)
     """b_ij on every edge of a named topology."""
     edges: list[list[float]] | None = None
@@ -75,7 +98,7 @@ class GraphCfg:
 
 @dataclass(kw_only=True)
 class TrajectoryCfg:
-    type: Literal["circle", "figure8", "line"] = "circle"
+    type: TrajectoryKind = "circle"
     radius: float = bound(40.0, gt=0.0)
     """circle radius, or figure8 half-length [m]."""
     rate: float = 2.0
@@ -88,68 +111,11 @@ class TrajectoryCfg:
 
 
 @dataclass(kw_only=True)
-class EstimatesCfg:
-    mass: float = 1.0
-    """Initial m_hat [kg]."""
-    inertia: float = 0.01
-    """Initial I_hat [kg m^2]."""
-
-
-@dataclass(kw_only=True)
-class ControllerCfg:
-    law: Literal["paper", "corrected"] = "corrected"
-    """Kinematic law (14) as printed, or with the -w1 z3 cancellation (math.md section 3)."""
-    dynamics: Literal["adaptive", "kinematic"] = "adaptive"
-    """``adaptive``: torques from (18)-(19); ``kinematic``: nu_d of (13)-(14) tracked by a
-    fixed-gain inner loop F = -K e_nu on nominal parameters (the ablation)."""
-    k: float = bound(1.0, gt=0.0)
-    """k3 of phi_2 = -k3 w1 z3."""
-    mu: float | list[float] = 1.0
-    """Damping mu_j >= 0 per robot (scalar or list), sum > 0."""
-    K: list[float] = field(default_factory=lambda: [20.0, 2.0])
-    """Diagonal of K_j (velocity-error gain)."""
-    gain_frame: Literal["body", "chained"] = "body"
-    """K on body velocity errors (default) or on chained ones as printed (stiff, slow)."""
-    Gamma: list[float] = field(default_factory=lambda: [5.0, 0.5])
-    """Diagonal of Gamma_j (adaptation gain)."""
-    initial_estimates: EstimatesCfg = field(default_factory=EstimatesCfg)
-    adapt: bool = True
-
-
-@dataclass(kw_only=True)
-class NoiseCfg:
-    """Standard deviations of zero-mean Gaussian noise on what the controller measures."""
-
-    position: float = bound(0.0, ge=0.0)
-    """Standard deviation on x, y [m]."""
-    heading: float = bound(0.0, ge=0.0)
-    """On theta [rad]."""
-    velocity: float = bound(0.0, ge=0.0)
-    """On v [m/s]."""
-    yaw_rate: float = bound(0.0, ge=0.0)
-    """On omega [rad/s]."""
-
-    @property
-    def active(self) -> bool:
-        """Whether any of the deviations is non-zero."""
-        return any((self.position, self.heading, self.velocity, self.yaw_rate))
-
-
-@dataclass(kw_only=True)
 class SensingCfg:
     """What the controller measures (MuJoCo plant): the true state plus ``noise``, drawn
     afresh every control step from a generator seeded by the scenario's seed."""
 
     noise: NoiseCfg = field(default_factory=NoiseCfg)
-
-
-@dataclass(kw_only=True)
-class IntegratorCfg:
-    """The ideal plant's ODE solver (scipy), an explicit adaptive Runge-Kutta method."""
-
-    method: Literal["DOP853", "RK45", "Radau", "BDF", "LSODA"] = "DOP853"
-    rtol: float = bound(1e-9, gt=0.0, lt=1.0)
-    atol: float = bound(1e-11, gt=0.0)
 
 
 @dataclass(kw_only=True)
@@ -166,7 +132,7 @@ class ExpectCfg:
 class Scenario:
     name: str
     seed: int = bound(0, ge=0)
-    plant: Literal["ideal", "mujoco"] = "ideal"
+    plant: PlantKind = "ideal"
     duration: float = bound(gt=0.0)
     """Simulated time [s]."""
     control_dt: float = bound(0.01, gt=0.0)

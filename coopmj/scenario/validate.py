@@ -6,7 +6,8 @@ import numpy as np
 
 from ..control.graph import GraphError, make_graph
 from ..control.reference import AssumptionError, check_assumption2
-from .loader import ScenarioError
+from .build import make_trajectory
+from .errors import ScenarioError
 from .schema import Scenario
 
 __all__ = ["validate"]
@@ -136,8 +137,6 @@ def validate(s: Scenario) -> None:
             "names no bound; allowed: formation_error_below, "
             "centroid_error_below, heading_error_below",
         )
-
-    from .build import make_trajectory
 
     try:
         check_assumption2(make_trajectory(s.trajectory), s.duration)

@@ -1,7 +1,7 @@
-"""One loop for every consumer: advance the plant, sample it, record, report.
+"""A headless run: drive the closed loop to the scenario's end, record it, compute metrics.
 
-The runner, the off-screen renderer and the browser viewer all drive a plant through
-:func:`make_plant` and read :class:`~coopmj.plants.base.Snapshot` objects.
+The loop itself (:func:`coopmj.sim.loop.drive`) is the one the renderer and the viewer
+drive too; this module adds the recording times, the recorder and the progress bar.
 """
 
 from __future__ import annotations
@@ -14,36 +14,13 @@ from dataclasses import dataclass
 import numpy as np
 from tqdm import tqdm
 
-from ..control.controller import CooperativeController
 from ..plants.base import Plant, SimulationDiverged, Snapshot
 from ..scenario.build import Setup
+from .loop import build_controller, drive, make_plant
 from .metrics import compute_metrics
 from .recorder import Recorder, sample_errors
 
-__all__ = ["RunResult", "make_plant", "record_times", "simulate"]
-
-
-def make_plant(setup: Setup, horizon: float | None = None) -> Plant:
-    """The scenario's plant with its controller; the controller gets only R and L."""
-    from ..plants.scene import robot_geometry
-
-    geometry = robot_geometry()
-    controller = CooperativeController(
-        setup.params,
-        setup.graph,
-        setup.offsets,
-        geometry.wheel_radius,
-        geometry.half_axle,
-        setup.trajectory,
-        delays=setup.delays,
-    )
-    if setup.scenario.plant == "ideal":
-        from ..plants.ideal import IdealPlant
-
-        return IdealPlant(setup, controller, horizon)
-    from ..plants.mujoco_plant import MujocoPlant
-
-    return MujocoPlant(setup, controller)
+__all__ = ["RunResult", "record_times", "simulate"]
 
 
 def record_times(setup: Setup) -> np.ndarray:
@@ -66,22 +43,41 @@ class RunResult:
 def simulate(
     setup: Setup,
     *,
+    plant: Plant | None = None,
     progress: bool | None = None,
     on_sample: Callable[[Snapshot, dict], None] | None = None,
 ) -> RunResult:
     """Run a scenario to its end (or until it diverges) and compute its metrics.
 
-    ``progress``: show a progress bar (None: only on a terminal). ``on_sample`` is called with
-    each recorded snapshot and its errors (the video renderer hooks in here)."""
-    plant = make_plant(setup)
+    Parameters
+    ----------
+    setup
+        A built scenario (:func:`coopmj.scenario.build`).
+    plant
+        The closed loop to drive; default: a fresh one, ``make_plant(setup,
+        build_controller(setup))``. It must be at its initial state.
+    progress
+        Show a progress bar (None: only on a terminal).
+    on_sample
+        Called with each recorded snapshot and its errors (``run --video`` and the
+        benchmark hook in here).
+
+    Returns
+    -------
+    RunResult
+        Metrics, the recorded series (also when the run diverged: what was recorded) and
+        the reason it stopped early, if it did.
+    """
+    if plant is None:
+        plant = make_plant(setup, build_controller(setup))
     times = record_times(setup)
     recorder = Recorder(
         len(times),
         setup.size,
         setup.offsets,
         setup.trajectory,
-        setup.params.Gamma,
-        getattr(plant, "extra_shapes", None),
+        np.asarray(setup.controller.Gamma, float),
+        plant.extra_shapes,
     )
     diverged = None
     start = time.perf_counter()
@@ -94,10 +90,9 @@ def simulate(
         leave=False,
     )
     try:
-        for k, t in enumerate(times):
-            if k:
-                plant.advance(float(t))
-            snap = plant.snapshot()  # finite: advance() raises SimulationDiverged otherwise
+        # Snapshots are finite: drive() raises SimulationDiverged otherwise.
+        for k, snap in enumerate(drive(plant, times)):
+            t = snap.t
             recorder.add(snap)
             if on_sample is not None:
                 on_sample(snap, sample_errors(snap, setup.offsets, setup.trajectory))

@@ -29,20 +29,23 @@ import dataclasses
 import hashlib
 import itertools
 import json
-import math
-import types
-import typing
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ..scenario.loader import ScenarioError, load_scenario, read_mapping, set_key, to_mapping
-from ..scenario.schema import Scenario
+from ..fields import bound
+from ..scenario.errors import ScenarioError
+from ..scenario.loader import check_key_path as loader_check_key_path
+from ..scenario.loader import (
+    from_mapping,
+    load_scenario,
+    parse_yaml,
+    read_mapping,
+    set_key,
+    to_mapping,
+)
 
 __all__ = ["Point", "Spec", "SpecError", "load_spec"]
-
-KEYS = ("base", "name", "description", "set", "axes", "zip", "convergence")
-CONVERGENCE_KEYS = ("formation_error_below", "centroid_error_below")
 
 
 class SpecError(ValueError):
@@ -66,11 +69,39 @@ class Point:
     """Convergence threshold per error signal (None: no convergence time)."""
 
 
+@dataclass(kw_only=True)
+class ConvergenceCfg:
+    """Thresholds of the convergence times; default: each point's own ``expect`` bounds."""
+
+    formation_error_below: float | None = bound(None, gt=0.0)
+    centroid_error_below: float | None = bound(None, gt=0.0)
+
+
+@dataclass(kw_only=True)
+class SpecFile:
+    """A spec file as written (see the module docstring), typed and read by the scenario
+    loader (:func:`coopmj.scenario.loader.from_mapping`), so that its refusals read alike."""
+
+    base: str
+    """The base scenario file, relative to the spec file."""
+    name: str | None = None
+    """Names ``runs/sweeps/<name>/``; default: the spec file's stem."""
+    description: str | None = None
+    set: dict[str, Any] | None = None
+    """Key path -> value, applied to every point."""
+    axes: dict[str, list[Any]] | None = None
+    """Key path -> values: one grid dimension each, the first slowest."""
+    zip: list[dict[str, list[Any]]] | None = None
+    """Groups of key paths whose lists advance together: one grid dimension per group."""
+    convergence: ConvergenceCfg | None = None
+
+
+CONVERGENCE_KEYS = tuple(f.name for f in dataclasses.fields(ConvergenceCfg))
+
+
 @dataclass(frozen=True)
 class Spec:
-    path: Path
     name: str
-    base: Path
     dimensions: list[list[str]]
     """Grid dimensions in order; an axis is one key path, a zip group several."""
     levels: list[list[dict[str, Any]]]
@@ -86,33 +117,12 @@ class Spec:
         return [k for dim in self.dimensions for k in dim]
 
 
-def _scenario_fields(cls: type) -> dict[str, Any] | None:
-    """Field name -> type of a schema section (unwrapping ``X | None``), or None for a leaf."""
-    origin = typing.get_origin(cls)
-    if origin in (typing.Union, types.UnionType):
-        sections = [a for a in typing.get_args(cls) if dataclasses.is_dataclass(a)]
-        cls = sections[0] if len(sections) == 1 else None
-    if cls is None or not dataclasses.is_dataclass(cls):
-        return None
-    return typing.get_type_hints(cls)
-
-
 def check_key_path(key: Any, where: str) -> None:
     """Refuse a key path that names no field of the scenario vocabulary."""
-    if not isinstance(key, str) or not key:
-        raise SpecError(f"{where}: key {key!r}; allowed: a key path such as robots.mass.spread")
-    fields = _scenario_fields(Scenario)
-    done = []
-    for part in key.split("."):
-        if fields is None:
-            raise SpecError(f"{where}.{key}: {'.'.join(done)} is a value, not a section")
-        if part not in fields:
-            section = ".".join(done) or "scenario"
-            raise SpecError(
-                f"{where}.{key}: unknown key {part!r} in {section}; allowed: {', '.join(fields)}"
-            )
-        done.append(part)
-        fields = _scenario_fields(fields[part])
+    try:
+        loader_check_key_path(key)
+    except ScenarioError as exc:
+        raise SpecError(f"{where}.{exc}" if exc.path else f"{where}: {exc}") from None
 
 
 def set_path(data: dict, key: str, value: Any) -> None:
@@ -121,12 +131,6 @@ def set_path(data: dict, key: str, value: Any) -> None:
         set_key(data, key, value)
     except ScenarioError as exc:
         raise SpecError(f"{key}: {exc}") from None
-
-
-def _mapping(value: Any, where: str, what: str) -> dict:
-    if not isinstance(value, dict):
-        raise SpecError(f"{where}: got {value!r}; allowed: {what}")
-    return value
 
 
 def _values(value: Any, where: str) -> list:
@@ -140,10 +144,10 @@ def _values(value: Any, where: str) -> list:
     return value
 
 
-def _dimensions(data: dict) -> list[dict[str, list]]:
+def _dimensions(data: SpecFile) -> list[dict[str, list]]:
     """The grid's dimensions, each a mapping key path -> values of equal length."""
     dims: list[dict[str, list]] = []
-    used: set[str] = set(data.get("set") or {})
+    used: set[str] = set(data.set or {})
 
     def claim(key: str, where: str) -> None:
         check_key_path(key, where)
@@ -151,16 +155,12 @@ def _dimensions(data: dict) -> list[dict[str, list]]:
             raise SpecError(f"{where}.{key}: given more than once (in set, axes or zip)")
         used.add(key)
 
-    axes = _mapping(data.get("axes", {}), "axes", "a mapping key.path -> [values]")
+    axes = data.axes or {}
     for key, values in axes.items():
         claim(key, "axes")
         dims.append({key: _values(values, f"axes.{key}")})
-    groups = data.get("zip", [])
-    if not isinstance(groups, list):
-        raise SpecError(f"zip: got {groups!r}; allowed: a list of mappings key.path -> [values]")
-    for g, group in enumerate(groups):
+    for g, group in enumerate(data.zip or []):
         where = f"zip[{g}]"
-        group = _mapping(group, where, "a mapping key.path -> [values] (lists of equal length)")
         if not group:
             raise SpecError(f"{where}: empty; allowed: a mapping key.path -> [values]")
         for key, values in group.items():
@@ -175,9 +175,10 @@ def _dimensions(data: dict) -> list[dict[str, list]]:
     return dims
 
 
-def _thresholds(conv: dict, scenario: dict) -> dict[str, float | None]:
+def _thresholds(conv: ConvergenceCfg, scenario: dict) -> dict[str, float | None]:
     expect = scenario.get("expect") or {}
-    return {key: conv.get(key, expect.get(key)) for key in CONVERGENCE_KEYS}
+    given = {k: getattr(conv, k) for k in CONVERGENCE_KEYS}
+    return {k: expect.get(k) if given[k] is None else given[k] for k in CONVERGENCE_KEYS}
 
 
 def _point_key(scenario: dict, thresholds: dict) -> str:
@@ -193,52 +194,28 @@ def load_spec(path: str | Path) -> Spec:
     """Parse, check and expand a spec file; raise :class:`SpecError` on anything wrong."""
     path = Path(path)
     try:
-        data = read_mapping(path)
         text = path.read_text()
+    except OSError as exc:
+        raise SpecError(f"cannot read {path}: {exc.strerror}") from None
+    try:
+        data = from_mapping(SpecFile, parse_yaml(text), root="the spec")
     except ScenarioError as exc:
         raise SpecError(str(exc)) from None
-    if not isinstance(data, dict):
-        raise SpecError(f"the spec must hold a mapping at top level, got {type(data).__name__}")
-    unknown = [k for k in data if k not in KEYS]
-    if unknown:
-        raise SpecError(f"{unknown[0]}: unknown key in the spec; allowed: {', '.join(KEYS)}")
-    if not isinstance(data.get("base"), str) or not data["base"]:
-        raise SpecError(
-            f"base: got {data.get('base')!r}; allowed: a scenario file path "
-            "(relative to the spec file)"
-        )
-    name = data.get("name", path.stem)
-    if not isinstance(name, str) or not name or "/" in name or name in (".", ".."):
+    if not data.base:
+        raise SpecError("base: empty; allowed: a scenario file path (relative to the spec file)")
+    name = path.stem if data.name is None else data.name
+    if "/" in name or name in (".", ".."):
         raise SpecError(f"name: got {name!r}; allowed: a non-empty string without '/'")
-    if not isinstance(data.get("description", ""), str):
-        raise SpecError(f"description: got {data['description']!r}; allowed: a string")
-    conv = _mapping(
-        data.get("convergence") or {},
-        "convergence",
-        f"a mapping with {' and/or '.join(CONVERGENCE_KEYS)}",
-    )
-    for key, value in conv.items():
-        if key not in CONVERGENCE_KEYS:
-            raise SpecError(
-                f"convergence.{key}: unknown key; allowed: {', '.join(CONVERGENCE_KEYS)}"
-            )
-        if (
-            isinstance(value, bool)
-            or not isinstance(value, (int, float))
-            or not value > 0
-            or not math.isfinite(value)
-        ):
-            raise SpecError(f"convergence.{key}: got {value!r}; allowed: a number > 0")
+    conv = data.convergence or ConvergenceCfg()
 
-    base_path = (path.parent / data["base"]).resolve()
+    base_path = (path.parent / data.base).resolve()
     try:
         base = read_mapping(base_path)
     except ScenarioError as exc:
         raise SpecError(f"base: {exc}") from None
     if not isinstance(base, dict):
         raise SpecError(f"base: {base_path} must hold a mapping at top level")
-    overrides = _mapping(data.get("set") or {}, "set", "a mapping key.path -> value")
-    for key, value in overrides.items():
+    for key, value in (data.set or {}).items():
         check_key_path(key, "set")
         set_path(base, key, value)
     try:
@@ -280,4 +257,4 @@ def load_spec(path: str | Path) -> Spec:
             f"axes: point {dup.index} ({_describe(dup.values)}) resolves to the same "
             "scenario as another point; allowed: axes that change the scenario"
         )
-    return Spec(path, name, base_path, [list(d) for d in dims], rows, points, text, base_scenario)
+    return Spec(name, [list(d) for d in dims], rows, points, text, base_scenario)

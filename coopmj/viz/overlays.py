@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..plants.base import Plant
 from ..scenario.build import Setup
 
 __all__ = [
@@ -154,15 +155,19 @@ class PoseScene:
     def __init__(self, setup: Setup, model=None, index=None):
         import mujoco
 
-        from ..plants.scene import compose_scene
+        from ..plants.scene import compose_scene, robot_spec
 
         self._mujoco = mujoco
         if model is None:
             try:
-                model, index = compose_scene(setup.mass_true, setup.inertia_true, setup.pose0)
+                model, index = compose_scene(
+                    robot_spec(), setup.mass_true, setup.inertia_true, setup.pose0
+                )
             except ValueError:  # values the robot model cannot hold: any robot will do
                 m = setup.size
-                model, index = compose_scene(np.full(m, 4.0), np.full(m, 0.08), setup.pose0)
+                model, index = compose_scene(
+                    robot_spec(), np.full(m, 4.0), np.full(m, 0.08), setup.pose0
+                )
         self.model, self.index = model, index
         self.data = mujoco.MjData(model)
         self._qpos = index.qpos_idx
@@ -203,11 +208,13 @@ class PoseScene:
         self._mujoco.mj_kinematics(self.model, self.data)
 
 
-def display_scene(setup: Setup, plant) -> tuple[PoseScene, Callable[[np.ndarray], None]]:
+def display_scene(setup: Setup, plant: Plant) -> tuple[PoseScene, Callable[[np.ndarray], None]]:
     """A display scene for ``plant`` and how to bring it up to date: a MuJoCo plant's full
     state is mirrored (wheel spin, tilt), other plants are posed from (m, 3) poses."""
-    if hasattr(plant, "model") and hasattr(plant, "data"):
-        view = PoseScene(setup, plant.model, plant.index)
-        return view, lambda pose: view.mirror(plant.data)
+    physics = plant.physics_view()
+    if physics is not None:
+        model, data, index = physics
+        view = PoseScene(setup, model, index)
+        return view, lambda pose: view.mirror(data)
     view = PoseScene(setup)
     return view, view.set_poses

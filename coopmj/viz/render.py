@@ -1,6 +1,6 @@
 """Off-screen video of a scenario: MuJoCo's renderer with the formation drawn on top.
 
-:func:`render` owns its loop: it advances a fresh plant to each frame time (frame k shows
+:func:`render` drives a fresh closed loop (:func:`coopmj.sim.loop.drive`) to each frame time (frame k shows
 t = k speed / fps; at speed 1 a second of video is a simulated second) and draws it. With
 the MuJoCo plant the picture is the engine's full state (wheel spin, chassis tilt), mirrored
 into a display copy so the plant's ``MjData`` is only read; the ideal plant, which has no
@@ -298,36 +298,33 @@ def render(
 
     Raises :class:`GLUnavailable` when no off-screen OpenGL works. A diverging simulation
     ends the video early (the result says why)."""
-    from ..sim.runner import make_plant
+    from ..sim.loop import build_controller, drive, make_plant
 
     require_backend()
     out_path = Path(out_path)
     end = setup.scenario.duration if duration is None else min(duration, setup.scenario.duration)
     times = frame_times(end, fps, speed)
-    plant = make_plant(setup)
+    plant = make_plant(setup, build_controller(setup))
     view, sync = display_scene(setup, plant)
     frames = FrameRenderer(setup, view, width, height, camera)
     writer = _Writer(out_path, fps)
     diverged, last = None, 0.0
+    bar = tqdm(
+        times,
+        unit="frame",
+        desc=out_path.name,
+        leave=False,
+        disable=None if progress is None else not progress,
+    )
     try:
-        for t in tqdm(
-            times,
-            unit="frame",
-            desc=out_path.name,
-            leave=False,
-            disable=None if progress is None else not progress,
-        ):
-            try:
-                if t > plant.time:
-                    plant.advance(float(t))
-            except SimulationDiverged as exc:
-                diverged = str(exc)
-                break
-            snap = plant.snapshot()
+        for snap in drive(plant, bar):
             sync(snap.pose)
             writer.append(frames.draw(snap.t, snap.pose))
             last = snap.t
+    except SimulationDiverged as exc:
+        diverged = str(exc)
     finally:
+        bar.close()
         frames.close()
         writer.close()
     return RenderResult(out_path, writer.frames, last, diverged)

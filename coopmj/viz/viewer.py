@@ -14,6 +14,7 @@ sources (live plant, recorded run), the GUI panel and plots, and the loop.
 
 from __future__ import annotations
 
+import itertools
 import queue
 import signal
 import sys
@@ -24,6 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..plants.base import Snapshot
 from ..scenario.build import Setup
 from ..sim.recorder import sample_errors
 from .mjviser import FormationScene
@@ -62,9 +64,13 @@ class LiveSource:
         self.reset()
 
     def reset(self) -> None:
-        from ..sim.runner import make_plant
+        from ..sim.loop import build_controller, drive, make_plant
 
-        self.plant = make_plant(self.setup)
+        self.plant = make_plant(self.setup, build_controller(self.setup))
+        # One control period per step of the shared drive loop, for as long as the viewer asks.
+        periods = (k * self.step_dt for k in itertools.count(1))
+        self._steps = drive(self.plant, periods)
+        self._snapshot: Snapshot | None = None
         self.diverged: str | None = None
         self.view, self._sync = display_scene(self.setup, self.plant)
 
@@ -80,13 +86,13 @@ class LiveSource:
         target = min(self.duration, self.plant.time + dt)
         try:
             while self.plant.time < target - 1e-9 and time.perf_counter() < deadline:
-                self.plant.advance(min(target, self.plant.time + self.step_dt))
+                self._snapshot = next(self._steps)
                 on_step()
         except SimulationDiverged as exc:
             self.diverged = str(exc)
 
     def frame(self) -> Frame:
-        snap = self.plant.snapshot()
+        snap = self._snapshot if self._snapshot is not None else self.plant.snapshot()
         e = sample_errors(snap, self.setup.offsets, self.setup.trajectory)
         return Frame(
             snap.t,

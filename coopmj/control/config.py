@@ -1,0 +1,56 @@
+"""The controller's configuration: gains and options of laws (13)-(14), (18)-(19), (20)-(21).
+
+:class:`ControllerCfg` is both what :class:`~coopmj.control.controller.CooperativeController`
+is built from and the ``controller:`` section of a scenario file (the schema imports it),
+so each concept has one name. Pure Python: importing it loads nothing heavy.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Literal
+
+from ..fields import bound
+from .adaptive import GainFrame
+from .kinematic import KinematicLaw
+
+__all__ = ["ControllerCfg", "Dynamics", "EstimatesCfg"]
+
+Dynamics = Literal["adaptive", "kinematic"]
+"""``adaptive``: torques from (18)-(19); ``kinematic``: the ablation without them."""
+
+
+@dataclass(kw_only=True)
+class EstimatesCfg:
+    """Initial estimates a_hat_j(0), the same for every robot."""
+
+    mass: float = 1.0
+    """Initial m_hat [kg]."""
+    inertia: float = 0.01
+    """Initial I_hat [kg m^2]."""
+
+
+@dataclass(kw_only=True)
+class ControllerCfg:
+    """Gains and options of the cooperative controller (``mu`` scalar or one per robot; K and
+    Gamma are the diagonals of K_j and Gamma_j, the same for every robot)."""
+
+    law: KinematicLaw = "corrected"
+    """Kinematic law (14) as printed (``paper``), or with the -w1 z3 cancellation of the
+    erratum to Lemma 3 (``corrected``; docs/math.md)."""
+    dynamics: Dynamics = "adaptive"
+    """``adaptive``: torques from (18)-(19); ``kinematic``: nu_d of (13)-(14) tracked by a
+    fixed-gain inner loop F = -K e_nu on nominal parameters (the ablation)."""
+    k: float = bound(1.0, gt=0.0)
+    """k_3 > 0 of phi_2 = -k_3 w1 z3 (the YAML key is ``k``)."""
+    mu: float | list[float] = 1.0
+    """Damping mu_j >= 0 towards the reference per robot (scalar or list), sum > 0."""
+    K: list[float] = field(default_factory=lambda: [20.0, 2.0])
+    """Diagonal of K_j (velocity-error gain)."""
+    gain_frame: GainFrame = "body"
+    """K on body velocity errors (default) or on chained ones as printed (stiff, slow)."""
+    Gamma: list[float] = field(default_factory=lambda: [5.0, 0.5])
+    """Diagonal of Gamma_j (adaptation gain of (19))."""
+    initial_estimates: EstimatesCfg = field(default_factory=EstimatesCfg)
+    adapt: bool = True
+    """False freezes a_hat at its initial value (the non-adaptive ablation)."""

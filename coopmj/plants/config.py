@@ -1,0 +1,116 @@
+"""The plants' own configuration classes (light: importing this loads neither mujoco nor scipy).
+
+Each plant is configured by one frozen ``*Cfg`` built by :func:`coopmj.scenario.build.build`
+from a scenario; the plant reads nothing else of the scenario. The sections a scenario file
+writes for a plant (``sensing.noise``, ``integrator``) are typed here too, by their owner,
+and the scenario schema imports them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+
+from ..fields import bound
+
+__all__ = [
+    "IdealPlantCfg",
+    "InitialState",
+    "IntegratorCfg",
+    "IntegratorMethod",
+    "MujocoPlantCfg",
+    "NoiseCfg",
+    "PlantCfg",
+]
+
+IntegratorMethod = Literal["DOP853", "RK45", "Radau", "BDF", "LSODA"]
+"""The scipy ODE solvers the ideal plant can use."""
+
+
+@dataclass(kw_only=True)
+class NoiseCfg:
+    """Standard deviations of zero-mean Gaussian noise on what the controller measures
+    (MuJoCo plant), drawn afresh every control period."""
+
+    position: float = bound(0.0, ge=0.0)
+    """Standard deviation on x, y [m]."""
+    heading: float = bound(0.0, ge=0.0)
+    """On theta [rad]."""
+    velocity: float = bound(0.0, ge=0.0)
+    """On v [m/s]."""
+    yaw_rate: float = bound(0.0, ge=0.0)
+    """On omega [rad/s]."""
+
+    @property
+    def active(self) -> bool:
+        """Whether any of the deviations is non-zero."""
+        return any((self.position, self.heading, self.velocity, self.yaw_rate))
+
+
+@dataclass(kw_only=True)
+class IntegratorCfg:
+    """The ideal plant's ODE solver (scipy), an explicit adaptive Runge-Kutta method."""
+
+    method: IntegratorMethod = "DOP853"
+    rtol: float = bound(1e-9, gt=0.0, lt=1.0)
+    atol: float = bound(1e-11, gt=0.0)
+
+
+@dataclass(frozen=True, kw_only=True)
+class InitialState:
+    """The closed loop at t = 0, for m robots."""
+
+    pose: np.ndarray
+    """(m, 3) poses (x [m], y [m], theta [rad]), heading on the branch of theta_d(0)."""
+    nu: np.ndarray
+    """(m, 2) body velocities (v [m/s], omega [rad/s])."""
+    a_hat: np.ndarray
+    """(m, 2) the controller's initial estimates (m_hat [kg], I_hat [kg m^2])."""
+
+    @property
+    def size(self) -> int:
+        return self.pose.shape[0]
+
+
+@dataclass(frozen=True, kw_only=True)
+class MujocoPlantCfg:
+    """MJCF robots in MuJoCo, driven by wheel torques under a zero-order hold."""
+
+    mass: np.ndarray
+    """(m,) true total masses [kg]: written into the compiled model, hidden from the controller."""
+    inertia: np.ndarray
+    """(m,) true yaw inertias about the axle midpoint [kg m^2], likewise hidden."""
+    physics_dt: float
+    """MuJoCo's time step [s]."""
+    control_dt: float
+    """Control period [s], a multiple of ``physics_dt``: torques are held over it."""
+    torque_limit: float | None = None
+    """Per-wheel motor torque limit [N m]; None: unlimited."""
+    noise: NoiseCfg = field(default_factory=NoiseCfg)
+    """Sensor noise on what the controller measures."""
+    noise_seed: int = 0
+    """Seed of the noise generator."""
+    fused: bool = True
+    """Run each control period as one compiled call when the controller allows it (compiled,
+    no delays, no noise); False forces the step-by-step reference path."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class IdealPlantCfg:
+    """The paper's reduced model (6), integrated with the continuous-time law."""
+
+    mass: np.ndarray
+    """(m,) true masses [kg], hidden from the controller."""
+    inertia: np.ndarray
+    """(m,) true yaw inertias [kg m^2], hidden from the controller."""
+    integrator: IntegratorCfg = field(default_factory=IntegratorCfg)
+    horizon: float
+    """Time [s] the solver may integrate up to (the scenario's duration)."""
+    max_step: float = np.inf
+    """Longest solver step [s]: the shortest positive delay, so that every delayed value
+    lies in the stored history (method of steps)."""
+
+
+PlantCfg = MujocoPlantCfg | IdealPlantCfg
