@@ -13,8 +13,10 @@ Bare stepping replays the torques the closed loop applied, so both do the same p
   functions -- and the metrics are computed once at the end and counted in "other");
 - other: the rest of the loop (Python between those calls, the reference in blocks).
 
-Throughput comes from uninstrumented runs; the shares from one more run of the same
-(deterministic) scenario with those calls wrapped in ``perf_counter``. In each timed run
+Throughput comes from uninstrumented runs of the runner's own loop
+(:func:`coopmj.sim.runner.simulate` on a plant handed to it); the shares from one more run of
+the same (deterministic) scenario, stepped period by period through the plant's public
+pieces (``step_physics``, ``end_period``, ``snapshot``) with each timed by ``perf_counter``. In each timed run
 the closed loop and the bare replay take turns every 0.5 s simulated (:func:`interleaved`),
 so that both see the same machine: on a shared 2-core host, separate runs minutes apart
 differed by up to 40 % in speed, which swamped the overhead being measured. Over
@@ -35,47 +37,19 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
-import coopmj.plants.mujoco_plant as mujoco_plant
-import coopmj.sim.runner as runner
+from coopmj.plants.mujoco_plant import MujocoPlant
 from coopmj.resources import scenarios_dir
-from coopmj.scenario import build, load_scenario
+from coopmj.scenario import Setup, build, load_scenario
 from coopmj.scenario.loader import read_mapping
-from coopmj.sim.runner import make_plant, record_times
+from coopmj.sim.loop import build_controller, make_plant
+from coopmj.sim.recorder import Recorder
+from coopmj.sim.runner import record_times, simulate
 
 
-class _Timer:
-    def __init__(self):
-        self.total = 0.0
-        self.calls = 0
-
-    def wrap(self, fn):
-        def timed(*args, **kwargs):
-            start = time.perf_counter()
-            try:
-                return fn(*args, **kwargs)
-            finally:
-                self.total += time.perf_counter() - start
-                self.calls += 1
-
-        return timed
-
-
-class _TimedMujoco:
-    """Stands in for the ``mujoco`` module inside the plant, timing ``mj_step`` and keeping
-    each applied control vector for the bare replay."""
-
-    def __init__(self, timer: _Timer):
-        self.controls = []
-        timed = timer.wrap(mujoco.mj_step)
-
-        def mj_step(model, data, nstep=1):
-            self.controls.append((data.ctrl.copy(), nstep))
-            timed(model, data, nstep=nstep)
-
-        self.mj_step = mj_step
-
-    def __getattr__(self, name):
-        return getattr(mujoco, name)
+def _plant(setup: Setup) -> MujocoPlant:
+    plant = make_plant(setup, build_controller(setup))
+    assert isinstance(plant, MujocoPlant)
+    return plant
 
 
 def _grid_offsets(n: int, spacing: float) -> list[list[float]]:
@@ -103,20 +77,20 @@ def mujoco_scenario(n: int, duration: float, neighbours: int = 1) -> dict:
     return data
 
 
-def interleaved(setup, controls: list, chunk: float = 0.5) -> tuple[float, float]:
+def interleaved(setup: Setup, controls: list, chunk: float = 0.5) -> tuple[float, float]:
     """Wall seconds of the closed loop and of bare ``mj_step``, measured in one run, taking
     turns every ``chunk`` simulated seconds so that both see the same machine.
 
     The bare side replays the control vectors the closed loop applied (``controls``, from
     :func:`shares`) on a second copy of the same compiled model and initial state, so the
     physics does the same work (same motion, same contacts) without the controller. Its
-    turns are timed apart and taken out of the closed loop's wall time; the closed loop
-    comes back to a colder cache after each, so if anything its share is overstated."""
-    plant, bare = make_plant(setup), make_plant(setup)
+    turns run from the runner's ``on_sample`` hook, are timed apart and taken out of the
+    closed loop's wall time; the closed loop comes back to a colder cache after each, so if
+    anything its share is overstated."""
+    plant, bare = _plant(setup), _plant(setup)
     model, data = bare.model, bare.data
     per_chunk = max(1, round(chunk / setup.scenario.control_dt))
     replayed, bare_wall = 0, 0.0
-    advance = plant.advance
 
     def replay(upto: int) -> None:
         nonlocal replayed, bare_wall
@@ -127,60 +101,63 @@ def interleaved(setup, controls: list, chunk: float = 0.5) -> tuple[float, float
         bare_wall += time.perf_counter() - start
         replayed = upto
 
-    def advance_then_replay(t_end):
-        advance(t_end)
-        if plant._k >= replayed + per_chunk:
-            replay(plant._k)
+    def take_turns(snap, errors) -> None:
+        if plant.periods >= replayed + per_chunk:
+            replay(plant.periods)
 
-    plant.advance = advance_then_replay
-    wall = _run(setup, plant) - bare_wall
+    start = time.perf_counter()
+    simulate(setup, plant=plant, progress=False, on_sample=take_turns)
+    wall = time.perf_counter() - start - bare_wall
     replay(len(controls))  # the last turn, after the closed loop's clock stopped
-    assert plant._k == len(controls), "the replay must cover the whole run"
+    assert plant.periods == len(controls), "the replay must cover the whole run"
     return wall, bare_wall
 
 
-def _run(setup, plant) -> float:
-    """Wall seconds of the runner's own loop (:func:`coopmj.sim.runner.simulate`: advance,
-    snapshot, record, metrics) driving ``plant``."""
-    original = runner.make_plant
-    runner.make_plant = lambda s, horizon=None: plant
-    try:
-        start = time.perf_counter()
-        runner.simulate(setup, progress=False)
-        return time.perf_counter() - start
-    finally:
-        runner.make_plant = original
-
-
-def shares(setup) -> dict:
-    """Where the time goes, from an instrumented run (its wrappers slow the loop, so its
-    wall time is not the throughput); also the applied controls, for the bare replay."""
-    physics, control, logging = _Timer(), _Timer(), _Timer()
-    mujoco_plant.mujoco = timed_mujoco = _TimedMujoco(physics)
-    period, add = mujoco_plant.control_period, runner.Recorder.add
-    mujoco_plant.control_period = control.wrap(period)
-    runner.Recorder.add = logging.wrap(add)
-    try:
-        plant = make_plant(setup)
-        control.total = control.calls = 0  # the constructor's first instant is not in the run
-        plant.snapshot = logging.wrap(plant.snapshot)
-        timed_wall = _run(setup, plant)
-    finally:
-        mujoco_plant.mujoco, mujoco_plant.control_period, runner.Recorder.add = mujoco, period, add
+def shares(setup: Setup) -> dict:
+    """Where the time goes, from a run stepped through the plant's public pieces with each
+    timed (the timers slow the loop, so its wall time is not the throughput); also the
+    applied controls, for the bare replay."""
+    plant = _plant(setup)
+    times = record_times(setup)
+    recorder = Recorder(
+        len(times),
+        setup.size,
+        setup.offsets,
+        setup.trajectory,
+        np.asarray(setup.controller.Gamma, float),
+        plant.extra_shapes,
+    )
+    physics = control = logging = 0.0
+    controls = []
+    clock = time.perf_counter
+    start = clock()
+    for t in times:
+        periods = round(t / setup.scenario.control_dt)
+        while plant.periods < periods:
+            t0 = clock()
+            plant.step_physics()
+            t1 = clock()
+            plant.end_period()
+            t2 = clock()
+            physics, control = physics + (t1 - t0), control + (t2 - t1)
+            controls.append((plant.data.ctrl.copy(), plant.substeps))
+        t3 = clock()
+        recorder.add(plant.snapshot())
+        logging += clock() - t3
+    recorder.arrays()  # the derived series, as the runner computes them
+    timed_wall = clock() - start
     return {
-        "physics_share": physics.total / timed_wall,
-        "controller_share": control.total / timed_wall,
-        "logging_share": logging.total / timed_wall,
-        "other_share": 1 - (physics.total + control.total + logging.total) / timed_wall,
-        "controller_us_per_period": 1e6 * control.total / max(control.calls, 1),
-        "controls": timed_mujoco.controls,
+        "physics_share": physics / timed_wall,
+        "controller_share": control / timed_wall,
+        "logging_share": logging / timed_wall,
+        "other_share": 1 - (physics + control + logging) / timed_wall,
+        "controller_us_per_period": 1e6 * control / max(len(controls), 1),
+        "controls": controls,
     }
 
 
 def ideal_paper() -> dict:
     setup = build(load_scenario(scenarios_dir() / "paper_fig3.yaml"))
-    from coopmj.sim.runner import simulate
-
     start = time.perf_counter()
     result = simulate(setup, progress=False)
     wall = time.perf_counter() - start

@@ -231,6 +231,30 @@ class MujocoPlant:
         nu = nu + self._rng.normal(size=(m, 2)) * [n.velocity, n.yaw_rate]
         return pose, nu
 
+    @property
+    def periods(self) -> int:
+        """Control periods run so far."""
+        return self._k
+
+    @property
+    def substeps(self) -> int:
+        """Physics steps per control period."""
+        return self._substeps
+
+    def step_physics(self) -> None:
+        """The physics of one control period (MuJoCo steps under the held torques); with
+        :meth:`end_period`, what :meth:`advance` does once per period (for tools that time
+        the two apart, such as the benchmark)."""
+        mujoco.mj_step(self.model, self.data, nstep=self._substeps)
+        self._k += 1
+
+    def end_period(self) -> None:
+        """Close the period that :meth:`step_physics` ran: read the state, update the
+        estimates, evaluate the law, hold its torques; raise :class:`SimulationDiverged`
+        as :meth:`advance` does."""
+        if not self._end_period():
+            self._unstable("non-finite state or torque")
+
     def advance(self, t_end: float) -> None:
         model, data, substeps = self.model, self.data, self._substeps
         if self._failed_at_start:
