@@ -16,7 +16,6 @@ body frame).
 
 from __future__ import annotations
 
-import functools
 from dataclasses import dataclass
 
 import mujoco
@@ -40,7 +39,7 @@ ROLE_CHASSIS, ROLE_WHEEL, ROLE_CASTER = 1, 2, 3
 
 @dataclass(frozen=True)
 class RobotGeometry:
-    """Kinematic constants of the robot model, read from the compiled MJCF."""
+    """Kinematic constants of the robot model, read from its MJCF spec."""
 
     wheel_radius: float
     """R (m): radius of the wheel contact sphere, equal to the tyre's."""
@@ -99,12 +98,16 @@ def robot_spec() -> mujoco.MjSpec:
     return mujoco.MjSpec.from_file(str(model_path(ROBOT_FILE)))
 
 
-def _geometry_of(model: mujoco.MjModel, prefix: str = "") -> RobotGeometry:
-    contact = [model.geom(prefix + w) for w in WHEELS]
-    tyres = [model.geom(prefix + w + "_tyre") for w in WHEELS]
-    bodies = [model.body(prefix + w) for w in WHEELS]
+def robot_geometry(robot: mujoco.MjSpec | None = None) -> RobotGeometry:
+    """Wheel radius R, half axle L and tread half width of a robot spec (default: the
+    shipped robot), read from the spec itself: no model is compiled, so the ideal plant,
+    which models the same robot, gets its R and L without MuJoCo simulating anything."""
+    robot = robot_spec() if robot is None else robot
+    contact = [robot.geom(w) for w in WHEELS]
+    tyres = [robot.geom(w + "_tyre") for w in WHEELS]
+    bodies = [robot.body(w) for w in WHEELS]
     for g in contact:
-        if g.type[0] != mujoco.mjtGeom.mjGEOM_SPHERE:
+        if g.type != mujoco.mjtGeom.mjGEOM_SPHERE:
             raise ValueError(f"wheel contact geom {g.name!r} must be a sphere")
     radius = {float(g.size[0]) for g in contact}
     half_width = {float(g.size[1]) for g in tyres}
@@ -113,12 +116,6 @@ def _geometry_of(model: mujoco.MjModel, prefix: str = "") -> RobotGeometry:
     if len(radius) != 1 or len(half_axle) != 1 or len(half_width) != 1:
         raise ValueError("left and right wheels of the robot model are not symmetric")
     return RobotGeometry(radius.pop(), half_axle.pop(), half_width.pop())
-
-
-@functools.cache
-def robot_geometry() -> RobotGeometry:
-    """Wheel radius R and half axle L of the shipped robot, read from its compiled model."""
-    return _geometry_of(robot_spec().compile())
 
 
 def _parts_mass_and_yaw_inertia(model: mujoco.MjModel) -> tuple[float, float]:
@@ -189,7 +186,8 @@ def compose_scene(
     base = robot.body(_ROBOT_ROOT)
     base_mass = float(base.mass)
     base_roll_pitch = float(base.inertia[0] + base.inertia[1]) / 2
-    base_height = _geometry_of(robot_model).wheel_radius
+    geometry = robot_geometry(robot)
+    base_height = geometry.wheel_radius
 
     arena = mujoco.MjSpec.from_file(str(model_path(ARENA_FILE)))
     for j in range(m):
@@ -223,7 +221,7 @@ def compose_scene(
         arena.body(f"robot{j}/{_ROBOT_ROOT}").add_freejoint(name=f"robot{j}/root")
 
     model = arena.compile()
-    return model, _build_index(model, m)
+    return model, _build_index(model, m, geometry)
 
 
 def settle(model: mujoco.MjModel, data: mujoco.MjData, seconds: float = 0.2) -> None:
@@ -240,7 +238,7 @@ def settle(model: mujoco.MjModel, data: mujoco.MjData, seconds: float = 0.2) -> 
     data.time = 0.0
 
 
-def _build_index(model: mujoco.MjModel, m: int) -> SceneIndex:
+def _build_index(model: mujoco.MjModel, m: int, geometry: RobotGeometry) -> SceneIndex:
     def ids(kind, names_per_robot):
         return np.array(
             [
@@ -294,7 +292,7 @@ def _build_index(model: mujoco.MjModel, m: int) -> SceneIndex:
         n_robots=m,
         wheel_y=wheel_y,
         floor_geom=mujoco.mj_name2id(model, geom, _FLOOR),
-        geometry=_geometry_of(model, prefix="robot0/"),
+        geometry=geometry,
         **index_arrays,
     )
 
