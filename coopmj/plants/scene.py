@@ -155,19 +155,36 @@ def compose_scene(
     *,
     collide_robots: bool = False,
 ) -> tuple[mujoco.MjModel, SceneIndex]:
-    """Compile the arena with one copy of ``robot`` per row of ``poses`` (m, 3) = (x, y, theta).
+    """Compile the arena with one copy of ``robot`` per row of ``poses``.
 
-    ``robot`` is the robot's spec (:func:`robot_spec` for the shipped one; tests may pass
-    ``mujoco.MjSpec.from_string`` of inline MJCF): a root body ``chassis``, wheel bodies and
-    sphere contact geoms named as in :data:`WHEELS` (with ``*_tyre`` visual geoms), motors
-    :data:`MOTORS` and casters :data:`CASTERS`. It is not modified.
+    Parameters
+    ----------
+    robot
+        The robot's spec (:func:`robot_spec` for the shipped one; tests may pass
+        ``mujoco.MjSpec.from_string`` of inline MJCF): a root body ``chassis``, wheel
+        bodies, hinges and sphere contact geoms named as in :data:`WHEELS` (with ``*_tyre``
+        visual geoms), motors :data:`MOTORS` and casters :data:`CASTERS`. Not modified.
+    masses
+        (m,) each robot's total mass [kg] (chassis + wheels + casters).
+    inertias
+        (m,) each robot's total yaw inertia [kg m^2] about the vertical axis through the
+        axle midpoint, wheels not spinning. The chassis' explicit inertial takes whatever
+        the parts leave.
+    poses
+        (m, 3) initial (x, y, theta) of each robot's axle midpoint.
+    collide_robots
+        Let the robots' geoms collide with each other too (off by default: the paper has
+        no collision avoidance, so robots may pass through each other).
 
-    ``masses[j]`` (kg) is robot j's total mass (chassis + wheels + casters) and
-    ``inertias[j]`` (kg m^2) its total yaw inertia about the vertical axis through the axle
-    midpoint, wheels not spinning. The chassis' explicit inertial takes whatever the parts
-    leave; ValueError names the robot when that is not positive. With ``collide_robots``
-    the robots' geoms also collide with each other (off by default: the paper has no
-    collision avoidance, so robots may pass through each other).
+    Returns
+    -------
+    (MjModel, SceneIndex)
+        The compiled model and its ids and addresses, resolved once.
+
+    Raises
+    ------
+    ValueError
+        Naming the robot whose mass or inertia does not exceed its parts'.
     """
     masses = np.asarray(masses, dtype=float).reshape(-1)
     inertias = np.asarray(inertias, dtype=float).reshape(-1)

@@ -96,8 +96,22 @@ def formation_offsets(cfg: FormationCfg, count: int) -> np.ndarray:
 
 
 def build(s: Scenario) -> Setup:
-    """Draw the true parameters and initial states from ``s.seed`` (always in the same order,
-    so a seed fixes the whole run)."""
+    """The objects a run is made of, for a validated scenario.
+
+    The true parameters and initial states are drawn from ``s.seed``, always in the same
+    order, so a seed fixes the whole run.
+
+    Parameters
+    ----------
+    s
+        A scenario from :func:`coopmj.scenario.load_scenario`.
+
+    Returns
+    -------
+    Setup
+        Graph, reference, offsets, controller configuration, the plant's own configuration
+        (holding the hidden true parameters) and the initial state.
+    """
     m = s.robots.count
     rng = np.random.default_rng(s.seed)
 

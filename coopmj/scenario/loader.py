@@ -85,10 +85,25 @@ def apply_overrides(data: dict, overrides: list[str]) -> dict:
 
 
 def load_scenario(source: str | Path | dict, overrides: list[str] | None = None) -> Scenario:
-    """Read a scenario from a YAML file (or an already parsed mapping), apply ``overrides``
-    (``key.path=value``), and validate it fully.
+    """Read a scenario from a YAML file (or an already parsed mapping), apply ``overrides``,
+    and validate it fully: types, ranges, cross-field rules and the paper's Assumptions 1-2.
 
-    Raises :class:`ScenarioError` naming the offending key; nothing runs before this passes.
+    Parameters
+    ----------
+    source
+        A scenario file's path, or its already parsed mapping.
+    overrides
+        ``key.path=value`` items, values parsed as YAML (as ``coopmj run --set`` takes them).
+
+    Returns
+    -------
+    Scenario
+        The typed scenario, every default filled in.
+
+    Raises
+    ------
+    ScenarioError
+        Naming the offending key path and what is allowed; nothing runs before this passes.
     """
     data = source if isinstance(source, dict) else read_mapping(source)
     if overrides:
