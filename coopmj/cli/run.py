@@ -1,4 +1,4 @@
-"""coopmj: validate, run, compare, render, view and sweep cooperative-control scenarios."""
+"""``coopmj validate``, ``run`` and ``compare``, and the summary ``run`` prints."""
 
 from __future__ import annotations
 
@@ -7,24 +7,13 @@ import sys
 import time
 from pathlib import Path
 
-__all__ = ["main"]
+from .load import load_setup
+
+__all__ = ["add_parsers", "summary"]
 
 
-class _Refused(Exception):
-    """Bad input: printed as one line, exit status 2."""
-
-
-def _load(path: str, overrides: list[str] | None = None):
-    from .scenario import ScenarioError, build, load_scenario
-
-    try:
-        scenario = load_scenario(path, overrides)
-    except ScenarioError as exc:
-        raise _Refused(f"{path}: {exc}") from None
-    return build(scenario)
-
-
-def _summary(metrics: dict) -> str:
+def summary(metrics: dict) -> str:
+    """The table ``coopmj run`` prints of a run's ``metrics.json``."""
     rows = [
         ("formation error, final [m]", metrics["formation_error_final"]),
         ("formation error, last 10 % max [m]", metrics["formation_error_tail_max"]),
@@ -78,7 +67,7 @@ def _summary(metrics: dict) -> str:
 
 
 def _cmd_validate(args) -> int:
-    setup = _load(args.file)
+    setup = load_setup(args.file)
     g = setup.graph
     s = setup.scenario
     print(
@@ -102,17 +91,17 @@ def _run_dir(args, name: str) -> Path:
 
 
 def _cmd_run(args) -> int:
-    from .sim.output import write_run
-    from .sim.runner import simulate
+    from ..sim.output import write_run
+    from ..sim.runner import simulate
 
-    setup = _load(args.file, args.set)
+    setup = load_setup(args.file, args.set)
     out = _run_dir(args, setup.scenario.name)
     hook, finish = None, None
     if args.video:
-        from .viz.commands import prepare_video
+        from .render import prepare_video
 
-        prepare_video(Path(args.video), _Refused)
-        from .viz.render import video_hook
+        prepare_video(Path(args.video))
+        from ..viz.render import video_hook
 
         hook, finish = video_hook(setup, Path(args.video))
     result = simulate(setup, progress=None if not args.quiet else False, on_sample=hook)
@@ -120,7 +109,7 @@ def _cmd_run(args) -> int:
         finish()
     write_run(out, setup, result)
     if not args.quiet:
-        print(_summary(result.metrics))
+        print(summary(result.metrics))
     print(f"wrote {out}")
     if result.diverged:
         print(f"coopmj: run stopped: {result.diverged} (kept what was recorded)", file=sys.stderr)
@@ -129,12 +118,12 @@ def _cmd_run(args) -> int:
 
 
 def _cmd_compare(args) -> int:
-    from .sim.runner import simulate
+    from ..sim.runner import simulate
 
     jobs = [(f, []) for f in args.files] + [
         (f, [kv for kv in v.split(";") if kv]) for v in args.variant for f in args.files
     ]
-    setups = [(o, _load(f, o)) for f, o in jobs]  # refuse bad input before running any
+    setups = [(o, load_setup(f, o)) for f, o in jobs]  # refuse bad input before running any
     columns = [
         "scenario",
         "variant",
@@ -164,9 +153,8 @@ def _cmd_compare(args) -> int:
     return 0
 
 
-def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="coopmj", description=__doc__)
-    sub = p.add_subparsers(dest="command", required=True)
+def add_parsers(sub: argparse._SubParsersAction) -> None:
+    """Register ``validate``, ``run`` and ``compare`` on the ``coopmj`` subparsers."""
     v = sub.add_parser("validate", help="check a scenario file and exit")
     v.add_argument("file")
     v.set_defaults(func=_cmd_validate)
@@ -193,27 +181,3 @@ def _parser() -> argparse.ArgumentParser:
         help="also run each file with these overrides (repeatable)",
     )
     c.set_defaults(func=_cmd_compare)
-    from .viz.commands import add_render_parser, add_view_parser
-
-    add_render_parser(sub, _load, _Refused)
-    add_view_parser(sub, _load, _Refused)
-    from .sweep.cli import add_sweep_parser
-
-    add_sweep_parser(sub, _Refused)
-    return p
-
-
-def main(argv: list[str] | None = None) -> int:
-    args = _parser().parse_args(argv)
-    try:
-        return args.func(args)
-    except _Refused as exc:
-        print(f"coopmj: error: {exc}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print("coopmj: interrupted", file=sys.stderr)
-        return 130
-
-
-if __name__ == "__main__":
-    sys.exit(main())

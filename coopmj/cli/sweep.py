@@ -6,9 +6,9 @@ import argparse
 import sys
 from pathlib import Path
 
-import yaml
+from .errors import CliError
 
-__all__ = ["add_sweep_parser"]
+__all__ = ["add_parser"]
 
 DESCRIPTION = (
     "Run every point of a sweep spec (a base scenario plus axes, see coopmj/sweep/spec.py) in "
@@ -18,9 +18,8 @@ DESCRIPTION = (
 )
 
 
-def add_sweep_parser(sub, refused: type[Exception]) -> None:
-    """Register ``sweep`` on the ``coopmj`` subparsers; ``refused`` is the CLI's one-line,
-    exit-2 error."""
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    """Register ``sweep`` on the ``coopmj`` subparsers."""
     p = sub.add_parser(
         "sweep", help="run a parameter sweep (resumable) and summarise it", description=DESCRIPTION
     )
@@ -41,7 +40,7 @@ def add_sweep_parser(sub, refused: type[Exception]) -> None:
         "--dry-run", action="store_true", help="check the spec, count the points, run none"
     )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
-    p.set_defaults(func=lambda args: _cmd_sweep(args, refused))
+    p.set_defaults(func=_cmd_sweep)
 
 
 def _positive(text: str) -> int:
@@ -54,28 +53,30 @@ def _positive(text: str) -> int:
     return n
 
 
-def _require(refused, *modules: str, extra: str) -> None:
+def _require(*modules: str, extra: str) -> None:
     import importlib.util
 
     missing = [m for m in modules if importlib.util.find_spec(m) is None]
     if missing:
-        raise refused(f"sweep needs {', '.join(missing)}: pip install 'coopmj[{extra}]'")
+        raise CliError(f"sweep needs {', '.join(missing)}: pip install 'coopmj[{extra}]'")
 
 
-def _cmd_sweep(args, refused) -> int:
-    from .spec import SpecError, load_spec
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    from ..sweep.spec import SpecError, load_spec
 
     if args.scheduler and args.workers:
-        raise refused("--workers sets the local pool; with --scheduler the cluster's workers run")
-    _require(refused, "pandas", "pyarrow", extra="sweep")
+        raise CliError("--workers sets the local pool; with --scheduler the cluster's workers run")
+    _require("pandas", "pyarrow", extra="sweep")
     if args.scheduler:
-        _require(refused, "distributed", extra="dask")
+        _require("distributed", extra="dask")
     try:
         spec = load_spec(args.spec)
     except SpecError as exc:
-        raise refused(f"{args.spec}: {exc}") from None
+        raise CliError(f"{args.spec}: {exc}") from None
 
-    from .execute import PointStore, connect, run_dask, run_local, run_points
+    import yaml
+
+    from ..sweep.execute import PointStore, connect, run_dask, run_local, run_points
 
     out = Path(args.out) if args.out else Path("runs") / "sweeps" / spec.name
     if args.dry_run:
@@ -91,7 +92,7 @@ def _cmd_sweep(args, refused) -> int:
         try:
             client = connect(args.scheduler)
         except (OSError, ValueError) as exc:
-            raise refused(f"--scheduler {args.scheduler}: cannot connect: {exc}") from None
+            raise CliError(f"--scheduler {args.scheduler}: cannot connect: {exc}") from None
     store = PointStore(out)
     (out / "spec.yaml").write_text(spec.text)
     (out / "base.yaml").write_text(yaml.safe_dump(spec.base_scenario, sort_keys=False))
@@ -148,7 +149,7 @@ def _cmd_sweep(args, refused) -> int:
 
 
 def _finish(spec, store, out: Path) -> tuple[list[dict], dict]:
-    from .summary import summarize, to_frame, write_figure, write_summary, write_table
+    from ..sweep.summary import summarize, to_frame, write_figure, write_summary, write_table
 
     rows = store.rows(spec.points)
     write_table(to_frame(rows, spec), out)
@@ -159,6 +160,6 @@ def _finish(spec, store, out: Path) -> tuple[list[dict], dict]:
 
 
 def _text(summary: dict) -> str:
-    from .summary import summary_text
+    from ..sweep.summary import summary_text
 
     return summary_text(summary)

@@ -1,0 +1,46 @@
+"""coopmj: validate, run, compare, render, view and sweep cooperative-control scenarios."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from . import render, run, sweep, view
+from .errors import CliError
+
+__all__ = ["CliError", "main"]
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="coopmj", description=__doc__)
+    sub = p.add_subparsers(dest="command", required=True)
+    run.add_parsers(sub)
+    render.add_parser(sub)
+    view.add_parser(sub)
+    sweep.add_parser(sub)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run one ``coopmj`` command.
+
+    Parameters
+    ----------
+    argv
+        The arguments after the program name (default: ``sys.argv[1:]``).
+
+    Returns
+    -------
+    int
+        The exit status: 0 done (and ``expect`` passed), 1 an ``expect`` failed or the run
+        diverged, 2 bad input (a :class:`CliError`, printed as one line), 130 interrupted.
+    """
+    args = _parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except CliError as exc:
+        print(f"coopmj: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("coopmj: interrupted", file=sys.stderr)
+        return 130

@@ -1,0 +1,93 @@
+"""``coopmj view``: the browser viewer (viser), of a scenario simulated live or of a run
+directory played back.
+
+viser is imported only when the command runs.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from .errors import CliError
+from .load import load_setup
+
+__all__ = ["add_parser"]
+
+_REPLAY_KEYS = (
+    "time",
+    "pose",
+    "estimates",
+    "params_true",
+    "formation_error",
+    "centroid_error",
+    "heading_error",
+)
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    """Register ``view`` on the ``coopmj`` subparsers."""
+    p = sub.add_parser(
+        "view",
+        help="live browser viewer of a scenario (viser), or replay of a run directory",
+        description="Serve a browser viewer: simulate FILE live (play, pause, step, reset, "
+        "speed), or play back RUN_DIR with a time slider. Runs until Ctrl-C.",
+    )
+    p.add_argument("file", nargs="?", help="scenario YAML file to simulate live")
+    p.add_argument("--replay", metavar="RUN_DIR", help="a run directory written by `coopmj run`")
+    p.add_argument(
+        "--port",
+        type=int,
+        default=8080,
+        help="port (default 8080; the next free one if taken, 0: any free port)",
+    )
+    p.add_argument(
+        "--host",
+        default="127.0.0.1",
+        help="address to bind (default 127.0.0.1, this machine only; 0.0.0.0: all)",
+    )
+    # Bounded runs for scripts and tests: stop after this many seconds of wall time.
+    p.add_argument("--max-seconds", type=float, help=argparse.SUPPRESS)
+    p.set_defaults(func=_cmd_view)
+
+
+def _cmd_view(args: argparse.Namespace) -> int:
+    if (args.file is None) == (args.replay is None):
+        raise CliError("view needs a scenario FILE or --replay RUN_DIR (one of them)")
+    if not 0 <= args.port <= 65535:
+        raise CliError(f"--port must be in 0-65535, not {args.port}")
+    from ..viz.viewer import load_replay, serve
+
+    if args.replay is not None:
+        run_dir = Path(args.replay)
+        missing = [f for f in ("timeseries.npz", "scenario.yaml") if not (run_dir / f).is_file()]
+        if not run_dir.is_dir():
+            raise CliError(f"--replay {run_dir}: no such directory")
+        if missing:
+            raise CliError(f"--replay {run_dir}: not a run directory (no {', '.join(missing)})")
+        try:
+            setup, arrays = load_replay(run_dir)
+        except (ValueError, OSError, KeyError) as exc:  # ScenarioError is a ValueError
+            raise CliError(f"--replay {run_dir}: {exc}") from None
+        absent = [k for k in _REPLAY_KEYS if k not in arrays]
+        if absent:
+            raise CliError(f"--replay {run_dir}: timeseries.npz lacks {', '.join(absent)}")
+        if len(arrays["time"]) == 0:
+            raise CliError(f"--replay {run_dir}: the run recorded no samples")
+        name = f"{setup.scenario.name} (replay of {run_dir.name})"
+        return serve(
+            setup,
+            name=name,
+            replay=arrays,
+            host=args.host,
+            port=args.port,
+            max_seconds=args.max_seconds,
+        )
+    setup = load_setup(args.file)
+    return serve(
+        setup,
+        name=setup.scenario.name,
+        host=args.host,
+        port=args.port,
+        max_seconds=args.max_seconds,
+    )
