@@ -14,13 +14,16 @@ sources (live plant, recorded run), the GUI panel and plots, and the loop.
 
 from __future__ import annotations
 
+import enum
 import queue
 import signal
 import sys
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -29,7 +32,7 @@ from ..sim.recorder import sample_errors
 from .mjviser import FormationScene
 from .overlays import PoseScene, display_scene, palette
 
-__all__ = ["LiveSource", "ReplaySource", "Viewer", "serve"]
+__all__ = ["Frame", "LiveSource", "ReplaySource", "Source", "Viewer", "ViewerCommand", "serve"]
 
 SCENE_HZ = 30.0
 PLOT_HZ = 4.0
@@ -47,7 +50,59 @@ class Frame:
     pose: np.ndarray  # (m, 3)
     a_hat: np.ndarray  # (m, 2) estimates (m_hat, I_hat)
     params_true: np.ndarray  # (m, 2) effective (m, I)
-    errors: tuple[float, float, float]  # formation, centroid, heading
+    errors: tuple[float, float, float]  # formation, centroid, heading spread (eq. 23)
+
+
+class Source(Protocol):
+    """What the viewer shows and drives: a live plant or a recorded run.
+
+    The viewer's loop is the only caller, from its one thread; GUI callbacks never touch a
+    source (they queue a :class:`ViewerCommand`)."""
+
+    setup: Setup
+    live: bool  # True: simulated on demand; False: a recording that can seek
+    duration: float  # simulated seconds the source spans
+    step_dt: float  # what "Step" advances: a control period, or a recorded sample
+    diverged: str | None  # why the simulation stopped early, if it did
+    view: PoseScene  # the MuJoCo model and data the 3D scene is drawn from
+
+    @property
+    def time(self) -> float:
+        """Simulated time of the state shown now."""
+        ...
+
+    def reset(self) -> None:
+        """Back to t = 0."""
+        ...
+
+    def advance(self, dt: float, deadline: float, on_step: Callable[[], None]) -> None:
+        """Up to ``dt`` simulated seconds, stopping at ``deadline`` (``time.perf_counter``
+        seconds); ``on_step()`` after each step."""
+        ...
+
+    def frame(self) -> Frame:
+        """The current instant."""
+        ...
+
+    def pose_view(self, frame: Frame) -> None:
+        """Put ``frame``'s poses into :attr:`view`."""
+        ...
+
+    def seek(self, t: float) -> None:
+        """Jump to simulated time ``t`` (recordings only: ``live`` is False)."""
+        ...
+
+
+class ViewerCommand(enum.Enum):
+    """What a GUI callback asks of the loop; queued with a value (or None)."""
+
+    TOGGLE = "toggle"  # play / pause; at the end, start over
+    RESET = "reset"
+    STEP = "step"  # pause and advance one step
+    SPEED = "speed"  # value: simulated seconds per wall second
+    FOLLOW = "follow"  # value: follow the formation's centroid or not
+    SEEK = "seek"  # value: simulated time (replay)
+    CLIENTS = "clients"  # a browser connected or left
 
 
 class LiveSource:
@@ -99,6 +154,9 @@ class LiveSource:
     def pose_view(self, frame: Frame) -> None:
         self._sync(frame.pose)
 
+    def seek(self, t: float) -> None:
+        raise NotImplementedError("a live simulation cannot seek: it has no recorded past")
+
 
 class ReplaySource:
     """A run's ``timeseries.npz`` looked up by time (the sample at or before it)."""
@@ -111,7 +169,7 @@ class ReplaySource:
         self.duration = float(self.times[-1])
         self.step_dt = float(np.median(np.diff(self.times))) if len(self.times) > 1 else 1.0
         self.view = PoseScene(setup)
-        self.diverged = None
+        self.diverged: str | None = None  # a recording plays to its end
         self.index = 0
         self.clock = 0.0  # playback time; samples are looked up from it
 
@@ -191,14 +249,24 @@ class _History:
 class Viewer:
     """The viser scene and GUI of one source, and the loop that drives them."""
 
-    def __init__(self, server, source, name: str):
+    def __init__(self, server, source: Source, name: str):
         self.server, self.src, self.setup = server, source, source.setup
-        self.commands: queue.Queue = queue.Queue()
+        self.commands: queue.Queue[tuple[ViewerCommand, Any]] = queue.Queue()
+        # Each handler takes the queued value; True: the displayed state changed.
+        self._handlers: dict[ViewerCommand, Callable[[Any], bool]] = {
+            ViewerCommand.TOGGLE: self._on_toggle,
+            ViewerCommand.RESET: self._on_reset,
+            ViewerCommand.STEP: self._on_step,
+            ViewerCommand.SPEED: self._on_speed,
+            ViewerCommand.FOLLOW: self._on_follow,
+            ViewerCommand.SEEK: self._on_seek,
+            ViewerCommand.CLIENTS: self._on_clients,
+        }
         # Paused until the first browser connects, so nobody misses the start.
         self.playing, self.speed, self.follow = False, 1.0, True
         self.status = "waiting for a browser"
         self._autoplay = True
-        self._shown = None  # time of the frame last sent
+        self._shown: float | None = None  # time of the frame last sent
         self._centre = self.setup.pose0[:, :2].mean(axis=0)
         self._colours = palette(self.setup.size)
         spacing = max(self.setup.scenario.control_dt, self.src.duration / PLOT_POINTS)
@@ -261,7 +329,7 @@ class Viewer:
             self._time = gui.add_number("Time [s]", initial_value=0.0, step=0.01, disabled=True)
             self._seek = None
             if not self.src.live:
-                self._seek = gui.add_slider(
+                self._seek = seek = gui.add_slider(
                     "Seek [s]",
                     min=0.0,
                     max=max(self.src.duration, 1e-3),
@@ -269,21 +337,21 @@ class Viewer:
                     initial_value=0.0,
                 )
 
-                @self._seek.on_update
+                @seek.on_update
                 def _(event) -> None:
                     if event.client is not None:  # the loop's own updates come with None
-                        q.put(("seek", float(self._seek.value)))
+                        q.put((ViewerCommand.SEEK, float(seek.value)))
 
         self._readout = gui.add_markdown("")
         self._plots = self._build_plots(gui)
 
-        self._play.on_click(lambda _: q.put(("toggle", None)))
-        reset.on_click(lambda _: q.put(("reset", None)))
-        step.on_click(lambda _: q.put(("step", None)))
-        speed.on_update(lambda _: q.put(("speed", float(speed.value))))
-        follow.on_update(lambda _: q.put(("follow", bool(follow.value))))
-        self.server.on_client_connect(lambda _: q.put(("clients", None)))
-        self.server.on_client_disconnect(lambda _: q.put(("clients", None)))
+        self._play.on_click(lambda _: q.put((ViewerCommand.TOGGLE, None)))
+        reset.on_click(lambda _: q.put((ViewerCommand.RESET, None)))
+        step.on_click(lambda _: q.put((ViewerCommand.STEP, None)))
+        speed.on_update(lambda _: q.put((ViewerCommand.SPEED, float(speed.value))))
+        follow.on_update(lambda _: q.put((ViewerCommand.FOLLOW, bool(follow.value))))
+        self.server.on_client_connect(lambda _: q.put((ViewerCommand.CLIENTS, None)))
+        self.server.on_client_disconnect(lambda _: q.put((ViewerCommand.CLIENTS, None)))
 
     def _build_plots(self, gui) -> list:
         m = self.setup.size
@@ -390,37 +458,50 @@ class Viewer:
                 cmd, value = self.commands.get_nowait()
             except queue.Empty:
                 return changed
-            if cmd == "toggle":
-                if not self.playing and (self._at_end() or self.src.diverged):
-                    self._reset()
-                self._autoplay = False
-                self._set_playing(not self.playing)
-                changed = True
-            elif cmd == "reset":
-                self._reset()
-                changed = True
-            elif cmd == "step":
-                self._set_playing(False)
-                if not self._at_end() and not self.src.diverged:
-                    self.src.advance(self.src.step_dt, np.inf, self._sample)
-                    self._stop_at_end()
-                changed = True
-            elif cmd == "speed":
-                self.speed = value
-            elif cmd == "follow":
-                self._set_follow(value)
-            elif cmd == "seek" and not self.src.live:
-                self.src.seek(value)
-                changed = True
-            elif cmd == "clients":
-                n = len(self.server.get_clients())
-                if n != self._clients:
-                    self._clients = n
-                    _say(f"coopmj view: {n} client{'s' if n != 1 else ''} connected")
-                if n and self._autoplay:
-                    self._autoplay = False
-                    self._set_playing(True)
-                    changed = True
+            changed |= self._handlers[cmd](value)
+
+    def _on_toggle(self, _value: None) -> bool:
+        if not self.playing and (self._at_end() or self.src.diverged):
+            self._reset()
+        self._autoplay = False
+        self._set_playing(not self.playing)
+        return True
+
+    def _on_reset(self, _value: None) -> bool:
+        self._reset()
+        return True
+
+    def _on_step(self, _value: None) -> bool:
+        self._set_playing(False)
+        if not self._at_end() and not self.src.diverged:
+            self.src.advance(self.src.step_dt, np.inf, self._sample)
+            self._stop_at_end()
+        return True
+
+    def _on_speed(self, value: float) -> bool:
+        self.speed = value
+        return False
+
+    def _on_follow(self, value: bool) -> bool:
+        self._set_follow(value)
+        return False
+
+    def _on_seek(self, value: float) -> bool:
+        if self.src.live:
+            return False
+        self.src.seek(value)
+        return True
+
+    def _on_clients(self, _value: None) -> bool:
+        n = len(self.server.get_clients())
+        if n != self._clients:
+            self._clients = n
+            _say(f"coopmj view: {n} client{'s' if n != 1 else ''} connected")
+        if n and self._autoplay:
+            self._autoplay = False
+            self._set_playing(True)
+            return True
+        return False
 
     def _reset(self) -> None:
         self.src.reset()
