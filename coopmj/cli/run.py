@@ -18,7 +18,7 @@ def summary(metrics: dict) -> str:
         ("formation error, final [m]", metrics["formation_error_final"]),
         ("formation error, last 10 % max [m]", metrics["formation_error_tail_max"]),
         ("centroid error, final [m]", metrics["centroid_error_final"]),
-        ("heading error, final [rad]", metrics["heading_error_final"]),
+        ("heading spread (eq. 23), final [rad]", metrics["heading_error_final"]),
         (
             "Lyapunov V, initial -> final",
             f"{metrics['lyapunov_initial']:.4g} -> {metrics['lyapunov_final']:.4g}",

@@ -21,7 +21,7 @@ _REPLAY_KEYS = (
     "params_true",
     "formation_error",
     "centroid_error",
-    "heading_error",
+    "heading_error",  # the heading spread, eq. (23)
 )
 
 

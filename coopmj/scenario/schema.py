@@ -159,7 +159,7 @@ class ExpectCfg:
     after: float = bound(ge=0.0)
     formation_error_below: float | None = bound(None, gt=0.0)
     centroid_error_below: float | None = bound(None, gt=0.0)
-    heading_error_below: float | None = bound(None, gt=0.0)
+    heading_error_below: float | None = bound(None, gt=0.0)  # the heading spread, eq. (23)
 
 
 @dataclass(kw_only=True)

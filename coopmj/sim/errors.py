@@ -1,11 +1,15 @@
-"""Formation, heading and centroid errors (the goals (22)-(24) of the paper's section 4)."""
+"""Formation error, heading spread and centroid error (the goals (22)-(24) of the paper's
+section 4).
+
+File formats keep the heading spread under the key ``heading_error`` (time series, metrics
+and ``expect.heading_error_below``); it is not a tracking error theta - theta_d."""
 
 from __future__ import annotations
 
 import numpy as np
 from scipy.spatial import ConvexHull, QhullError
 
-__all__ = ["centroid_error", "formation_error", "heading_error"]
+__all__ = ["centroid_error", "formation_error", "heading_spread"]
 
 
 def formation_error(pose: np.ndarray, offsets: np.ndarray) -> float:
@@ -23,8 +27,9 @@ def formation_error(pose: np.ndarray, offsets: np.ndarray) -> float:
     return float(np.sqrt(np.max(np.einsum("ijk,ijk->ij", d, d))))
 
 
-def heading_error(pose: np.ndarray) -> float:
-    """max over pairs |theta_l - theta_j|, eq. (23), on continuous headings."""
+def heading_spread(pose: np.ndarray) -> float:
+    """max over pairs |theta_l - theta_j|, eq. (23), on continuous headings: how far the
+    robots' headings are apart, not how far they are from theta_d."""
     return float(pose[:, 2].max() - pose[:, 2].min())
 
 

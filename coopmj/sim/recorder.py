@@ -15,7 +15,7 @@ import numpy as np
 from ..control.adaptive import lyapunov_dynamic
 from ..control.kinematic import lyapunov_kinematic
 from ..plants.base import Snapshot
-from .errors import centroid_error, formation_error, heading_error
+from .errors import centroid_error, formation_error, heading_spread
 
 __all__ = ["Recorder", "sample_errors"]
 
@@ -26,7 +26,7 @@ def sample_errors(snap: Snapshot, offsets: np.ndarray, trajectory) -> dict[str, 
     return {
         "formation_error": formation_error(snap.pose, offsets),
         "centroid_error": centroid_error(snap.pose, ref[:2]),
-        "heading_error": heading_error(snap.pose),
+        "heading_error": heading_spread(snap.pose),  # eq. (23); the key is the file format's
     }
 
 

@@ -423,7 +423,7 @@ class Viewer:
             self._readout.content = (
                 f"**{self.status}** at t = {frame.t:.2f} s, {rate:.2f}x real time\n\n"
                 f"| error | now |\n|---|---|\n| formation | {f:.3g} m |\n"
-                f"| centroid | {c:.3g} m |\n| heading | {h:.3g} rad |"
+                f"| centroid | {c:.3g} m |\n| heading spread (eq. 23) | {h:.3g} rad |"
             )
 
     def _plot_columns(self, frame: Frame) -> np.ndarray:
