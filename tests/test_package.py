@@ -2,6 +2,7 @@
 
 import subprocess
 import sys
+from pathlib import Path
 
 import yaml
 
@@ -40,6 +41,20 @@ def test_control_layer_imports_neither_mujoco_nor_viser():
         "print(bad); sys.exit(1 if bad else 0)"
     )
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+
+
+def test_the_command_line_parses_without_the_simulation_stack():
+    # `coopmj --help` and every refusal of a bad option come before any heavy import.
+    code = (
+        "import sys, coopmj.cli; coopmj.cli._parser(); "
+        "heavy = ('numpy', 'mujoco', 'viser', 'matplotlib', 'coopmj.scenario', 'coopmj.sim', "
+        "'coopmj.viz', 'coopmj.sweep'); "
+        "bad = [m for m in heavy if m in sys.modules]; "
+        "print(bad); sys.exit(1 if bad else 0)"
+    )
+    root = Path(__file__).resolve().parents[1]  # this checkout first on the path, as in CI
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=root)
     assert proc.returncode == 0, proc.stdout + proc.stderr
 
 
