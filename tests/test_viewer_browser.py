@@ -367,7 +367,7 @@ def test_loop_applies_queued_commands(small):
     import viser
 
     from coopmj.scenario import build, load_scenario
-    from coopmj.viz.viewer import LiveSource, Viewer
+    from coopmj.viz.viewer import LiveSource, Viewer, ViewerCommand
 
     small["duration"] = 1.0
     server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
@@ -384,16 +384,16 @@ def test_loop_applies_queued_commands(small):
     try:
         loop.start()
         assert not viewer.playing  # waits for a browser before it starts
-        viewer.commands.put(("step", None))
+        viewer.commands.put((ViewerCommand.STEP, None))
         settle(lambda: viewer.src.time > 0)
         assert viewer.src.time == pytest.approx(small["control_dt"])
-        viewer.commands.put(("speed", 5.0))
-        viewer.commands.put(("toggle", None))
+        viewer.commands.put((ViewerCommand.SPEED, 5.0))
+        viewer.commands.put((ViewerCommand.TOGGLE, None))
         settle(lambda: viewer.status.startswith("finished"))  # paused at the duration
         assert not viewer.playing and viewer.src.time == pytest.approx(1.0)
-        viewer.commands.put(("reset", None))
+        viewer.commands.put((ViewerCommand.RESET, None))
         settle(lambda: viewer.src.time == 0.0)
-        viewer.commands.put(("follow", False))
+        viewer.commands.put((ViewerCommand.FOLLOW, False))
         settle(lambda: not viewer.follow)
     finally:
         stop.set()
