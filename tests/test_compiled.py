@@ -1,5 +1,6 @@
 """The compiled twins (numba) compute exactly what the numpy reference implementation does."""
 
+import inspect
 import itertools
 
 import mujoco
@@ -154,25 +155,41 @@ def test_compiled_floor_contacts_match_scene_function():
     np.testing.assert_array_equal(got > 0, want)
 
 
-def test_kernel_column_layouts_match_the_python_side():
-    """The kernels index packed buffers by number: those numbers are the named layouts."""
+def test_layouts_are_contiguous_and_named_once():
+    """The kernels index packed buffers by the layout constants; the named views are them."""
+    from coopmj.control import layout
+    from coopmj.control.controller import ControlOutput
+    from coopmj.plants import _compiled as loop
+    from coopmj.plants import scene
+
+    for columns, width in ((layout.COLUMNS, layout.WIDTH), (loop.STATE_COLUMNS, loop.STATE_WIDTH)):
+        spans = list(columns.values())
+        assert spans == sorted(spans) and spans[0][0] == 0 and spans[-1][1] == width
+        assert all(a[1] == b[0] for a, b in itertools.pairwise(spans))  # contiguous
+    assert tuple(layout.COLUMNS) == FIELDS
+    # Each named view of ControlOutput is its columns, e.g. z = values[:, Z:Z + 3].
+    values = np.arange(2 * layout.WIDTH, dtype=float).reshape(2, layout.WIDTH)
+    output = ControlOutput(values, np.zeros((2, 2), complex))
+    for name, (a, b) in layout.COLUMNS.items():
+        np.testing.assert_array_equal(getattr(output, name).reshape(2, -1), values[:, a:b])
+    assert (loop.ROLE_CHASSIS, loop.ROLE_WHEEL) == (scene.ROLE_CHASSIS, scene.ROLE_WHEEL)
+
+
+def test_kernel_arguments_are_bound_in_signature_order():
+    """The plant binds control_period's arguments from ordered tuples: their fields are the
+    kernel's parameters, in order, and observe/hold find theirs among them by name."""
     from coopmj.control import _compiled as law
-    from coopmj.control.controller import _COLUMNS, _WIDTH
     from coopmj.plants import _compiled as loop
 
-    assert law.WIDTH == _WIDTH
-    assert (law.TAU, law.A_HAT_DOT) == (_COLUMNS["tau"][0], _COLUMNS["a_hat_dot"][0])
-    spans = sorted(loop.STATE_COLUMNS.values())
-    assert spans[0][0] == 0 and spans[-1][1] == loop.STATE_WIDTH
-    assert all(a[1] == b[0] for a, b in itertools.pairwise(spans))  # contiguous, no overlap
-    # The numbers the kernels use (see plants/_compiled.py).
-    assert loop.STATE_COLUMNS == {
-        "pose": (0, 3),
-        "nu": (3, 5),
-        "slip": (5, 7),
-        "raw_heading": (7, 8),
-        "a_hat": (8, 10),
-        "tau": (10, 12),
-        "saturated": (12, 14),
-        "contact": (14, 15),
-    }
+    def params(kernel):
+        return tuple(inspect.signature(kernel.py_func).parameters)
+
+    assert params(loop.control_period) == (
+        loop.PER_CALL + loop.LoopArgs._fields + law.LawConstants._fields
+    )
+    for kernel in (law.cooperative_law, law.finish_law, law.evaluate_current):
+        names, n = params(kernel), len(law.LawConstants._fields)
+        start = names.index("gains")
+        assert names[start : start + n] == law.LawConstants._fields, kernel
+    assert set(params(loop.observe)[3:]) <= set(loop.LoopArgs._fields)
+    assert set(params(loop.hold)[1:]) <= set(loop.LoopArgs._fields)

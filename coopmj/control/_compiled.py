@@ -10,23 +10,68 @@ Pass 1 (:func:`local_terms`) is what robot j computes from its own state: z_j, D
 its broadcast s_j, all lifted to complex numbers x + i h x' (see :mod:`.controller`).
 Pass 2 (:func:`cooperative_law`) combines the broadcasts as received with the own terms.
 
-The constants travel packed, because a call's cost grows with its number of arguments
-(about 0.15 us each) and the loop makes one call per control step:
-
-- ``gains`` = (k3, K_1, K_2, Gamma_1, Gamma_2, h), h the complex-step size;
-- ``flags`` = (corrected law, chained gain frame, kinematic dynamics, adapt) as 0/1;
-- ``robot`` (m, 6) = (offset x, offset y, mu_j, R_j, L_j, weighted degree) per robot;
-- the graph's weighted adjacency as CSR: ``indptr`` (m + 1), ``cols``, ``weights``.
+The constants travel packed (:class:`LawConstants`, built by :func:`pack_law`), because a
+call's cost grows with its number of arguments (about 0.15 us each) and the loop makes one
+call per control step.
 """
 
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numba
 import numpy as np
 
+from .layout import A_HAT_DOT, DELTA, E_NU, ETA, ETA_DOT, FORCE, NU_D, NU_D_DOT, TAU, Z_DOT, Z
+
 _JIT = dict(cache=True, nogil=True, fastmath=False)
+
+
+class LawConstants(NamedTuple):
+    """The law's constants, packed in the order the kernels take them (see :func:`pack_law`)."""
+
+    gains: np.ndarray
+    """(6,) k3, K_1, K_2, Gamma_1, Gamma_2 and h, the complex-step size."""
+    flags: np.ndarray
+    """(4,) int 0/1: corrected law, chained gain frame, kinematic dynamics, adapt."""
+    robot: np.ndarray
+    """(m, 6) per robot: offset x, offset y, mu_j, R_j, L_j, weighted degree."""
+    indptr: np.ndarray
+    """(m + 1,) int: the weighted adjacency as CSR (row pointers) ..."""
+    cols: np.ndarray
+    """... its column indices ..."""
+    weights: np.ndarray
+    """... and its weights."""
+
+
+def pack_law(
+    *,
+    k3: float,
+    K: np.ndarray,
+    Gamma: np.ndarray,
+    h: float,
+    corrected: bool,
+    chained_gain: bool,
+    kinematic: bool,
+    adapt: bool,
+    offsets: np.ndarray,
+    mu: np.ndarray,
+    R: np.ndarray,
+    L: np.ndarray,
+    degree: np.ndarray,
+    adjacency,
+) -> LawConstants:
+    """The constants of laws (13)-(14) / (20)-(21) and (18)-(19) for m robots, packed;
+    ``adjacency`` a scipy CSR matrix (the graph's weighted adjacency)."""
+    return LawConstants(
+        gains=np.array([k3, *K, *Gamma, h], dtype=float),
+        flags=np.array([corrected, chained_gain, kinematic, adapt], dtype=np.int64),
+        robot=np.column_stack([offsets, mu, R, L, degree]).astype(float),
+        indptr=adjacency.indptr.astype(np.int64),
+        cols=adjacency.indices.astype(np.int64),
+        weights=adjacency.data.astype(float),
+    )
 
 
 @numba.njit(**_JIT)
@@ -132,19 +177,13 @@ def cooperative_law(
         tau_out[j, 1] = R * (0.5 * fv - fw / (2.0 * L))
 
 
-# The real output buffer (m, 23) filled by :func:`finish_law` has the column layout of
-# controller._COLUMNS: tau, a_hat_dot, force, z, z_dot, delta, eta, eta_dot, nu_d, nu_d_dot, e_nu.
-WIDTH = 23
-TAU, A_HAT_DOT = 0, 2  # first columns of those two fields, for the plant's kernels
-
-
 @numba.njit(**_JIT)
 def finish_law(
     nu, a_hat, ref, gains, flags, robot, indptr, cols, weights, q3, z, delta, s, received, out
 ):
     """:func:`cooperative_law` on the received broadcasts, everything written into ``out``
-    (the column layout of ``controller._COLUMNS``): values from the real parts, time
-    derivatives from the imaginary ones."""
+    (columns :mod:`.layout`): values from the real parts, time derivatives from the
+    imaginary ones."""
     m, h = nu.shape[0], gains[5]
     eta = np.empty((m, 2), np.complex128)
     nu_d = np.empty((m, 2), np.complex128)
@@ -164,21 +203,21 @@ def finish_law(
         received,
         eta,
         nu_d,
-        out[:, 4:6],
-        out[:, 0:2],
-        out[:, 2:4],
+        out[:, FORCE : FORCE + 2],
+        out[:, TAU : TAU + 2],
+        out[:, A_HAT_DOT : A_HAT_DOT + 2],
     )
     for j in range(m):
         for i in range(3):
-            out[j, 6 + i] = z[j, i].real
-            out[j, 9 + i] = z[j, i].imag / h
-        out[j, 12] = delta[j].real
+            out[j, Z + i] = z[j, i].real
+            out[j, Z_DOT + i] = z[j, i].imag / h
+        out[j, DELTA] = delta[j].real
         for i in range(2):
-            out[j, 13 + i] = eta[j, i].real
-            out[j, 15 + i] = eta[j, i].imag / h
-            out[j, 17 + i] = nu_d[j, i].real
-            out[j, 19 + i] = nu_d[j, i].imag / h
-            out[j, 21 + i] = nu[j, i] - nu_d[j, i].real
+            out[j, ETA + i] = eta[j, i].real
+            out[j, ETA_DOT + i] = eta[j, i].imag / h
+            out[j, NU_D + i] = nu_d[j, i].real
+            out[j, NU_D_DOT + i] = nu_d[j, i].imag / h
+            out[j, E_NU + i] = nu[j, i] - nu_d[j, i].real
 
 
 @numba.njit(**_JIT)

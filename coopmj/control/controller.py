@@ -17,9 +17,8 @@ differenced over past samples.
 
 from __future__ import annotations
 
-import os
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 
@@ -27,7 +26,11 @@ from . import adaptive, kinematic
 from .chained import body_to_chained_inputs, chained_rates, to_chained
 from .delay import MessageHistory
 from .graph import Graph
+from .layout import COLUMNS, WIDTH
 from .reference import Trajectory
+
+if TYPE_CHECKING:
+    from ._compiled import LawConstants
 
 __all__ = ["ControlOutput", "ControllerParams", "CooperativeController"]
 
@@ -56,24 +59,8 @@ class ControllerParams:
     """``kinematic``: no law (18)-(19); nu_d is tracked by :func:`adaptive.velocity_loop`."""
 
 
-_COLUMNS = {
-    "tau": (0, 2),
-    "a_hat_dot": (2, 4),
-    "force": (4, 6),
-    "z": (6, 9),
-    "z_dot": (9, 12),
-    "delta": (12, 13),
-    "eta": (13, 15),
-    "eta_dot": (15, 17),
-    "nu_d": (17, 19),
-    "nu_d_dot": (19, 21),
-    "e_nu": (21, 23),
-}
-_WIDTH = 23
-
-
 def _column(name: str, doc: str) -> property:
-    a, b = _COLUMNS[name]
+    a, b = COLUMNS[name]
     index = a if b == a + 1 else slice(a, b)
     return property(lambda self: self.values[:, index], doc=doc)
 
@@ -81,8 +68,8 @@ def _column(name: str, doc: str) -> property:
 class ControlOutput:
     """One evaluation of the controller for all m robots.
 
-    All real outputs live in one (m, 23) array (one allocation per control step, which
-    matters with a few robots); the named fields are views into it."""
+    All real outputs live in one (m, 23) array, columns :mod:`.layout` (one allocation per
+    control step, which matters with a few robots); the named fields are views into it."""
 
     __slots__ = ("values", "broadcast")
 
@@ -93,8 +80,8 @@ class ControlOutput:
     @classmethod
     def from_fields(cls, broadcast: np.ndarray, **fields: np.ndarray) -> ControlOutput:
         m = broadcast.shape[0]
-        values = np.empty((m, _WIDTH))
-        for name, (a, b) in _COLUMNS.items():
+        values = np.empty((m, WIDTH))
+        for name, (a, b) in COLUMNS.items():
             values[:, a:b] = np.reshape(fields[name], (m, b - a))
         return cls(values, broadcast)
 
@@ -116,7 +103,9 @@ class CooperativeController:
 
     ``offsets`` (m, 2) are the formation offsets p_j (summing to zero), ``wheel_radius`` and
     ``half_axle`` the robots' R_j and L_j (scalars or (m,)), ``delays`` the constant
-    per-sender communication delays delta_i (None or all zero: Theorem 1)."""
+    per-sender communication delays delta_i (None or all zero: Theorem 1). ``compiled``
+    selects the compiled twin (:mod:`._compiled`, numba) or, False, the numpy reference
+    implementation; both compute the same outputs to rounding."""
 
     def __init__(
         self,
@@ -127,7 +116,7 @@ class CooperativeController:
         half_axle,
         trajectory: Trajectory,
         delays=None,
-        compiled: bool | None = None,
+        compiled: bool = True,
     ):
         m = graph.size
         self.params = params
@@ -143,33 +132,29 @@ class CooperativeController:
         self.history = (
             MessageHistory(delays, _H) if delays is not None and np.any(delays > 0) else None
         )
-        # The compiled twin (numba) by default; COOPMJ_COMPILED=0 or compiled=False selects
-        # the numpy reference implementation.
-        if compiled is None:
-            compiled = os.environ.get("COOPMJ_COMPILED", "1") != "0"
-        self._kernels = _load_kernels() if compiled else None
-        self.compiled_law: tuple[np.ndarray, ...] | None = None
-        """The law's constants packed as the kernels of :mod:`._compiled` take them."""
-        if self._kernels is not None:
-            p, a = params, graph.adjacency
-            # Packed as the kernels take them (see the layout in :mod:`._compiled`).
-            self.compiled_law = (
-                np.array([p.k3, *self.K, *self.Gamma, _H]),
-                np.array(
-                    [
-                        p.law == "corrected",
-                        p.gain_frame == "chained",
-                        p.dynamics == "kinematic",
-                        p.adapt,
-                    ],
-                    dtype=np.int64,
-                ),
-                np.column_stack([self.offsets, self.mu, self.R, self.L, graph.degree]).astype(
-                    float
-                ),
-                a.indptr.astype(np.int64),
-                a.indices.astype(np.int64),
-                a.data.astype(float),
+        self._kernels = None
+        self.compiled_law: LawConstants | None = None
+        """The law's constants as the kernels of :mod:`._compiled` take them (if compiled)."""
+        if compiled:
+            from . import _compiled  # numba, imported only when a compiled law is built
+
+            p = params
+            self._kernels = _compiled
+            self.compiled_law = _compiled.pack_law(
+                k3=p.k3,
+                K=self.K,
+                Gamma=self.Gamma,
+                h=_H,
+                corrected=p.law == "corrected",
+                chained_gain=p.gain_frame == "chained",
+                kinematic=p.dynamics == "kinematic",
+                adapt=p.adapt,
+                offsets=self.offsets,
+                mu=self.mu,
+                R=self.R,
+                L=self.L,
+                degree=graph.degree,
+                adjacency=graph.adjacency,
             )
 
     @property
@@ -240,15 +225,15 @@ class CooperativeController:
         pose = np.ascontiguousarray(pose, dtype=float)
         nu = np.ascontiguousarray(nu, dtype=float)
         a_hat = np.ascontiguousarray(a_hat, dtype=float)
-        out = np.empty((m, _WIDTH))
+        out = np.empty((m, WIDTH))
         s = np.empty((m, 2), complex)
         if self.history is None:
             k.evaluate_current(pose, nu, a_hat, ref, *self.compiled_law, out, s)
         else:
             q3, delta = np.empty(m, complex), np.empty(m, complex)
             z = np.empty((m, 3), complex)
-            gains, _, robot = self.compiled_law[:3]
-            k.local_terms(pose, nu, ref, gains, robot, q3, z, delta, s)
+            law = self.compiled_law
+            k.local_terms(pose, nu, ref, law.gains, law.robot, q3, z, delta, s)
             received = self.history.received(t, s)
             k.finish_law(nu, a_hat, ref, *self.compiled_law, q3, z, delta, s, received, out)
         return ControlOutput(out, s)
@@ -257,12 +242,3 @@ class CooperativeController:
         """Record the broadcasts of an accepted step at time t (needed only with delays)."""
         if self.history is not None:
             self.history.push(t, output.broadcast)
-
-
-def _load_kernels():
-    """The numba kernels, or None where numba is not installed (numpy path then)."""
-    try:
-        from . import _compiled
-    except ImportError:  # pragma: no cover - numba is a dependency; keep working without it
-        return None
-    return _compiled

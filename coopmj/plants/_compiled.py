@@ -10,42 +10,103 @@ The read-out computes what :func:`.scene.read_states`, :func:`.scene.wheel_slip`
 :func:`.scene.floor_contacts` do (the readable reference, which the tests compare against),
 plus the heading unwrapping.
 
-Packed arguments (built once by :class:`.mujoco_plant.MujocoPlant`):
+Packed arguments (bound once by :class:`.mujoco_plant.MujocoPlant` as :class:`LoopArgs`):
 
-- ``robot_adr`` (m, 6) int: free-joint qpos and qvel addresses, the two wheel hinges' qvel
-  addresses and the two motors' ctrl indices, (right, left);
-- ``geom_info`` (ngeom, 3) int: role (``scene.ROLE_*``), owning robot, body's first joint;
-- ``state`` (m, 15) float, columns :data:`STATE_COLUMNS`.
+- ``robot_adr`` (m, 6) int: columns :data:`ADR_QPOS`, :data:`ADR_QVEL`,
+  :data:`ADR_WHEEL_QVEL` (2) and :data:`ADR_CTRL` (2), wheels (right, left);
+- ``geom_info`` (ngeom, 3) int: columns :data:`GEOM_ROLE` (``ROLE_*``), :data:`GEOM_ROBOT`,
+  :data:`GEOM_JOINT`;
+- ``state`` (m, :data:`STATE_WIDTH`) float, columns :data:`STATE_COLUMNS`.
 """
 
 from __future__ import annotations
 
+import inspect
 import math
+from typing import NamedTuple
 
 import numba
+import numpy as np
 
-from ..control._compiled import A_HAT_DOT, TAU, evaluate_current
+from ..control import layout
+from ..control._compiled import evaluate_current
 
 _JIT = dict(cache=True, nogil=True)
 
-STATE_COLUMNS = {
-    "pose": (0, 3),
-    "nu": (3, 5),
-    "slip": (5, 7),
-    "raw_heading": (7, 8),
-    "a_hat": (8, 10),
-    "tau": (10, 12),
-    "saturated": (12, 14),
-    "contact": (14, 15),
-}
-"""The plant's per-robot state buffer: pose (x, y, continuous heading), body velocity,
-wheel slip, heading as last read (before unwrapping), estimates, applied torques, wheels at
-the torque limit (0/1), floor contact since the last snapshot (0/1)."""
+# The plant's per-robot state buffer: first columns of pose (x, y, continuous heading),
+# body velocity, wheel slip, heading as last read (before unwrapping), estimates, applied
+# torques, wheels at the torque limit (0/1), floor contact since the last snapshot (0/1).
+POSE, NU, SLIP, RAW_HEADING, A_HAT, TORQUE, SATURATED, CONTACT = 0, 3, 5, 7, 8, 10, 12, 14
 STATE_WIDTH = 15
+STATE_COLUMNS = {
+    "pose": (POSE, POSE + 3),
+    "nu": (NU, NU + 2),
+    "slip": (SLIP, SLIP + 2),
+    "raw_heading": (RAW_HEADING, RAW_HEADING + 1),
+    "a_hat": (A_HAT, A_HAT + 2),
+    "tau": (TORQUE, TORQUE + 2),
+    "saturated": (SATURATED, SATURATED + 2),
+    "contact": (CONTACT, CONTACT + 1),
+}
+"""Field name -> (first, end) column of the state buffer."""
+
+# robot_adr's columns: free joint's qpos and qvel addresses, wheel hinges' qvel addresses
+# and motors' ctrl indices (right, left).
+ADR_QPOS, ADR_QVEL, ADR_WHEEL_QVEL, ADR_CTRL = 0, 1, 2, 4
+# geom_info's columns: role, owning robot, body's first joint; the roles of scene.ROLE_*.
+GEOM_ROLE, GEOM_ROBOT, GEOM_JOINT = 0, 1, 2
+ROLE_CHASSIS, ROLE_WHEEL = 1, 2
 
 # [control periods with a wheel at the limit, wheel-periods at it, peak wheel slip, periods
 #  with a slip above the threshold, any floor contact so far (0/1)]
 COUNTERS = 5
+
+
+class LoopArgs(NamedTuple):
+    """The plant's arguments of :func:`control_period`, bound once, in its order: after
+    :data:`PER_CALL`, before the law's :class:`..control._compiled.LawConstants`.
+    :func:`observe` and :func:`hold` take theirs from it by name (:func:`bound`)."""
+
+    warnings: np.ndarray
+    """MjData's warning counters (``data.warning.number``)."""
+    qpos: np.ndarray
+    qvel: np.ndarray
+    xaxis: np.ndarray
+    xanchor: np.ndarray
+    ctrl: np.ndarray
+    robot_adr: np.ndarray
+    wheel_y: np.ndarray
+    """(m, 2) lateral offsets of the wheels' contact lines."""
+    geom_info: np.ndarray
+    R: float
+    """Wheel radius."""
+    tread: float
+    """Half width of the wheels' tread."""
+    floor: int
+    """The floor's geom id."""
+    slip_threshold: float
+    warnings0: np.ndarray
+    """The warning counters at the start: any rise stops the run."""
+    limit: float
+    """Torque limit (inf: none)."""
+    dt: float
+    """Control period."""
+    state: np.ndarray
+    counters: np.ndarray
+    out: np.ndarray
+    """(m, layout.WIDTH) the law's outputs."""
+    s: np.ndarray
+    """(m, 2) complex: the broadcasts."""
+
+
+PER_CALL = ("ncon", "contact_geom", "contact_pos", "ref")
+""":func:`control_period`'s first arguments, which change every period."""
+
+
+def bound(kernel, args: NamedTuple, skip: int) -> tuple:
+    """``kernel``'s arguments after its first ``skip``, taken from ``args`` by name."""
+    names = list(inspect.signature(kernel.py_func).parameters)[skip:]
+    return tuple(getattr(args, name) for name in names)
 
 
 @numba.njit(**_JIT)
@@ -56,7 +117,7 @@ def read_robots(qpos, qvel, robot_adr, wheel_y, R, raw_theta, pose_out, nu_out, 
     Returns the largest slip, or NaN if any pose or velocity is not finite."""
     peak = 0.0
     for j in range(robot_adr.shape[0]):
-        a, b = robot_adr[j, 0], robot_adr[j, 1]
+        a, b = robot_adr[j, ADR_QPOS], robot_adr[j, ADR_QVEL]
         w, x, y, z = qpos[a + 3], qpos[a + 4], qpos[a + 5], qpos[a + 6]
         hx, hy, hz = 1 - 2 * (y * y + z * z), 2 * (x * y + w * z), 2 * (x * z - w * y)
         yaw = math.atan2(hy, hx)
@@ -75,7 +136,7 @@ def read_robots(qpos, qvel, robot_adr, wheel_y, R, raw_theta, pose_out, nu_out, 
         forward = hx * vx + hy * vy + hz * vz
         for k in range(2):
             centre = forward - wz * wheel_y[j, k]
-            spin = qvel[robot_adr[j, 2 + k]] + wy
+            spin = qvel[robot_adr[j, ADR_WHEEL_QVEL + k]] + wy
             slip_out[j, k] = abs(centre - R * spin)
             peak = max(peak, slip_out[j, k])
         if not (
@@ -103,12 +164,12 @@ def floor_contacts_into(ncon, pairs, points, floor, geom_info, xaxis, xanchor, R
             g = g0
         else:
             continue
-        role, robot = geom_info[g, 0], geom_info[g, 1]
-        if role == 1:  # ROLE_CHASSIS
+        role, robot = geom_info[g, GEOM_ROLE], geom_info[g, GEOM_ROBOT]
+        if role == ROLE_CHASSIS:
             hit[robot] = 1
             any_hit = True
-        elif role == 2:  # ROLE_WHEEL
-            jnt = geom_info[g, 2]
+        elif role == ROLE_WHEEL:
+            jnt = geom_info[g, GEOM_JOINT]
             rx = points[c, 0] - xanchor[jnt, 0]
             ry = points[c, 1] - xanchor[jnt, 1]
             rz = points[c, 2] - xanchor[jnt, 2]
@@ -158,17 +219,34 @@ def observe(
     # The torques held over the ended period: count the wheels that were at the limit.
     hits = 0
     for j in range(state.shape[0]):
-        hits += (state[j, 12] > 0) + (state[j, 13] > 0)
+        hits += (state[j, SATURATED] > 0) + (state[j, SATURATED + 1] > 0)
     if hits:
         counters[0] += 1
         counters[1] += hits
     peak = read_robots(
-        qpos, qvel, robot_adr, wheel_y, R, state[:, 7], state[:, 0:3], state[:, 3:5], state[:, 5:7]
+        qpos,
+        qvel,
+        robot_adr,
+        wheel_y,
+        R,
+        state[:, RAW_HEADING],
+        state[:, POSE : POSE + 3],
+        state[:, NU : NU + 2],
+        state[:, SLIP : SLIP + 2],
     )
     if peak != peak:
         return False
     if floor_contacts_into(
-        ncon, contact_geom, contact_pos, floor, geom_info, xaxis, xanchor, R, tread, state[:, 14]
+        ncon,
+        contact_geom,
+        contact_pos,
+        floor,
+        geom_info,
+        xaxis,
+        xanchor,
+        R,
+        tread,
+        state[:, CONTACT],
     ):
         counters[4] = 1.0
     counters[2] = max(counters[2], peak)
@@ -181,8 +259,8 @@ def observe(
 def integrate_estimates(a_hat_dot, dt, state):
     """a_hat += dt a_hat_dot: (19) under the zero-order hold of one control period."""
     for j in range(state.shape[0]):
-        state[j, 8] += dt * a_hat_dot[j, 0]
-        state[j, 9] += dt * a_hat_dot[j, 1]
+        state[j, A_HAT] += dt * a_hat_dot[j, 0]
+        state[j, A_HAT + 1] += dt * a_hat_dot[j, 1]
 
 
 @numba.njit(**_JIT)
@@ -199,9 +277,9 @@ def hold(tau, limit, robot_adr, ctrl, state):
             at_limit = x >= limit or x <= -limit
             if at_limit:
                 x = limit if x > 0 else -limit
-            state[j, 10 + k] = x
-            state[j, 12 + k] = 1.0 if at_limit else 0.0
-            ctrl[robot_adr[j, 4 + k]] = x
+            state[j, TORQUE + k] = x
+            state[j, SATURATED + k] = 1.0 if at_limit else 0.0
+            ctrl[robot_adr[j, ADR_CTRL + k]] = x
     return True
 
 
@@ -210,6 +288,7 @@ def control_period(
     ncon,
     contact_geom,
     contact_pos,
+    ref,
     warnings,
     qpos,
     qvel,
@@ -228,22 +307,23 @@ def control_period(
     dt,
     state,
     counters,
-    ref,
+    out,
+    s,
     gains,
     flags,
     robot,
     indptr,
     cols,
     weights,
-    out,
-    s,
 ):
     """End one control period and start the next (law (13)-(14) under (18)-(19), every
     broadcast received at once): :func:`observe`; a_hat integrated with the a_hat' held over
     the ended period (still in ``out``); the law evaluated at the new instant (reference
     ``ref``) into ``out`` and ``s`` (:func:`..control._compiled.evaluate_current`);
     :func:`hold`. Returns False as soon as the state or the torques are not finite or
-    MuJoCo has warned (see :func:`observe`)."""
+    MuJoCo has warned (see :func:`observe`).
+
+    Arguments: :data:`PER_CALL`, then :class:`LoopArgs`, then the law's ``LawConstants``."""
     if not observe(
         ncon,
         contact_geom,
@@ -265,11 +345,11 @@ def control_period(
         counters,
     ):
         return False
-    integrate_estimates(out[:, A_HAT_DOT : A_HAT_DOT + 2], dt, state)
+    integrate_estimates(out[:, layout.A_HAT_DOT : layout.A_HAT_DOT + 2], dt, state)
     evaluate_current(
-        state[:, 0:3],
-        state[:, 3:5],
-        state[:, 8:10],
+        state[:, POSE : POSE + 3],
+        state[:, NU : NU + 2],
+        state[:, A_HAT : A_HAT + 2],
         ref,
         gains,
         flags,
@@ -280,4 +360,4 @@ def control_period(
         out,
         s,
     )
-    return hold(out[:, TAU : TAU + 2], limit, robot_adr, ctrl, state)
+    return hold(out[:, layout.TAU : layout.TAU + 2], limit, robot_adr, ctrl, state)

@@ -21,13 +21,15 @@ from contextlib import contextmanager
 import mujoco
 import numpy as np
 
-from ..control._compiled import A_HAT_DOT, TAU, WIDTH
 from ..control.controller import ControlOutput, CooperativeController
+from ..control.layout import A_HAT_DOT, TAU, WIDTH
 from ..scenario.build import Setup
 from ._compiled import (
     COUNTERS,
     STATE_COLUMNS,
     STATE_WIDTH,
+    LoopArgs,
+    bound,
     control_period,
     hold,
     integrate_estimates,
@@ -120,31 +122,41 @@ class MujocoPlant:
         geom_info = np.column_stack(
             [idx.geom_role, idx.geom_robot, model.body_jntadr[model.geom_bodyid]]
         ).astype(np.int64)
-        limit = np.inf if self._limit is None else float(self._limit)
         # MuJoCo's warning counters: any rise stops the run (see _compiled.observe).
         self._warnings = d.warning.number
         self._warnings0 = self._warnings.copy()
-        read = (self._warnings, d.qpos, d.qvel, d.xaxis, d.xanchor)
-        where = (
-            robot_adr,
-            np.ascontiguousarray(idx.wheel_y, dtype=float),
-            geom_info,
-            float(idx.geometry.wheel_radius),
-            float(idx.geometry.tread_half_width),
-            int(idx.floor_geom),
-            SLIP_THRESHOLD,
-            self._warnings0,
+        loop = LoopArgs(
+            warnings=self._warnings,
+            qpos=d.qpos,
+            qvel=d.qvel,
+            xaxis=d.xaxis,
+            xanchor=d.xanchor,
+            ctrl=d.ctrl,
+            robot_adr=robot_adr,
+            wheel_y=np.ascontiguousarray(idx.wheel_y, dtype=float),
+            geom_info=geom_info,
+            R=float(idx.geometry.wheel_radius),
+            tread=float(idx.geometry.tread_half_width),
+            floor=int(idx.floor_geom),
+            slip_threshold=SLIP_THRESHOLD,
+            warnings0=self._warnings0,
+            limit=np.inf if self._limit is None else float(self._limit),
+            dt=self._dt,
+            state=self._state,
+            counters=self._counters,
+            out=self._out,
+            s=self._broadcast,
         )
-        self._observe_args = (*read, *where, self._state, self._counters)
-        self._hold_args = (limit, robot_adr, d.ctrl, self._state)
-        self._period_args = (*read, d.ctrl, *where, limit, self._dt, self._state, self._counters)
+        self._observe_args = bound(observe, loop, skip=3)  # after the contacts
+        self._hold_args = bound(hold, loop, skip=1)  # after the torques
         possible = (
             controller.compiled_law is not None
             and controller.history is None
             and not self._noise.active
         )
         self.fused = possible if fused is None else (fused and possible)
-        self._law_args = (*(controller.compiled_law or ()), self._out, self._broadcast)
+        # control_period's arguments after the per-period ones (_compiled.PER_CALL).
+        self._period_args = (*loop, *controller.compiled_law) if self.fused else ()
         self._references, self._reference_k0 = np.empty((0, 8)), 0
 
         # The first instant: read, evaluate, hold (out is still zero: nothing to integrate,
@@ -188,9 +200,8 @@ class MujocoPlant:
                 self.data.ncon,
                 contact.geom,
                 contact.pos,
-                *self._period_args,
                 self._reference(self._k),
-                *self._law_args,
+                *self._period_args,
             )
         if not observe(self.data.ncon, contact.geom, contact.pos, *self._observe_args):
             return False
