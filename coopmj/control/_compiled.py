@@ -13,19 +13,86 @@ Pass 2 (:func:`cooperative_law`) combines the broadcasts as received with the ow
 The constants travel packed (:class:`LawConstants`, built by :func:`pack_law`), because a
 call's cost grows with its number of arguments (about 0.15 us each) and the loop makes one
 call per control step.
+
+numba's on-disk cache keys a kernel on the contents of its own file only, so the kernels
+here are cached only while :data:`SOURCES_SHA256` matches the files in :data:`SOURCES`
+(the output layout they fold in); see :func:`cache_while_current`.
 """
 
 from __future__ import annotations
 
+import hashlib
 import math
+import re
+import warnings
+from collections.abc import Iterable
+from pathlib import Path
 from typing import NamedTuple
 
 import numba
 import numpy as np
 
+from . import layout
 from .layout import A_HAT_DOT, DELTA, E_NU, ETA, ETA_DOT, FORCE, NU_D, NU_D_DOT, TAU, Z_DOT, Z
 
-_JIT = dict(cache=True, nogil=True, fastmath=False)
+REHASH = "python -m coopmj.plants._compiled --rehash"
+"""The command that records the current hashes in both kernel modules."""
+
+
+def sources_sha256(paths: Iterable[Path]) -> str:
+    """SHA-256 over the files' contents, in order (line endings normalised, so that a
+    checkout with CRLF endings hashes the same)."""
+    digest = hashlib.sha256()
+    for path in paths:
+        digest.update(Path(path).read_bytes().replace(b"\r\n", b"\n"))
+        digest.update(b"\0")
+    return digest.hexdigest()
+
+
+def cache_while_current(module: str, sources: Iterable[Path], recorded: str) -> bool:
+    """Whether ``module``'s kernels may use numba's on-disk cache: only while ``recorded``
+    (the module's ``SOURCES_SHA256``) is the hash of the other files its kernels compile in.
+
+    numba checks a cached kernel against its own file only. A kernel that calls a kernel or
+    folds a constant from another file would otherwise keep running the old code after that
+    file is edited. Recording the hash in the module's own file closes the gap: updating it
+    (:data:`REHASH`) changes the file, and so invalidates its cache entries; until then the
+    kernels compile afresh in every process (correct, only slower), with a warning."""
+    sources = tuple(sources)
+    if sources_sha256(sources) == recorded:
+        return True
+    names = ", ".join(f"{Path(p).parent.name}/{Path(p).name}" for p in sources)
+    warnings.warn(
+        f"{module}: {names} changed since its SOURCES_SHA256 was recorded, so its kernels "
+        f"compile without numba's cache (correct, but slower); run `{REHASH}`",
+        RuntimeWarning,
+        stacklevel=2,
+    )
+    return False
+
+
+def record_sha256(path: Path, sources: Iterable[Path]) -> bool:
+    """Write the current hash of ``sources`` into the ``SOURCES_SHA256 = "..."`` line of
+    the module at ``path``; returns whether it changed."""
+    path = Path(path)
+    text = path.read_text()
+    line = f'SOURCES_SHA256 = "{sources_sha256(sources)}"'
+    new, n = re.subn(r'^SOURCES_SHA256 = "[0-9a-f]*"$', line, text, flags=re.MULTILINE)
+    if n != 1:
+        raise ValueError(f"{path}: expected one SOURCES_SHA256 line, found {n}")
+    if new != text:
+        path.write_text(new)
+    return new != text
+
+
+SOURCES = (Path(layout.__file__),)
+"""The files other than this one whose contents the kernels compile in."""
+SOURCES_SHA256 = "757beae83e51cc626a04cfcb3aff6c6436890c9fd381328495ae05b95ac9b782"
+"""Their :func:`sources_sha256` when this file was last updated (:data:`REHASH`)."""
+
+_JIT = dict(
+    cache=cache_while_current(__name__, SOURCES, SOURCES_SHA256), nogil=True, fastmath=False
+)
 
 
 class LawConstants(NamedTuple):

@@ -17,21 +17,36 @@ Packed arguments (bound once by :class:`.mujoco_plant.MujocoPlant` as :class:`Lo
 - ``geom_info`` (ngeom, 3) int: columns :data:`GEOM_ROLE` (``ROLE_*``), :data:`GEOM_ROBOT`,
   :data:`GEOM_JOINT`;
 - ``state`` (m, :data:`STATE_WIDTH`) float, columns :data:`STATE_COLUMNS`.
+
+The fence: :func:`control_period` calls the law (``control/_compiled.py``) and folds the
+output layout (``control/layout.py``), which numba's cache does not watch (it keys a
+kernel on its own file only). So this module records their hash, :data:`SOURCES_SHA256`,
+and caches its kernels only while it is current; after an edit of either file, run
+``python -m coopmj.plants._compiled --rehash`` (a test fails until then).
 """
 
 from __future__ import annotations
 
+import argparse
 import inspect
 import math
+import sys
+from pathlib import Path
 from typing import NamedTuple
 
 import numba
 import numpy as np
 
+from ..control import _compiled as law
 from ..control import layout
-from ..control._compiled import evaluate_current
+from ..control._compiled import cache_while_current, evaluate_current, record_sha256
 
-_JIT = dict(cache=True, nogil=True)
+SOURCES = (Path(layout.__file__), Path(law.__file__))
+"""The files other than this one whose contents the kernels compile in."""
+SOURCES_SHA256 = "64f1cc8d9c168105748ee29b4602ad7c093a41b26fde6231aab5d632bae0748a"
+"""Their :func:`..control._compiled.sources_sha256` when this file was last updated."""
+
+_JIT = dict(cache=cache_while_current(__name__, SOURCES, SOURCES_SHA256), nogil=True)
 
 # The plant's per-robot state buffer: first columns of pose (x, y, continuous heading),
 # body velocity, wheel slip, heading as last read (before unwrapping), estimates, applied
@@ -361,3 +376,20 @@ def control_period(
         s,
     )
     return hold(out[:, layout.TAU : layout.TAU + 2], limit, robot_adr, ctrl, state)
+
+
+def rehash() -> None:
+    """Record the current source hashes in both kernel modules: the law's first, because
+    this module's hash covers the law's file."""
+    for module in (law, sys.modules[__name__]):
+        changed = record_sha256(Path(module.__file__), module.SOURCES)
+        print(f"{module.__file__}: {'updated' if changed else 'current'}")
+
+
+if __name__ == "__main__":
+    parser = argparse.ArgumentParser(description="The compiled loop's cache fence.")
+    parser.add_argument(
+        "--rehash", action="store_true", help="record the current hashes of the kernels' sources"
+    )
+    if parser.parse_args().rehash:
+        rehash()

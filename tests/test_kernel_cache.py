@@ -1,0 +1,116 @@
+"""numba's on-disk cache cannot hand the fused control loop a stale law.
+
+numba keys a cached kernel on its own source file only, so a kernel that calls into
+another file (the fused loop calls the law) keeps running the old code after that file is
+edited. This edits a copy of the package and runs it in fresh processes, as a developer
+would: first run, edit of the law, second run (see ``plants/_compiled.py`` for the fence)."""
+
+from __future__ import annotations
+
+import ast
+import importlib
+import importlib.util
+import inspect
+import json
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import coopmj
+from coopmj import resources
+from coopmj.plants.scene import ROBOT_FILE
+
+# The fused loop's torques at the first control instant (plant construction runs one fused
+# control period), and the compiled law evaluated directly on the same state.
+PROBE = """
+import json, coopmj
+from coopmj.scenario import build, load_scenario
+from coopmj.sim.runner import make_plant
+assert coopmj.__file__.startswith({root!r}), coopmj.__file__
+scenario = {{
+    "name": "probe", "seed": 0, "plant": "mujoco", "duration": 0.1,
+    "control_dt": 0.01, "physics_dt": 0.002,
+    "robots": {{"count": 3, "mass": {{"nominal": 4.0, "spread": 0.5}},
+                "inertia": {{"nominal": 0.08, "spread": 0.5}},
+                "initial": {{"position_spread": 0.3, "heading_spread": 0.1}}}},
+    "formation": {{"shape": "polygon", "radius": 1.0}},
+    "graph": {{"topology": "ring"}},
+    "trajectory": {{"type": "circle", "radius": 4.0, "rate": 0.5}},
+    "controller": {{"K": [20.0, 2.0], "Gamma": [5.0, 0.5]}},
+}}
+plant = make_plant(build(load_scenario(scenario)))
+assert plant.fused and plant.controller.compiled
+snap = plant.snapshot()
+direct = plant.controller.evaluate(0.0, snap.pose, snap.nu, snap.a_hat)
+print(json.dumps({{"fused": snap.control.tau.tolist(), "direct": direct.tau.tolist()}}))
+"""
+
+
+def _probe(root: Path, cache: Path) -> tuple[np.ndarray, np.ndarray]:
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(cache), "PYTHONPATH": str(root)}
+    run = subprocess.run(
+        [sys.executable, "-c", PROBE.format(root=str(root))],
+        cwd=root,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert run.returncode == 0, run.stderr
+    result = json.loads(run.stdout.strip().splitlines()[-1])
+    return np.array(result["fused"]), np.array(result["direct"])
+
+
+@pytest.mark.slow
+def test_fused_loop_follows_an_edit_of_the_law(tmp_path):
+    root, cache = tmp_path / "copy", tmp_path / "numba-cache"
+    package = Path(coopmj.__file__).parent
+    shutil.copytree(package, root / "coopmj", ignore=shutil.ignore_patterns("__pycache__"))
+    shutil.copytree(resources.model_path(ROBOT_FILE).parent, root / "models")
+    fused, direct = _probe(root, cache)  # fills the cache
+    np.testing.assert_allclose(fused, direct, rtol=1e-9, atol=1e-12)
+    assert any(cache.rglob("*.nbi")), "the first run should have filled numba's cache"
+
+    law = root / "coopmj" / "control" / "_compiled.py"
+    text = law.read_text()
+    line = "eta1 = -dis1 - mu * s[j, 0] + w1"
+    assert text.count(line) == 1, "the law's eta1 line moved: update this test"
+    law.write_text(text.replace(line, "eta1 = -dis1 - mu * s[j, 0] + 2.0 * w1"))
+
+    edited_fused, edited_direct = _probe(root, cache)
+    assert not np.allclose(edited_direct, direct, rtol=1e-3), "the edit should change tau"
+    np.testing.assert_allclose(edited_fused, edited_direct, rtol=1e-9, atol=1e-12)
+
+
+@pytest.mark.parametrize("module", ["coopmj.control._compiled", "coopmj.plants._compiled"])
+def test_recorded_source_hashes_are_current(module):
+    """While a kernel module's SOURCES_SHA256 is stale its kernels run uncached (correct but
+    slow): CI fails until it is updated."""
+    from coopmj.control._compiled import REHASH, sources_sha256
+
+    kernels = importlib.import_module(module)
+    assert sources_sha256(kernels.SOURCES) == kernels.SOURCES_SHA256, (
+        f"{module}: the files its kernels compile in have changed; run `{REHASH}` and commit"
+    )
+
+
+@pytest.mark.parametrize("module", ["coopmj.control._compiled", "coopmj.plants._compiled"])
+def test_the_fence_covers_every_file_the_kernels_import(module):
+    """Every coopmj module a kernel module imports from is in its SOURCES (a kernel can only
+    call into, or fold constants from, what its module imports)."""
+    kernels = importlib.import_module(module)
+    path, package = Path(kernels.__file__), kernels.__package__
+    imported = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.ImportFrom) and (node.level or node.module.startswith("coopmj")):
+            base = importlib.util.resolve_name("." * node.level + (node.module or ""), package)
+            for alias in node.names:  # a submodule, or a name defined in the base module
+                value = getattr(importlib.import_module(base), alias.name)
+                source = value if inspect.ismodule(value) else importlib.import_module(base)
+                imported.add(Path(source.__file__))
+    assert imported <= set(kernels.SOURCES), sorted(map(str, imported - set(kernels.SOURCES)))
