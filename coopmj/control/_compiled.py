@@ -10,23 +10,135 @@ Pass 1 (:func:`local_terms`) is what robot j computes from its own state: z_j, D
 its broadcast s_j, all lifted to complex numbers x + i h x' (see :mod:`.controller`).
 Pass 2 (:func:`cooperative_law`) combines the broadcasts as received with the own terms.
 
-The constants travel packed, because a call's cost grows with its number of arguments
-(about 0.15 us each) and the loop makes one call per control step:
+The constants travel packed (:class:`LawConstants`, built by :func:`pack_law`), because a
+call's cost grows with its number of arguments (about 0.15 us each) and the loop makes one
+call per control step.
 
-- ``gains`` = (k3, K_1, K_2, Gamma_1, Gamma_2, h), h the complex-step size;
-- ``flags`` = (corrected law, chained gain frame, kinematic dynamics, adapt) as 0/1;
-- ``robot`` (m, 6) = (offset x, offset y, mu_j, R_j, L_j, weighted degree) per robot;
-- the graph's weighted adjacency as CSR: ``indptr`` (m + 1), ``cols``, ``weights``.
+numba's on-disk cache keys a kernel on the contents of its own file only, so the kernels
+here are cached only while :data:`SOURCES_SHA256` matches the files in :data:`SOURCES`
+(the output layout they fold in); see :func:`cache_while_current`.
 """
 
 from __future__ import annotations
 
+import hashlib
 import math
+import re
+import warnings
+from collections.abc import Iterable
+from pathlib import Path
+from typing import NamedTuple
 
 import numba
 import numpy as np
 
-_JIT = dict(cache=True, nogil=True, fastmath=False)
+from . import layout
+from .layout import A_HAT_DOT, DELTA, E_NU, ETA, ETA_DOT, FORCE, NU_D, NU_D_DOT, TAU, Z_DOT, Z
+
+REHASH = "python -m coopmj.plants._compiled --rehash"
+"""The command that records the current hashes in both kernel modules."""
+
+
+def sources_sha256(paths: Iterable[Path]) -> str:
+    """SHA-256 over the files' contents, in order (line endings normalised, so that a
+    checkout with CRLF endings hashes the same)."""
+    digest = hashlib.sha256()
+    for path in paths:
+        digest.update(Path(path).read_bytes().replace(b"\r\n", b"\n"))
+        digest.update(b"\0")
+    return digest.hexdigest()
+
+
+def cache_while_current(module: str, sources: Iterable[Path], recorded: str) -> bool:
+    """Whether ``module``'s kernels may use numba's on-disk cache: only while ``recorded``
+    (the module's ``SOURCES_SHA256``) is the hash of the other files its kernels compile in.
+
+    numba checks a cached kernel against its own file only. A kernel that calls a kernel or
+    folds a constant from another file would otherwise keep running the old code after that
+    file is edited. Recording the hash in the module's own file closes the gap: updating it
+    (:data:`REHASH`) changes the file, and so invalidates its cache entries; until then the
+    kernels compile afresh in every process (correct, only slower), with a warning."""
+    sources = tuple(sources)
+    if sources_sha256(sources) == recorded:
+        return True
+    names = ", ".join(f"{Path(p).parent.name}/{Path(p).name}" for p in sources)
+    warnings.warn(
+        f"{module}: {names} changed since its SOURCES_SHA256 was recorded, so its kernels "
+        f"compile without numba's cache (correct, but slower); run `{REHASH}`",
+        RuntimeWarning,
+        stacklevel=2,
+    )
+    return False
+
+
+def record_sha256(path: Path, sources: Iterable[Path]) -> bool:
+    """Write the current hash of ``sources`` into the ``SOURCES_SHA256 = "..."`` line of
+    the module at ``path``; returns whether it changed."""
+    path = Path(path)
+    text = path.read_text()
+    line = f'SOURCES_SHA256 = "{sources_sha256(sources)}"'
+    new, n = re.subn(r'^SOURCES_SHA256 = "[0-9a-f]*"$', line, text, flags=re.MULTILINE)
+    if n != 1:
+        raise ValueError(f"{path}: expected one SOURCES_SHA256 line, found {n}")
+    if new != text:
+        path.write_text(new)
+    return new != text
+
+
+SOURCES = (Path(layout.__file__),)
+"""The files other than this one whose contents the kernels compile in."""
+SOURCES_SHA256 = "757beae83e51cc626a04cfcb3aff6c6436890c9fd381328495ae05b95ac9b782"
+"""Their :func:`sources_sha256` when this file was last updated (:data:`REHASH`)."""
+
+_JIT = dict(
+    cache=cache_while_current(__name__, SOURCES, SOURCES_SHA256), nogil=True, fastmath=False
+)
+
+
+class LawConstants(NamedTuple):
+    """The law's constants, packed in the order the kernels take them (see :func:`pack_law`)."""
+
+    gains: np.ndarray
+    """(6,) k3, K_1, K_2, Gamma_1, Gamma_2 and h, the complex-step size."""
+    flags: np.ndarray
+    """(4,) int 0/1: corrected law, chained gain frame, kinematic dynamics, adapt."""
+    robot: np.ndarray
+    """(m, 6) per robot: offset x, offset y, mu_j, R_j, L_j, weighted degree."""
+    indptr: np.ndarray
+    """(m + 1,) int: the weighted adjacency as CSR (row pointers) ..."""
+    cols: np.ndarray
+    """... its column indices ..."""
+    weights: np.ndarray
+    """... and its weights."""
+
+
+def pack_law(
+    *,
+    k3: float,
+    K: np.ndarray,
+    Gamma: np.ndarray,
+    h: float,
+    corrected: bool,
+    chained_gain: bool,
+    kinematic: bool,
+    adapt: bool,
+    offsets: np.ndarray,
+    mu: np.ndarray,
+    R: np.ndarray,
+    L: np.ndarray,
+    degree: np.ndarray,
+    adjacency,
+) -> LawConstants:
+    """The constants of laws (13)-(14) / (20)-(21) and (18)-(19) for m robots, packed;
+    ``adjacency`` a scipy CSR matrix (the graph's weighted adjacency)."""
+    return LawConstants(
+        gains=np.array([k3, *K, *Gamma, h], dtype=float),
+        flags=np.array([corrected, chained_gain, kinematic, adapt], dtype=np.int64),
+        robot=np.column_stack([offsets, mu, R, L, degree]).astype(float),
+        indptr=adjacency.indptr.astype(np.int64),
+        cols=adjacency.indices.astype(np.int64),
+        weights=adjacency.data.astype(float),
+    )
 
 
 @numba.njit(**_JIT)
@@ -132,19 +244,13 @@ def cooperative_law(
         tau_out[j, 1] = R * (0.5 * fv - fw / (2.0 * L))
 
 
-# The real output buffer (m, 23) filled by :func:`finish_law` has the column layout of
-# controller._COLUMNS: tau, a_hat_dot, force, z, z_dot, delta, eta, eta_dot, nu_d, nu_d_dot, e_nu.
-WIDTH = 23
-TAU, A_HAT_DOT = 0, 2  # first columns of those two fields, for the plant's kernels
-
-
 @numba.njit(**_JIT)
 def finish_law(
     nu, a_hat, ref, gains, flags, robot, indptr, cols, weights, q3, z, delta, s, received, out
 ):
     """:func:`cooperative_law` on the received broadcasts, everything written into ``out``
-    (the column layout of ``controller._COLUMNS``): values from the real parts, time
-    derivatives from the imaginary ones."""
+    (columns :mod:`.layout`): values from the real parts, time derivatives from the
+    imaginary ones."""
     m, h = nu.shape[0], gains[5]
     eta = np.empty((m, 2), np.complex128)
     nu_d = np.empty((m, 2), np.complex128)
@@ -164,21 +270,21 @@ def finish_law(
         received,
         eta,
         nu_d,
-        out[:, 4:6],
-        out[:, 0:2],
-        out[:, 2:4],
+        out[:, FORCE : FORCE + 2],
+        out[:, TAU : TAU + 2],
+        out[:, A_HAT_DOT : A_HAT_DOT + 2],
     )
     for j in range(m):
         for i in range(3):
-            out[j, 6 + i] = z[j, i].real
-            out[j, 9 + i] = z[j, i].imag / h
-        out[j, 12] = delta[j].real
+            out[j, Z + i] = z[j, i].real
+            out[j, Z_DOT + i] = z[j, i].imag / h
+        out[j, DELTA] = delta[j].real
         for i in range(2):
-            out[j, 13 + i] = eta[j, i].real
-            out[j, 15 + i] = eta[j, i].imag / h
-            out[j, 17 + i] = nu_d[j, i].real
-            out[j, 19 + i] = nu_d[j, i].imag / h
-            out[j, 21 + i] = nu[j, i] - nu_d[j, i].real
+            out[j, ETA + i] = eta[j, i].real
+            out[j, ETA_DOT + i] = eta[j, i].imag / h
+            out[j, NU_D + i] = nu_d[j, i].real
+            out[j, NU_D_DOT + i] = nu_d[j, i].imag / h
+            out[j, E_NU + i] = nu[j, i] - nu_d[j, i].real
 
 
 @numba.njit(**_JIT)
