@@ -7,7 +7,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from coopmj.control import Circle, ControllerParams, CooperativeController, Figure8, make_graph
+from coopmj.control import Circle, ControllerCfg, CooperativeController, Figure8, make_graph
 from coopmj.plants._compiled import read_robots
 from coopmj.plants.scene import compose_scene, read_states, robot_spec, wheel_slip
 
@@ -52,12 +52,12 @@ def test_compiled_controller_matches_numpy(traj, law, frame, dynamics, adapt):
             [1, 4, 0.7],
         ],
     )
-    params = ControllerParams(
+    params = ControllerCfg(
         law=law,
-        k3=0.7,
-        mu=rng.uniform(0, 1, m),
-        K=np.array([20.0, 2.0]),
-        Gamma=np.array([5.0, 0.5]),
+        k=0.7,
+        mu=rng.uniform(0, 1, m).tolist(),
+        K=[20.0, 2.0],
+        Gamma=[5.0, 0.5],
         gain_frame=frame,
         dynamics=dynamics,
         adapt=adapt,

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from coopmj.control import Circle, ControllerParams, CooperativeController, Figure8, make_graph
+from coopmj.control import Circle, ControllerCfg, CooperativeController, Figure8, make_graph
 from coopmj.control.chained import body_to_chained_inputs, to_chained
 from coopmj.control.kinematic import z_dynamics
 from coopmj.scenario import build, load_scenario
@@ -18,9 +18,7 @@ def _controller(traj, law="corrected", k3=1.0, mu=1.0, topology="ring"):
     graph = make_graph(topology, M)
     ang = 2 * np.pi * np.arange(M) / M
     offsets = np.column_stack([np.cos(ang), np.sin(ang)])
-    params = ControllerParams(
-        law=law, k3=k3, mu=np.full(M, mu), K=np.array([20.0, 2.0]), Gamma=np.array([5.0, 0.5])
-    )
+    params = ControllerCfg(law=law, k=k3, mu=[mu] * M, K=[20.0, 2.0], Gamma=[5.0, 0.5])
     return CooperativeController(params, graph, offsets, 0.05, 0.16, traj)
 
 

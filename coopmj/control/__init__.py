@@ -11,7 +11,8 @@ Importing this package never imports mujoco or viser.
 - :mod:`.controller`: all of it composed, with the exact eta'
 """
 
-from .controller import ControllerParams, ControlOutput, CooperativeController
+from .config import ControllerCfg, EstimatesCfg
+from .controller import ControlOutput, CooperativeController
 from .graph import Graph, GraphError, make_graph
 from .reference import AssumptionError, Circle, Figure8, Line, Trajectory, check_assumption2
 
@@ -19,8 +20,9 @@ __all__ = [
     "AssumptionError",
     "Circle",
     "ControlOutput",
-    "ControllerParams",
+    "ControllerCfg",
     "CooperativeController",
+    "EstimatesCfg",
     "Figure8",
     "Graph",
     "GraphError",

@@ -17,13 +17,13 @@ differenced over past samples.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Literal
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from . import adaptive, kinematic
 from .chained import body_to_chained_inputs, chained_rates, to_chained
+from .config import ControllerCfg
 from .delay import MessageHistory
 from .graph import Graph
 from .layout import COLUMNS, WIDTH
@@ -32,31 +32,9 @@ from .reference import Trajectory
 if TYPE_CHECKING:
     from ._compiled import LawConstants
 
-__all__ = ["ControlOutput", "ControllerParams", "CooperativeController"]
+__all__ = ["ControlOutput", "CooperativeController"]
 
 _H = 1e-30  # complex-step size: no subtractive cancellation, so it can be tiny
-
-
-@dataclass(frozen=True, kw_only=True)
-class ControllerParams:
-    """Gains of laws (13)-(14) and (18)-(19); ``mu`` per robot, K and Gamma diagonal."""
-
-    law: kinematic.KinematicLaw = "corrected"
-    """``paper``: (14) as printed; ``corrected``: with the -w1 z3 cancellation (erratum)."""
-    k3: float = 1.0
-    """k_3 > 0 of phi_2 = -k3 w1 z3."""
-    mu: np.ndarray = field(default_factory=lambda: np.ones(1))
-    """Damping mu_j >= 0 towards the reference, sum(mu) > 0."""
-    K: np.ndarray = field(default_factory=lambda: np.array([20.0, 2.0]))
-    """Diagonal of K_j acting on the chained velocity error u - eta."""
-    Gamma: np.ndarray = field(default_factory=lambda: np.array([5.0, 0.5]))
-    """Diagonal of the adaptation gain Gamma_j for (m_hat, I_hat)."""
-    gain_frame: adaptive.GainFrame = "body"
-    """``body``: damping -K e_nu; ``chained``: -P^T K P e_nu as printed (see :mod:`.adaptive`)."""
-    adapt: bool = True
-    """False freezes a_hat at its initial value (the non-adaptive ablation)."""
-    dynamics: Literal["adaptive", "kinematic"] = "adaptive"
-    """``kinematic``: no law (18)-(19); nu_d is tracked by :func:`adaptive.velocity_loop`."""
 
 
 def _column(name: str, doc: str) -> property:
@@ -109,7 +87,7 @@ class CooperativeController:
 
     def __init__(
         self,
-        params: ControllerParams,
+        cfg: ControllerCfg,
         graph: Graph,
         offsets: np.ndarray,
         wheel_radius,
@@ -119,12 +97,12 @@ class CooperativeController:
         compiled: bool = True,
     ):
         m = graph.size
-        self.params = params
+        self.cfg = cfg
         self.graph = graph
         self.offsets = np.asarray(offsets, dtype=float).reshape(m, 2)
-        self.mu = np.broadcast_to(np.asarray(params.mu, dtype=float), (m,)).copy()
-        self.K = np.asarray(params.K, dtype=float)
-        self.Gamma = np.asarray(params.Gamma, dtype=float)
+        self.mu = np.broadcast_to(np.asarray(cfg.mu, dtype=float), (m,)).copy()
+        self.K = np.asarray(cfg.K, dtype=float)
+        self.Gamma = np.asarray(cfg.Gamma, dtype=float)
         self.R = np.broadcast_to(np.asarray(wheel_radius, dtype=float), (m,)).copy()
         self.L = np.broadcast_to(np.asarray(half_axle, dtype=float), (m,)).copy()
         self.trajectory = trajectory
@@ -138,10 +116,10 @@ class CooperativeController:
         if compiled:
             from . import _compiled  # numba, imported only when a compiled law is built
 
-            p = params
+            p = cfg
             self._kernels = _compiled
             self.compiled_law = _compiled.pack_law(
-                k3=p.k3,
+                k3=p.k,
                 K=self.K,
                 Gamma=self.Gamma,
                 h=_H,
@@ -173,7 +151,7 @@ class CooperativeController:
         body velocities nu (m, 2) = (v, omega) and estimates a_hat (m, 2) = (m_hat, I_hat)."""
         if self._kernels is not None:
             return self._evaluate_compiled(t, pose, nu, a_hat)
-        p = self.params
+        p = self.cfg
         jet = self.trajectory.jet(t)
         q = to_chained(pose, self.offsets)
         q_dot = chained_rates(q, body_to_chained_inputs(q, nu))
@@ -185,12 +163,12 @@ class CooperativeController:
         w1_dot = jet.w1_dot + 1j * _H * jet.w1_ddot
         w2 = jet.w2 + 1j * _H * jet.w2_dot
 
-        z = kinematic.tracking_errors(qc, qdc, w1, p.k3)
-        delta = kinematic.coupling(qc, z, w1, p.k3)
+        z = kinematic.tracking_errors(qc, qdc, w1, p.k)
+        delta = kinematic.coupling(qc, z, w1, p.k)
         s = kinematic.consensus_state(z, delta)
         received = None if self.history is None else self.history.received(t, s)
         dis = self.graph.disagreement(s, received)
-        eta = kinematic.kinematic_law(z, s, dis, self.mu, p.k3, w1, w1_dot, w2, p.law)
+        eta = kinematic.kinematic_law(z, s, dis, self.mu, p.k, w1, w1_dot, w2, p.law)
         nu_d = adaptive.desired_velocity(qc, eta)
 
         nu_d_real, nu_d_dot = nu_d.real, nu_d.imag / _H

@@ -17,9 +17,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Iterator
 
-import numpy as np
-
-from ..control.controller import ControllerParams, CooperativeController
+from ..control.controller import CooperativeController
 from ..plants.base import Plant, Snapshot
 from ..plants.config import IdealPlantCfg, MujocoPlantCfg
 from ..scenario.build import Setup
@@ -39,19 +37,8 @@ def build_controller(setup: Setup, *, compiled: bool = True) -> CooperativeContr
         Evaluate the laws in the compiled twin (numba, the default) or in the readable
         numpy reference implementation (False); both give the same results to rounding.
     """
-    c = setup.controller
-    params = ControllerParams(
-        law=c.law,
-        k3=c.k,
-        mu=setup.mu,
-        K=np.asarray(c.K, float),
-        Gamma=np.asarray(c.Gamma, float),
-        adapt=c.adapt,
-        gain_frame=c.gain_frame,
-        dynamics=c.dynamics,
-    )
     return CooperativeController(
-        params,
+        setup.controller,
         setup.graph,
         setup.offsets,
         setup.geometry.wheel_radius,
