@@ -1,0 +1,133 @@
+"""The time series of a run (``timeseries.npz``): every field listed once, with its shape.
+
+Shapes are written with ``n`` (samples) and ``m`` (robots). The recorded series are what
+the plant reports at each sample; the MuJoCo plant adds its diagnostics (None on the ideal
+plant); the derived series are computed from the recorded ones when the recorder hands
+its :class:`Timeseries` over (:meth:`.recorder.Recorder.timeseries`). The file's keys are
+the field names, so run directories written before this type existed still load.
+"""
+
+from __future__ import annotations
+
+import zipfile
+import zlib
+from dataclasses import MISSING, Field, dataclass, field, fields
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+__all__ = ["Timeseries"]
+
+
+def _series(shape: tuple[str | int, ...], doc: str, *, optional: bool = False) -> Any:
+    """A field of :class:`Timeseries`: its shape, in ``n`` and ``m``, checked on creation."""
+    meta = {"shape": shape, "doc": doc}
+    return field(default=None, metadata=meta) if optional else field(metadata=meta)
+
+
+def _required(f: Field) -> bool:
+    return f.default is MISSING  # the diagnostics default to None
+
+
+def _shape_text(shape: tuple[str | int, ...]) -> str:
+    return f"({', '.join(map(str, shape))}{',' if len(shape) == 1 else ''})"
+
+
+@dataclass(frozen=True, slots=True, kw_only=True)
+class Timeseries:
+    """A run's samples; per robot arrays are (n, m, ...). Construction checks every shape
+    against ``n = len(time)`` and ``m = pose.shape[1]`` and raises ValueError naming the
+    fields that disagree."""
+
+    # -- recorded: what the plant reports at each sample
+    time: np.ndarray = _series(("n",), "sample times [s]")
+    pose: np.ndarray = _series(("n", "m", 3), "(x [m], y [m], theta [rad]), continuous heading")
+    velocity: np.ndarray = _series(("n", "m", 2), "body velocities (v [m/s], omega [rad/s])")
+    torque: np.ndarray = _series(("n", "m", 2), "wheel torques [N m], held from t on")
+    z: np.ndarray = _series(("n", "m", 3), "tracking errors (9) in chained form")
+    e_nu: np.ndarray = _series(("n", "m", 2), "velocity errors nu - nu_d (v [m/s], omega [rad/s])")
+    estimates: np.ndarray = _series(("n", "m", 2), "the controller's (m_hat [kg], I_hat [kg m^2])")
+    params_true: np.ndarray = _series(
+        ("n", "m", 2), "effective (m [kg], I [kg m^2]) as the reduced model (6) sees them"
+    )
+    # -- the MuJoCo plant's diagnostics (None on the ideal plant)
+    wheel_slip: np.ndarray | None = _series(
+        ("n", "m", 2), "wheel slip speed (left, right) [m/s]", optional=True
+    )
+    saturated: np.ndarray | None = _series(
+        ("n", "m", 2), "1 where a wheel's torque was clipped to the limit, else 0", optional=True
+    )
+    floor_contact: np.ndarray | None = _series(
+        ("n", "m"), "1 where a chassis or wheel hub touched the floor, else 0", optional=True
+    )
+    # -- derived from the recorded series
+    reference: np.ndarray = _series(("n", 3), "reference pose (x_d [m], y_d [m], theta_d [rad])")
+    lyapunov: np.ndarray = _series(("n",), "V of Theorem 1, summed over robots")
+    lyapunov_kinematic: np.ndarray = _series(("n",), "1/2 sum |z|^2 of Lemma 3")
+    formation_error: np.ndarray = _series(("n",), "formation error, eq. (22) [m]")
+    centroid_error: np.ndarray = _series(("n",), "centroid error, eq. (24) [m]")
+    heading_error: np.ndarray = _series(
+        ("n",),
+        "spread of the headings between robots, max |theta_l - theta_j|, eq. (23) [rad]; "
+        "NOT the error theta - theta_d against the reference",
+    )
+
+    def __post_init__(self) -> None:
+        n = len(self.time) if np.ndim(self.time) == 1 else -1
+        m = self.pose.shape[1] if np.ndim(self.pose) == 3 else -1
+        wrong = []
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if value is None:
+                if _required(f):
+                    wrong.append(f"{f.name} is missing")
+                continue
+            spec = f.metadata["shape"]
+            want = tuple(n if d == "n" else m if d == "m" else d for d in spec)
+            if np.shape(value) != want:
+                wrong.append(
+                    f"{f.name} has shape {np.shape(value)}, not {_shape_text(spec)} = {want}"
+                )
+        if wrong:
+            raise ValueError(f"inconsistent time series (n = {n}, m = {m}): {'; '.join(wrong)}")
+
+    def __len__(self) -> int:
+        """The number of samples n."""
+        return len(self.time)
+
+    @classmethod
+    def required(cls) -> tuple[str, ...]:
+        """The keys a ``timeseries.npz`` must hold (every field but the diagnostics)."""
+        return tuple(f.name for f in fields(cls) if _required(f))
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """The series by name, in field order, without the absent diagnostics."""
+        return {f.name: value for f in fields(self) if (value := getattr(self, f.name)) is not None}
+
+    def save(self, path: Path) -> None:
+        """Write ``path`` (compressed npz; numpy adds ``.npz`` if the name lacks it)."""
+        np.savez_compressed(path, allow_pickle=False, **self.arrays())
+
+    @classmethod
+    def load(cls, path: Path) -> Timeseries:
+        """Read a ``timeseries.npz``. Raises ValueError on a file that is not a readable npz,
+        lacks a required key (naming them) or has inconsistent shapes; keys that are not
+        fields are ignored. OSError if it cannot be opened."""
+        path = Path(path)
+        names = {f.name for f in fields(cls)}
+        try:
+            z = np.load(path, allow_pickle=False)
+            if not isinstance(z, np.lib.npyio.NpzFile):
+                raise ValueError("a single array, not an archive")
+            with z:
+                missing = [k for k in cls.required() if k not in z.files]
+                arrays = {} if missing else {k: z[k] for k in z.files if k in names}
+        except (ValueError, zipfile.BadZipFile, zlib.error, EOFError) as exc:
+            raise ValueError(f"{path.name} is not a readable npz file ({exc})") from None
+        if missing:
+            raise ValueError(f"{path.name} lacks {', '.join(missing)}")
+        try:
+            return cls(**arrays)
+        except ValueError as exc:
+            raise ValueError(f"{path.name}: {exc}") from None
