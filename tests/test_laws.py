@@ -160,12 +160,12 @@ def test_full_lyapunov_decreases_and_estimates_stay_bounded(small, seed):
     small["seed"] = seed
     setup = build(load_scenario(small))
     result = simulate(setup, progress=False)
-    a = result.arrays
-    V = a["lyapunov"]
+    a = result.timeseries
+    V = a.lyapunov
     assert result.diverged is None
     assert np.all(np.diff(V) <= 1e-7 * V[0]), f"V rose by {np.diff(V).max():.3g}"
     assert V[-1] < V[0]
-    a_tilde = a["params_true"] - a["estimates"]
+    a_tilde = a.params_true - a.estimates
     bound = np.sqrt(2 * setup.params.Gamma * V[0])
     assert np.all(np.abs(a_tilde) <= bound + 1e-9)
     assert result.metrics["formation_error_final"] < result.metrics["formation_error_initial"]
@@ -185,9 +185,9 @@ def test_delayed_run_converges(small):
 
 def test_delays_change_the_run(small):
     """The delayed law really uses old values: same start, different trajectory."""
-    no_delay = simulate(build(load_scenario(small)), progress=False).arrays["pose"]
+    no_delay = simulate(build(load_scenario(small)), progress=False).timeseries.pose
     small["graph"]["delays"] = 0.2
-    delayed = simulate(build(load_scenario(small)), progress=False).arrays["pose"]
+    delayed = simulate(build(load_scenario(small)), progress=False).timeseries.pose
     assert np.abs(no_delay - delayed).max() > 1e-3
 
 

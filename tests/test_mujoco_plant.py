@@ -36,10 +36,10 @@ def test_true_parameters_are_hidden_from_the_controller(mj):
 
 
 def test_fixed_seed_is_deterministic(mj):
-    first = simulate(build(load_scenario(mj)), progress=False).arrays
-    second = simulate(build(load_scenario(mj)), progress=False).arrays
-    for key in ("pose", "torque", "estimates", "formation_error"):
-        np.testing.assert_array_equal(first[key], second[key])
+    first = simulate(build(load_scenario(mj)), progress=False).timeseries
+    second = simulate(build(load_scenario(mj)), progress=False).timeseries
+    for a, b in zip(first.arrays().values(), second.arrays().values(), strict=True):
+        np.testing.assert_array_equal(a, b)
 
 
 def test_torque_limit_and_traction_are_reported(mj):
@@ -90,7 +90,7 @@ def test_run_that_diverges_keeps_what_it_recorded(mj, tmp_path, monkeypatch):
 
     result = simulate(setup, progress=False, on_sample=corrupt)
     assert result.diverged and "MuJoCo physics went unstable" in result.diverged
-    assert 0.99 <= result.arrays["time"][-1] < 1.02
+    assert 0.99 <= result.timeseries.time[-1] < 1.02
     assert result.metrics["expect_passed"] in (None, False)
     write_run(tmp_path, setup, result)
     assert (tmp_path / "metrics.json").exists() and (tmp_path / "timeseries.npz").exists()

@@ -10,11 +10,13 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from .timeseries import Timeseries  # noqa: E402
+
 __all__ = ["write_figures"]
 
 
-def _paths(a: dict, edges: np.ndarray, out: Path, name: str) -> None:
-    t, pose, ref = a["time"], a["pose"], a["reference"]
+def _paths(a: Timeseries, edges: np.ndarray, out: Path, name: str) -> None:
+    t, pose, ref = a.time, a.pose, a.reference
     fig, ax = plt.subplots(figsize=(7, 7))
     ax.plot(ref[:, 0], ref[:, 1], color="0.6", lw=1, ls="--", label="reference")
     for j in range(pose.shape[1]):
@@ -37,15 +39,15 @@ def _paths(a: dict, edges: np.ndarray, out: Path, name: str) -> None:
     plt.close(fig)
 
 
-def _errors(a: dict, out: Path) -> None:
+def _errors(a: Timeseries, out: Path) -> None:
     fig, ax = plt.subplots(figsize=(8, 4))
     floor = 1e-12  # a log axis cannot show the exact zeros of t = 0
-    for key, label in (
-        ("formation_error", "formation [m]"),
-        ("centroid_error", "centroid [m]"),
-        ("heading_error", "heading [rad]"),
+    for series, label in (
+        (a.formation_error, "formation [m]"),
+        (a.centroid_error, "centroid [m]"),
+        (a.heading_error, "heading [rad]"),  # the spread of headings, eq. (23)
     ):
-        ax.semilogy(a["time"], np.maximum(a[key], floor), label=label)
+        ax.semilogy(a.time, np.maximum(series, floor), label=label)
     ax.set_xlabel("t [s]")
     ax.set_ylabel("error")
     ax.grid(True, which="both", alpha=0.3)
@@ -54,15 +56,15 @@ def _errors(a: dict, out: Path) -> None:
     plt.close(fig)
 
 
-def _estimates(a: dict, out: Path) -> None:
+def _estimates(a: Timeseries, out: Path) -> None:
     fig, axes = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
-    t = a["time"]
+    t = a.time
     for col, (ax, label) in enumerate(
         zip(axes, ("mass [kg]", "yaw inertia [kg m^2]"), strict=True)
     ):
-        for j in range(a["estimates"].shape[1]):
-            (line,) = ax.plot(t, a["estimates"][:, j, col], lw=1)
-            ax.axhline(a["params_true"][-1, j, col], color=line.get_color(), ls="--", lw=0.8)
+        for j in range(a.estimates.shape[1]):
+            (line,) = ax.plot(t, a.estimates[:, j, col], lw=1)
+            ax.axhline(a.params_true[-1, j, col], color=line.get_color(), ls="--", lw=0.8)
         ax.set_ylabel(label)
         ax.grid(True, alpha=0.3)
     axes[0].set_title("estimates (solid) against the true effective values (dashed)")
@@ -71,12 +73,10 @@ def _estimates(a: dict, out: Path) -> None:
     plt.close(fig)
 
 
-def _lyapunov(a: dict, out: Path) -> None:
+def _lyapunov(a: Timeseries, out: Path) -> None:
     fig, ax = plt.subplots(figsize=(8, 4))
-    ax.semilogy(a["time"], np.maximum(a["lyapunov"], 1e-300), label="V (Theorem 1)")
-    ax.semilogy(
-        a["time"], np.maximum(a["lyapunov_kinematic"], 1e-300), label="1/2 sum |z|^2 (Lemma 3)"
-    )
+    ax.semilogy(a.time, np.maximum(a.lyapunov, 1e-300), label="V (Theorem 1)")
+    ax.semilogy(a.time, np.maximum(a.lyapunov_kinematic, 1e-300), label="1/2 sum |z|^2 (Lemma 3)")
     ax.set_xlabel("t [s]")
     ax.grid(True, which="both", alpha=0.3)
     ax.legend()
@@ -84,12 +84,12 @@ def _lyapunov(a: dict, out: Path) -> None:
     plt.close(fig)
 
 
-def write_figures(arrays: dict, edges: np.ndarray, out: Path, name: str) -> list[str]:
+def write_figures(ts: Timeseries, edges: np.ndarray, out: Path, name: str) -> list[str]:
     """Write paths.png, errors.png, estimates.png and lyapunov.png into ``out``."""
-    if len(arrays["time"]) < 2:
+    if len(ts) < 2:
         return []
-    _paths(arrays, edges, out, name)
-    _errors(arrays, out)
-    _estimates(arrays, out)
-    _lyapunov(arrays, out)
+    _paths(ts, edges, out, name)
+    _errors(ts, out)
+    _estimates(ts, out)
+    _lyapunov(ts, out)
     return ["paths.png", "errors.png", "estimates.png", "lyapunov.png"]

@@ -5,33 +5,35 @@ from __future__ import annotations
 import numpy as np
 
 from ..scenario.build import Setup
+from .timeseries import Timeseries
 
 __all__ = ["completed", "compute_metrics", "evaluate_expect"]
 
 
-def completed(setup: Setup, arrays: dict[str, np.ndarray], diverged: str | None) -> bool:
+def completed(setup: Setup, ts: Timeseries, diverged: str | None) -> bool:
     """The run neither diverged nor stopped before the scenario's duration."""
-    t = arrays["time"]
+    t = ts.time
     return bool(diverged is None and len(t) and t[-1] >= setup.scenario.duration - 1e-9)
 
 
-def evaluate_expect(
-    setup: Setup, arrays: dict[str, np.ndarray], diverged: str | None
-) -> dict | None:
+def evaluate_expect(setup: Setup, ts: Timeseries, diverged: str | None) -> dict | None:
     """Each bound of ``expect`` must hold at every recorded time t >= after (the max over the
     window, not just the final value). A diverged or truncated run fails."""
     e = setup.scenario.expect
     if e is None:
         return None
-    t = arrays["time"]
-    window = t >= e.after - 1e-12
-    complete = completed(setup, arrays, diverged)
+    window = ts.time >= e.after - 1e-12
+    complete = completed(setup, ts, diverged)
+    bounds = (
+        ("formation_error", e.formation_error_below, ts.formation_error),
+        ("centroid_error", e.centroid_error_below, ts.centroid_error),
+        ("heading_error", e.heading_error_below, ts.heading_error),  # eq. (23)
+    )
     checks = {}
-    for key in ("formation_error", "centroid_error", "heading_error"):
-        bound = getattr(e, f"{key}_below")
+    for key, bound, series in bounds:
         if bound is None:
             continue
-        worst = float(np.max(arrays[key][window])) if window.any() else float("nan")
+        worst = float(np.max(series[window])) if window.any() else float("nan")
         checks[key] = {
             "max_after": worst,
             "below": bound,
@@ -44,38 +46,38 @@ def evaluate_expect(
     }
 
 
-def _final(arrays, key):
-    return float(arrays[key][-1]) if len(arrays[key]) else float("nan")
+def _final(series: np.ndarray) -> float:
+    return float(series[-1]) if len(series) else float("nan")
 
 
 def compute_metrics(
-    setup: Setup, arrays: dict[str, np.ndarray], wall_time: float, diverged: str | None, plant
+    setup: Setup, ts: Timeseries, wall_time: float, diverged: str | None, plant
 ) -> dict:
-    t = arrays["time"]
+    t = ts.time
     sim_time = float(t[-1]) if len(t) else 0.0
     tail = t >= 0.9 * setup.scenario.duration
-    expect = evaluate_expect(setup, arrays, diverged)
-    est = arrays["estimates"][-1] if len(t) else np.full((setup.size, 2), np.nan)
-    true = arrays["params_true"][-1] if len(t) else np.full((setup.size, 2), np.nan)
+    expect = evaluate_expect(setup, ts, diverged)
+    est = ts.estimates[-1] if len(t) else np.full((setup.size, 2), np.nan)
+    true = ts.params_true[-1] if len(t) else np.full((setup.size, 2), np.nan)
     metrics = {
         "scenario": setup.scenario.name,
         "plant": setup.scenario.plant,
         "robots": setup.size,
-        "completed": completed(setup, arrays, diverged),
+        "completed": completed(setup, ts, diverged),
         "diverged": diverged,
-        "formation_error_initial": float(arrays["formation_error"][0]) if len(t) else float("nan"),
-        "formation_error_final": _final(arrays, "formation_error"),
-        "formation_error_tail_max": float(np.max(arrays["formation_error"][tail]))
+        "formation_error_initial": float(ts.formation_error[0]) if len(t) else float("nan"),
+        "formation_error_final": _final(ts.formation_error),
+        "formation_error_tail_max": float(np.max(ts.formation_error[tail]))
         if tail.any()
         else float("nan"),
-        "heading_error_final": _final(arrays, "heading_error"),
-        "centroid_error_final": _final(arrays, "centroid_error"),
-        "centroid_error_tail_max": float(np.max(arrays["centroid_error"][tail]))
+        "heading_error_final": _final(ts.heading_error),
+        "centroid_error_final": _final(ts.centroid_error),
+        "centroid_error_tail_max": float(np.max(ts.centroid_error[tail]))
         if tail.any()
         else float("nan"),
-        "lyapunov_initial": float(arrays["lyapunov"][0]) if len(t) else float("nan"),
-        "lyapunov_final": _final(arrays, "lyapunov"),
-        "torque_peak": float(np.max(np.abs(arrays["torque"]))) if len(t) else float("nan"),
+        "lyapunov_initial": float(ts.lyapunov[0]) if len(t) else float("nan"),
+        "lyapunov_final": _final(ts.lyapunov),
+        "torque_peak": float(np.max(np.abs(ts.torque))) if len(t) else float("nan"),
         "expect": expect,
         "expect_passed": None if expect is None else expect["passed"],
         "sim_time_s": sim_time,
@@ -90,15 +92,15 @@ def compute_metrics(
             "inertia_effective": true[:, 1].tolist(),
             "mass_estimate_final": est[:, 0].tolist(),
             "inertia_estimate_final": est[:, 1].tolist(),
-            "mass_estimate_max_abs": np.max(np.abs(arrays["estimates"][..., 0]), axis=0).tolist()
+            "mass_estimate_max_abs": np.max(np.abs(ts.estimates[..., 0]), axis=0).tolist()
             if len(t)
             else [],
-            "inertia_estimate_max_abs": np.max(np.abs(arrays["estimates"][..., 1]), axis=0).tolist()
+            "inertia_estimate_max_abs": np.max(np.abs(ts.estimates[..., 1]), axis=0).tolist()
             if len(t)
             else [],
         },
     }
     extra = getattr(plant, "metrics", None)
     if callable(extra):
-        metrics.update(extra(arrays))
+        metrics.update(extra(ts))
     return metrics

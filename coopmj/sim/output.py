@@ -19,6 +19,6 @@ __all__ = ["write_run"]
 def write_run(out: Path, setup: Setup, result: RunResult) -> None:
     out.mkdir(parents=True, exist_ok=True)
     (out / "scenario.yaml").write_text(yaml.safe_dump(to_mapping(setup.scenario), sort_keys=False))
-    result.recorder.save(out / "timeseries.npz")
+    result.timeseries.save(out / "timeseries.npz")
     (out / "metrics.json").write_text(json.dumps(json_safe(result.metrics), indent=2) + "\n")
-    write_figures(result.arrays, setup.graph.edges, out, setup.scenario.name)
+    write_figures(result.timeseries, setup.graph.edges, out, setup.scenario.name)

@@ -1,14 +1,12 @@
-"""Preallocated time series of a run, written as ``timeseries.npz``.
+"""Preallocated time series of a run, handed over as a :class:`.timeseries.Timeseries`.
 
 Each sample stores only what the plant reports (copies into preallocated arrays); the
 derived series (errors, Lyapunov functions, reference) are computed once, vectorised, when
-the arrays are read, which keeps logging cheap inside the loop. A run that stops early
-keeps what it recorded: :meth:`Recorder.arrays` returns only the samples taken so far.
+the time series is read, which keeps logging cheap inside the loop. A run that stops early
+keeps what it recorded: :meth:`Recorder.timeseries` holds only the samples taken so far.
 """
 
 from __future__ import annotations
-
-from pathlib import Path
 
 import numpy as np
 
@@ -16,6 +14,7 @@ from ..control.adaptive import lyapunov_dynamic
 from ..control.kinematic import lyapunov_kinematic
 from ..plants.base import Snapshot
 from .errors import centroid_error, formation_error, heading_error
+from .timeseries import Timeseries
 
 __all__ = ["Recorder", "sample_errors"]
 
@@ -40,7 +39,8 @@ def _formation_errors(pose: np.ndarray, offsets: np.ndarray) -> np.ndarray:
 
 
 class Recorder:
-    """Samples snapshots at fixed times; per robot arrays are (samples, m, ...)."""
+    """Samples snapshots at fixed times into the recorded fields of :class:`Timeseries`;
+    ``extras`` (name: per robot shape) are the plant's diagnostics among its fields."""
 
     def __init__(
         self,
@@ -66,7 +66,7 @@ class Recorder:
         shapes.update(extras or {})
         self._data = {k: np.full((n_samples,) + tuple(s), np.nan) for k, s in shapes.items()}
         self._extras = tuple(extras or ())
-        self._derived: tuple[int, dict] | None = None
+        self._series: Timeseries | None = None
 
     def add(self, snap: Snapshot) -> None:
         """Record one snapshot."""
@@ -80,28 +80,31 @@ class Recorder:
             d[name][k] = snap.extras[name]
         self.n += 1
 
-    def _derive(self, a: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
-        t, pose = a["time"], a["pose"]
+    def timeseries(self) -> Timeseries:
+        """The samples recorded so far, with their derived series: views of the recorder's
+        arrays, derived once per number of samples."""
+        if self._series is not None and len(self._series) == self.n:
+            return self._series
+        a = {k: v[: self.n] for k, v in self._data.items()}
+        t, pose, z, e_nu = a["time"], a["pose"], a["z"], a["e_nu"]
+        estimates, params_true = a["estimates"], a["params_true"]
         reference = self.trajectory.jet(t).pose if len(t) else np.zeros((0, 3))
-        a_tilde = a["params_true"] - a["estimates"]
-        return {
-            "reference": reference,
-            "lyapunov": lyapunov_dynamic(
-                a["z"], a["e_nu"], a_tilde, a["params_true"], self.Gamma
-            ).sum(-1),
-            "lyapunov_kinematic": lyapunov_kinematic(a["z"]).sum(-1),
-            "formation_error": _formation_errors(pose, self.offsets),
-            "centroid_error": np.linalg.norm(
-                pose[:, :, :2].mean(axis=1) - reference[:, :2], axis=-1
-            ),
-            "heading_error": pose[:, :, 2].max(axis=1) - pose[:, :, 2].min(axis=1),
-        }
-
-    def arrays(self) -> dict[str, np.ndarray]:
-        raw = {k: v[: self.n] for k, v in self._data.items()}
-        if self._derived is None or self._derived[0] != self.n:
-            self._derived = (self.n, self._derive(raw))
-        return {**raw, **self._derived[1]}
-
-    def save(self, path: Path) -> None:
-        np.savez_compressed(path, **self.arrays())
+        a_tilde = params_true - estimates
+        self._series = Timeseries(
+            time=t,
+            pose=pose,
+            velocity=a["velocity"],
+            torque=a["torque"],
+            z=z,
+            e_nu=e_nu,
+            estimates=estimates,
+            params_true=params_true,
+            **{name: a[name] for name in self._extras},  # the plant's diagnostics
+            reference=reference,
+            lyapunov=lyapunov_dynamic(z, e_nu, a_tilde, params_true, self.Gamma).sum(-1),
+            lyapunov_kinematic=lyapunov_kinematic(z).sum(-1),
+            formation_error=_formation_errors(pose, self.offsets),
+            centroid_error=np.linalg.norm(pose[:, :, :2].mean(axis=1) - reference[:, :2], axis=-1),
+            heading_error=pose[:, :, 2].max(axis=1) - pose[:, :, 2].min(axis=1),  # eq. (23)
+        )
+        return self._series

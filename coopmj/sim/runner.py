@@ -19,6 +19,7 @@ from ..plants.base import Plant, SimulationDiverged, Snapshot
 from ..scenario.build import Setup
 from .metrics import compute_metrics
 from .recorder import Recorder, sample_errors
+from .timeseries import Timeseries
 
 __all__ = ["RunResult", "make_plant", "record_times", "simulate"]
 
@@ -58,7 +59,7 @@ def record_times(setup: Setup) -> np.ndarray:
 @dataclass
 class RunResult:
     metrics: dict
-    arrays: dict[str, np.ndarray]
+    timeseries: Timeseries
     recorder: Recorder
     diverged: str | None
 
@@ -109,6 +110,6 @@ def simulate(
     finally:
         bar.close()
     wall = time.perf_counter() - start
-    arrays = recorder.arrays()
-    metrics = compute_metrics(setup, arrays, wall, diverged, plant)
-    return RunResult(metrics, arrays, recorder, diverged)
+    timeseries = recorder.timeseries()
+    metrics = compute_metrics(setup, timeseries, wall, diverged, plant)
+    return RunResult(metrics, timeseries, recorder, diverged)

@@ -19,10 +19,14 @@ import threading
 import time
 from collections.abc import Callable, Generator, Iterable, Iterator
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from .spec import Point
+
+if TYPE_CHECKING:
+    from ..sim.timeseries import Timeseries
 
 __all__ = [
     "PointStore",
@@ -36,7 +40,10 @@ __all__ = [
     "run_points",
 ]
 
-ERRORS = {"formation_error_below": "formation_error", "centroid_error_below": "centroid_error"}
+ERRORS: dict[str, Callable[[Timeseries], np.ndarray]] = {
+    "formation_error_below": lambda ts: ts.formation_error,
+    "centroid_error_below": lambda ts: ts.centroid_error,
+}
 COLUMN = {
     "formation_error_below": "convergence_time",
     "centroid_error_below": "centroid_convergence_time",
@@ -111,11 +118,12 @@ def run_point(point: Point) -> dict:
         with mujoco_warnings() as messages:
             result = simulate(setup, progress=False)
         row["mujoco_warnings"] = "; ".join(messages) or None
-        a, m = result.arrays, result.metrics
+        ts, m = result.timeseries, result.metrics
         complete = m["completed"]
         for key, threshold in point.thresholds.items():
             row[f"{COLUMN[key]}_threshold"] = threshold
-            row[COLUMN[key]] = convergence_time(a["time"], a[ERRORS[key]], threshold, complete)
+            error = ERRORS[key](ts)
+            row[COLUMN[key]] = convergence_time(ts.time, error, threshold, complete)
         # Axis values win over a metric of the same name (e.g. an axis expect.after).
         row.update({k: v for k, v in flatten_metrics(m).items() if k not in row})
         row["error"] = None

@@ -11,16 +11,7 @@ import sys
 from pathlib import Path
 
 _VIDEO_SUFFIXES = (".mp4", ".mov", ".mkv", ".gif")
-_CAMERAS = ("follow", "top")
-_REPLAY_KEYS = (
-    "time",
-    "pose",
-    "estimates",
-    "params_true",
-    "formation_error",
-    "centroid_error",
-    "heading_error",
-)  # coopmj.viz.render.CAMERAS, without importing OpenGL here
+_CAMERAS = ("follow", "top")  # coopmj.viz.render.CAMERAS, without importing OpenGL here
 
 
 def prepare_video(out: Path, refused) -> None:
@@ -166,19 +157,16 @@ def _cmd_view(args, load, refused) -> int:
         if missing:
             raise refused(f"--replay {run_dir}: not a run directory (no {', '.join(missing)})")
         try:
-            setup, arrays = load_replay(run_dir)
+            setup, series = load_replay(run_dir)
         except (ValueError, OSError, KeyError) as exc:  # ScenarioError is a ValueError
             raise refused(f"--replay {run_dir}: {exc}") from None
-        absent = [k for k in _REPLAY_KEYS if k not in arrays]
-        if absent:
-            raise refused(f"--replay {run_dir}: timeseries.npz lacks {', '.join(absent)}")
-        if len(arrays["time"]) == 0:
+        if len(series) == 0:
             raise refused(f"--replay {run_dir}: the run recorded no samples")
         name = f"{setup.scenario.name} (replay of {run_dir.name})"
         return serve(
             setup,
             name=name,
-            replay=arrays,
+            replay=series,
             host=args.host,
             port=args.port,
             max_seconds=args.max_seconds,

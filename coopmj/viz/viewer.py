@@ -26,6 +26,7 @@ import numpy as np
 
 from ..scenario.build import Setup
 from ..sim.recorder import sample_errors
+from ..sim.timeseries import Timeseries
 from .mjviser import FormationScene
 from .overlays import PoseScene, display_scene, palette
 
@@ -105,9 +106,9 @@ class ReplaySource:
 
     live = False
 
-    def __init__(self, setup: Setup, arrays: dict[str, np.ndarray]):
-        self.setup, self.arrays = setup, arrays
-        self.times = arrays["time"]
+    def __init__(self, setup: Setup, timeseries: Timeseries):
+        self.setup, self.timeseries = setup, timeseries
+        self.times = timeseries.time
         self.duration = float(self.times[-1])
         self.step_dt = float(np.median(np.diff(self.times))) if len(self.times) > 1 else 1.0
         self.view = PoseScene(setup)
@@ -133,17 +134,13 @@ class ReplaySource:
         on_step()
 
     def frame(self) -> Frame:
-        a, k = self.arrays, self.index
+        a, k = self.timeseries, self.index
         return Frame(
-            float(a["time"][k]),
-            a["pose"][k],
-            a["estimates"][k],
-            a["params_true"][k],
-            (
-                float(a["formation_error"][k]),
-                float(a["centroid_error"][k]),
-                float(a["heading_error"][k]),
-            ),
+            float(a.time[k]),
+            a.pose[k],
+            a.estimates[k],
+            a.params_true[k],
+            (float(a.formation_error[k]), float(a.centroid_error[k]), float(a.heading_error[k])),
         )
 
     def pose_view(self, frame: Frame) -> None:
@@ -365,19 +362,19 @@ class Viewer:
             if cols.shape[1] < 2:  # uPlot wants two points to draw a line
                 cols = np.repeat(cols, 2, axis=1)
             return cols
-        a, k = self.src.arrays, self.src.index
-        n = len(a["time"])
+        a, k = self.src.timeseries, self.src.index
+        n = len(a)
         idx = np.unique(np.linspace(0, n - 1, min(n, PLOT_POINTS)).astype(int))
         idx = np.append(idx[idx < k], k) if k > 0 else np.array([0, 0])
         return np.vstack(
             [
-                a["time"][idx],
-                a["formation_error"][idx],
-                a["centroid_error"][idx],
-                a["estimates"][idx, :, 0].T,
-                a["params_true"][idx, :, 0].T,
-                a["estimates"][idx, :, 1].T,
-                a["params_true"][idx, :, 1].T,
+                a.time[idx],
+                a.formation_error[idx],
+                a.centroid_error[idx],
+                a.estimates[idx, :, 0].T,
+                a.params_true[idx, :, 0].T,
+                a.estimates[idx, :, 1].T,
+                a.params_true[idx, :, 1].T,
             ]
         )
 
@@ -493,14 +490,14 @@ def serve(
     setup: Setup,
     *,
     name: str,
-    replay: dict[str, np.ndarray] | None = None,
+    replay: Timeseries | None = None,
     host: str = "127.0.0.1",
     port: int = 8080,
     max_seconds: float | None = None,
 ) -> int:
     """Serve the viewer until Ctrl-C (KeyboardInterrupt propagates, after a clean stop),
-    SIGTERM or ``max_seconds``; returns 0. ``replay``: the arrays of a run's
-    ``timeseries.npz`` to play back instead of simulating."""
+    SIGTERM or ``max_seconds``; returns 0. ``replay``: a run's time series
+    (:func:`load_replay`) to play back instead of simulating."""
     import viser
 
     source = LiveSource(setup) if replay is None else ReplaySource(setup, replay)
@@ -524,11 +521,10 @@ def serve(
     return 0
 
 
-def load_replay(run_dir: Path) -> tuple[Setup, dict[str, np.ndarray]]:
-    """The setup (from ``scenario.yaml``) and arrays (``timeseries.npz``) of a run directory."""
+def load_replay(run_dir: Path) -> tuple[Setup, Timeseries]:
+    """The setup (from ``scenario.yaml``) and time series (``timeseries.npz``) of a run
+    directory. ValueError on a bad scenario or time series (:meth:`Timeseries.load`)."""
     from ..scenario import build, load_scenario
 
     setup = build(load_scenario(run_dir / "scenario.yaml"))
-    with np.load(run_dir / "timeseries.npz") as z:
-        arrays = {k: z[k] for k in z.files}
-    return setup, arrays
+    return setup, Timeseries.load(run_dir / "timeseries.npz")
