@@ -1,13 +1,119 @@
-"""Scalar results of a run (``metrics.json``) and the scenario's pass/fail ``expect``."""
+"""Scalar results of a run (``metrics.json``) and the scenario's pass/fail ``expect``.
+
+:class:`RunMetrics` names every key of ``metrics.json``, in the file's order; a plant's
+``metrics(ts)`` adds its own keys at the end, declared as the optional :class:`PlantMetrics`.
+"""
 
 from __future__ import annotations
+
+from typing import Literal, TypedDict, cast
 
 import numpy as np
 
 from ..scenario.build import Setup
 from .timeseries import Timeseries
 
-__all__ = ["completed", "compute_metrics", "evaluate_expect"]
+__all__ = [
+    "ExpectCheck",
+    "ExpectChecks",
+    "ExpectResult",
+    "PerRobotMetrics",
+    "PlantMetrics",
+    "RunMetrics",
+    "completed",
+    "compute_metrics",
+    "evaluate_expect",
+]
+
+CheckedError = Literal["formation_error", "centroid_error", "heading_error"]
+
+
+class ExpectCheck(TypedDict):
+    """One bound of ``expect``: the worst error over the window against the bound."""
+
+    max_after: float
+    below: float
+    passed: bool
+
+
+class ExpectChecks(TypedDict, total=False):
+    """The bounds the scenario sets (``<error>_below``), by error. ``heading_error`` is the
+    spread of headings between robots, eq. (23)."""
+
+    formation_error: ExpectCheck
+    centroid_error: ExpectCheck
+    heading_error: ExpectCheck
+
+
+class ExpectResult(TypedDict):
+    """``metrics.json["expect"]``: the scenario's bounds checked from ``after`` on."""
+
+    after: float
+    checks: ExpectChecks
+    passed: bool
+
+
+class PerRobotMetrics(TypedDict):
+    """``metrics.json["per_robot"]``: one list entry per robot."""
+
+    mass_true: list[float]
+    inertia_true: list[float]
+    mass_effective: list[float]
+    inertia_effective: list[float]
+    mass_estimate_final: list[float]
+    inertia_estimate_final: list[float]
+    mass_estimate_max_abs: list[float]
+    inertia_estimate_max_abs: list[float]
+
+
+class PlantMetrics(TypedDict, total=False):
+    """The keys a plant's ``metrics(ts)`` adds at the end of ``metrics.json``: each plant
+    sets its own group, so every key is optional."""
+
+    # the MuJoCo plant: physics honesty
+    torque_limit: float | None  # [N m]; None: unlimited
+    torque_saturation_fraction: float  # of control periods with a clipped wheel
+    torque_saturation_fraction_wheels: float  # of wheel-periods clipped
+    wheel_slip_peak: float  # [m/s]
+    wheel_slip_threshold: float  # [m/s]
+    traction_exceeded_fraction: float  # of control periods with slip over the threshold
+    traction_exceeded: bool
+    chassis_floor_contact: bool
+    physics_dt: float  # [s]
+    control_dt: float  # [s]
+    # the ideal plant: integrator diagnostics
+    integrator: str
+    rtol: float
+    atol: float
+    rhs_evaluations: int
+
+
+class RunMetrics(PlantMetrics):
+    """``metrics.json``, keys in the file's order (then the optional :class:`PlantMetrics`);
+    errors in m, headings in rad, times in s, torques in N m."""
+
+    scenario: str
+    plant: str
+    robots: int
+    completed: bool
+    diverged: str | None  # why the run stopped early, if it did
+    formation_error_initial: float  # eq. (22)
+    formation_error_final: float
+    formation_error_tail_max: float  # over the last 10 % of the duration
+    heading_error_final: float  # the spread of headings between robots, eq. (23)
+    centroid_error_final: float  # eq. (24)
+    centroid_error_tail_max: float
+    lyapunov_initial: float  # V of Theorem 1
+    lyapunov_final: float
+    torque_peak: float
+    expect: ExpectResult | None
+    expect_passed: bool | None
+    sim_time_s: float
+    wall_time_s: float
+    real_time_factor: float
+    lambda2: float  # algebraic connectivity of the graph
+    lambda_min_L_plus_mu: float
+    per_robot: PerRobotMetrics
 
 
 def completed(setup: Setup, ts: Timeseries, diverged: str | None) -> bool:
@@ -16,7 +122,7 @@ def completed(setup: Setup, ts: Timeseries, diverged: str | None) -> bool:
     return bool(diverged is None and len(t) and t[-1] >= setup.scenario.duration - 1e-9)
 
 
-def evaluate_expect(setup: Setup, ts: Timeseries, diverged: str | None) -> dict | None:
+def evaluate_expect(setup: Setup, ts: Timeseries, diverged: str | None) -> ExpectResult | None:
     """Each bound of ``expect`` must hold at every recorded time t >= after (the max over the
     window, not just the final value). A diverged or truncated run fails."""
     e = setup.scenario.expect
@@ -24,26 +130,20 @@ def evaluate_expect(setup: Setup, ts: Timeseries, diverged: str | None) -> dict 
         return None
     window = ts.time >= e.after - 1e-12
     complete = completed(setup, ts, diverged)
-    bounds = (
+    bounds: tuple[tuple[CheckedError, float | None, np.ndarray], ...] = (
         ("formation_error", e.formation_error_below, ts.formation_error),
         ("centroid_error", e.centroid_error_below, ts.centroid_error),
         ("heading_error", e.heading_error_below, ts.heading_error),  # eq. (23)
     )
-    checks = {}
+    checks: ExpectChecks = {}
+    passed = []
     for key, bound, series in bounds:
         if bound is None:
             continue
         worst = float(np.max(series[window])) if window.any() else float("nan")
-        checks[key] = {
-            "max_after": worst,
-            "below": bound,
-            "passed": bool(complete and worst < bound),
-        }
-    return {
-        "after": e.after,
-        "checks": checks,
-        "passed": bool(complete and all(c["passed"] for c in checks.values())),
-    }
+        passed.append(bool(complete and worst < bound))
+        checks[key] = {"max_after": worst, "below": bound, "passed": passed[-1]}
+    return {"after": e.after, "checks": checks, "passed": bool(complete and all(passed))}
 
 
 def _final(series: np.ndarray) -> float:
@@ -52,14 +152,17 @@ def _final(series: np.ndarray) -> float:
 
 def compute_metrics(
     setup: Setup, ts: Timeseries, wall_time: float, diverged: str | None, plant
-) -> dict:
+) -> RunMetrics:
+    """The run's :class:`RunMetrics`, the plant's own ``metrics(ts)`` (if it has one) last."""
     t = ts.time
     sim_time = float(t[-1]) if len(t) else 0.0
     tail = t >= 0.9 * setup.scenario.duration
     expect = evaluate_expect(setup, ts, diverged)
     est = ts.estimates[-1] if len(t) else np.full((setup.size, 2), np.nan)
     true = ts.params_true[-1] if len(t) else np.full((setup.size, 2), np.nan)
-    metrics = {
+    extra = getattr(plant, "metrics", None)  # optional: the Plant Protocol does not declare it
+    plant_metrics = cast(PlantMetrics, extra(ts)) if callable(extra) else PlantMetrics()
+    return {
         "scenario": setup.scenario.name,
         "plant": setup.scenario.plant,
         "robots": setup.size,
@@ -99,8 +202,5 @@ def compute_metrics(
             if len(t)
             else [],
         },
+        **plant_metrics,
     }
-    extra = getattr(plant, "metrics", None)
-    if callable(extra):
-        metrics.update(extra(ts))
-    return metrics

@@ -17,7 +17,7 @@ from tqdm import tqdm
 from ..control.controller import CooperativeController
 from ..plants.base import Plant, SimulationDiverged, Snapshot
 from ..scenario.build import Setup
-from .metrics import compute_metrics
+from .metrics import RunMetrics, compute_metrics
 from .recorder import Recorder, sample_errors
 from .timeseries import Timeseries
 
@@ -58,7 +58,7 @@ def record_times(setup: Setup) -> np.ndarray:
 
 @dataclass
 class RunResult:
-    metrics: dict
+    metrics: RunMetrics
     timeseries: Timeseries
     recorder: Recorder
     diverged: str | None

@@ -17,9 +17,9 @@ import signal
 import socket
 import threading
 import time
-from collections.abc import Callable, Generator, Iterable, Iterator
+from collections.abc import Callable, Generator, Iterable, Iterator, Mapping
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -76,7 +76,7 @@ def _stats(values: list) -> dict[str, float]:
     }
 
 
-def flatten_metrics(metrics: dict) -> dict:
+def flatten_metrics(metrics: Mapping[str, Any]) -> dict:
     """``metrics.json`` as scalar columns.
 
     Top-level scalars keep their names. ``expect`` becomes ``expect_after`` and
