@@ -45,7 +45,9 @@ class Timeseries:
     pose: np.ndarray = _series(("n", "m", 3), "(x [m], y [m], theta [rad]), continuous heading")
     velocity: np.ndarray = _series(("n", "m", 2), "body velocities (v [m/s], omega [rad/s])")
     torque: np.ndarray = _series(("n", "m", 2), "wheel torques [N m], held from t on")
-    z: np.ndarray = _series(("n", "m", 3), "tracking errors (9) in chained form")
+    z: np.ndarray = _series(
+        ("n", "m", 3), "tracking errors z = q - q_d - phi (9)-(10), chained (7)"
+    )
     e_nu: np.ndarray = _series(("n", "m", 2), "velocity errors nu - nu_d (v [m/s], omega [rad/s])")
     estimates: np.ndarray = _series(("n", "m", 2), "the controller's (m_hat [kg], I_hat [kg m^2])")
     params_true: np.ndarray = _series(
