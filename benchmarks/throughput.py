@@ -144,7 +144,7 @@ def shares(setup: Setup) -> dict:
         t3 = clock()
         recorder.add(plant.snapshot())
         logging += clock() - t3
-    recorder.arrays()  # the derived series, as the runner computes them
+    recorder.timeseries()  # the derived series, as the runner computes them
     timed_wall = clock() - start
     return {
         "physics_share": physics / timed_wall,

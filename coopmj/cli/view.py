@@ -14,16 +14,6 @@ from .load import load_setup
 
 __all__ = ["add_parser"]
 
-_REPLAY_KEYS = (
-    "time",
-    "pose",
-    "estimates",
-    "params_true",
-    "formation_error",
-    "centroid_error",
-    "heading_error",  # the heading spread, eq. (23)
-)
-
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     """Register ``view`` on the ``coopmj`` subparsers."""
@@ -66,19 +56,16 @@ def _cmd_view(args: argparse.Namespace) -> int:
         if missing:
             raise CliError(f"--replay {run_dir}: not a run directory (no {', '.join(missing)})")
         try:
-            setup, arrays = load_replay(run_dir)
+            setup, series = load_replay(run_dir)
         except (ValueError, OSError, KeyError) as exc:  # ScenarioError is a ValueError
             raise CliError(f"--replay {run_dir}: {exc}") from None
-        absent = [k for k in _REPLAY_KEYS if k not in arrays]
-        if absent:
-            raise CliError(f"--replay {run_dir}: timeseries.npz lacks {', '.join(absent)}")
-        if len(arrays["time"]) == 0:
+        if len(series) == 0:
             raise CliError(f"--replay {run_dir}: the run recorded no samples")
         name = f"{setup.scenario.name} (replay of {run_dir.name})"
         return serve(
             setup,
             name=name,
-            replay=arrays,
+            replay=series,
             host=args.host,
             port=args.port,
             max_seconds=args.max_seconds,

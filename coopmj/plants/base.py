@@ -9,13 +9,13 @@ MuJoCo). Consumers only call :meth:`Plant.advance` and read :class:`Snapshot` ob
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, Protocol
+from typing import Any, Protocol, TypedDict
 
 import numpy as np
 
 from ..control.controller import ControlOutput
 
-__all__ = ["Plant", "SimulationDiverged", "Snapshot"]
+__all__ = ["Plant", "PlantMetrics", "SimulationDiverged", "Snapshot"]
 
 
 class SimulationDiverged(RuntimeError):
@@ -36,6 +36,28 @@ class Snapshot:
     tau: np.ndarray  # (m, 2) torques applied to the wheels from t on: the law's, after any limit
     params_true: np.ndarray  # (m, 2) (m, I) as the reduced model (6) sees them
     extras: dict[str, np.ndarray] = field(default_factory=dict)  # plant-specific diagnostics
+
+
+class PlantMetrics(TypedDict, total=False):
+    """The keys a plant's :meth:`Plant.metrics` adds at the end of ``metrics.json``: each
+    plant sets its own group, so every key is optional."""
+
+    # the MuJoCo plant: physics honesty
+    torque_limit: float | None  # [N m]; None: unlimited
+    torque_saturation_fraction: float  # of control periods with a clipped wheel
+    torque_saturation_fraction_wheels: float  # of wheel-periods clipped
+    wheel_slip_peak: float  # [m/s]
+    wheel_slip_threshold: float  # [m/s]
+    traction_exceeded_fraction: float  # of control periods with slip over the threshold
+    traction_exceeded: bool
+    chassis_floor_contact: bool
+    physics_dt: float  # [s]
+    control_dt: float  # [s]
+    # the ideal plant: integrator diagnostics
+    integrator: str
+    rtol: float
+    atol: float
+    rhs_evaluations: int
 
 
 class Plant(Protocol):
@@ -60,7 +82,7 @@ class Plant(Protocol):
         """The state at :attr:`time`."""
         ...
 
-    def metrics(self) -> dict[str, Any]:
+    def metrics(self) -> PlantMetrics:
         """Plant-specific entries of ``metrics.json`` (physics honesty, solver statistics)."""
         ...
 

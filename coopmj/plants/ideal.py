@@ -19,7 +19,7 @@ from scipy import integrate
 
 from ..control.adaptive import body_forces
 from ..control.controller import CooperativeController
-from .base import SimulationDiverged, Snapshot
+from .base import PlantMetrics, SimulationDiverged, Snapshot
 from .config import IdealPlantCfg, InitialState
 
 __all__ = ["IdealPlant"]
@@ -116,7 +116,7 @@ class IdealPlant:
         """No MuJoCo model: displays pose a scene of their own."""
         return None
 
-    def metrics(self) -> dict:
+    def metrics(self) -> PlantMetrics:
         """Integrator diagnostics for metrics.json."""
         cfg = self.cfg.integrator
         return {

@@ -35,7 +35,7 @@ from ._compiled import (
     integrate_estimates,
     observe,
 )
-from .base import SimulationDiverged, Snapshot
+from .base import PlantMetrics, SimulationDiverged, Snapshot
 from .config import InitialState, MujocoPlantCfg
 from .scene import compose_scene, effective_parameters, read_states, robot_spec, settle
 
@@ -304,7 +304,7 @@ class MujocoPlant:
         """The live model and data, for displays to mirror (never written)."""
         return self.model, self.data, self.index
 
-    def metrics(self) -> dict:
+    def metrics(self) -> PlantMetrics:
         """Physics honesty: torque limits, traction, chassis contacts."""
         steps = max(self._k, 1)  # control periods run
         wheels = steps * 2 * self._state.shape[0]

@@ -1,81 +1,164 @@
-"""Scalar results of a run (``metrics.json``) and the scenario's pass/fail ``expect``."""
+"""Scalar results of a run (``metrics.json``) and the scenario's pass/fail ``expect``.
+
+:class:`RunMetrics` names every key of ``metrics.json``, in the file's order; a plant's
+``metrics()`` adds its own keys at the end, declared as the optional :class:`PlantMetrics`.
+"""
 
 from __future__ import annotations
 
+from typing import Literal, TypedDict
+
 import numpy as np
 
+from ..plants.base import Plant, PlantMetrics
 from ..scenario.build import Setup
+from .timeseries import Timeseries
 
-__all__ = ["completed", "compute_metrics", "evaluate_expect"]
+__all__ = [
+    "ExpectCheck",
+    "ExpectChecks",
+    "ExpectResult",
+    "PerRobotMetrics",
+    "PlantMetrics",
+    "RunMetrics",
+    "completed",
+    "compute_metrics",
+    "evaluate_expect",
+]
+
+CheckedError = Literal["formation_error", "centroid_error", "heading_error"]
 
 
-def completed(setup: Setup, arrays: dict[str, np.ndarray], diverged: str | None) -> bool:
+class ExpectCheck(TypedDict):
+    """One bound of ``expect``: the worst error over the window against the bound."""
+
+    max_after: float
+    below: float
+    passed: bool
+
+
+class ExpectChecks(TypedDict, total=False):
+    """The bounds the scenario sets (``<error>_below``), by error. ``heading_error`` is the
+    spread of headings between robots, eq. (23)."""
+
+    formation_error: ExpectCheck
+    centroid_error: ExpectCheck
+    heading_error: ExpectCheck
+
+
+class ExpectResult(TypedDict):
+    """``metrics.json["expect"]``: the scenario's bounds checked from ``after`` on."""
+
+    after: float
+    checks: ExpectChecks
+    passed: bool
+
+
+class PerRobotMetrics(TypedDict):
+    """``metrics.json["per_robot"]``: one list entry per robot."""
+
+    mass_true: list[float]
+    inertia_true: list[float]
+    mass_effective: list[float]
+    inertia_effective: list[float]
+    mass_estimate_final: list[float]
+    inertia_estimate_final: list[float]
+    mass_estimate_max_abs: list[float]
+    inertia_estimate_max_abs: list[float]
+
+
+class RunMetrics(PlantMetrics):
+    """``metrics.json``, keys in the file's order (then the optional :class:`PlantMetrics`);
+    errors in m, headings in rad, times in s, torques in N m."""
+
+    scenario: str
+    plant: str
+    robots: int
+    completed: bool
+    diverged: str | None  # why the run stopped early, if it did
+    formation_error_initial: float  # eq. (22)
+    formation_error_final: float
+    formation_error_tail_max: float  # over the last 10 % of the duration
+    heading_error_final: float  # the spread of headings between robots, eq. (23)
+    centroid_error_final: float  # eq. (24)
+    centroid_error_tail_max: float
+    lyapunov_initial: float  # V of Theorem 1
+    lyapunov_final: float
+    torque_peak: float
+    expect: ExpectResult | None
+    expect_passed: bool | None
+    sim_time_s: float
+    wall_time_s: float
+    real_time_factor: float
+    lambda2: float  # algebraic connectivity of the graph
+    lambda_min_L_plus_mu: float
+    per_robot: PerRobotMetrics
+
+
+def completed(setup: Setup, ts: Timeseries, diverged: str | None) -> bool:
     """The run neither diverged nor stopped before the scenario's duration."""
-    t = arrays["time"]
+    t = ts.time
     return bool(diverged is None and len(t) and t[-1] >= setup.scenario.duration - 1e-9)
 
 
-def evaluate_expect(
-    setup: Setup, arrays: dict[str, np.ndarray], diverged: str | None
-) -> dict | None:
+def evaluate_expect(setup: Setup, ts: Timeseries, diverged: str | None) -> ExpectResult | None:
     """Each bound of ``expect`` must hold at every recorded time t >= after (the max over the
     window, not just the final value). A diverged or truncated run fails."""
     e = setup.scenario.expect
     if e is None:
         return None
-    t = arrays["time"]
-    window = t >= e.after - 1e-12
-    complete = completed(setup, arrays, diverged)
-    checks = {}
-    for key in ("formation_error", "centroid_error", "heading_error"):
-        bound = getattr(e, f"{key}_below")
+    window = ts.time >= e.after - 1e-12
+    complete = completed(setup, ts, diverged)
+    bounds: tuple[tuple[CheckedError, float | None, np.ndarray], ...] = (
+        ("formation_error", e.formation_error_below, ts.formation_error),
+        ("centroid_error", e.centroid_error_below, ts.centroid_error),
+        ("heading_error", e.heading_error_below, ts.heading_error),  # eq. (23)
+    )
+    checks: ExpectChecks = {}
+    passed = []
+    for key, bound, series in bounds:
         if bound is None:
             continue
-        worst = float(np.max(arrays[key][window])) if window.any() else float("nan")
-        checks[key] = {
-            "max_after": worst,
-            "below": bound,
-            "passed": bool(complete and worst < bound),
-        }
-    return {
-        "after": e.after,
-        "checks": checks,
-        "passed": bool(complete and all(c["passed"] for c in checks.values())),
-    }
+        worst = float(np.max(series[window])) if window.any() else float("nan")
+        passed.append(bool(complete and worst < bound))
+        checks[key] = {"max_after": worst, "below": bound, "passed": passed[-1]}
+    return {"after": e.after, "checks": checks, "passed": bool(complete and all(passed))}
 
 
-def _final(arrays, key):
-    return float(arrays[key][-1]) if len(arrays[key]) else float("nan")
+def _final(series: np.ndarray) -> float:
+    return float(series[-1]) if len(series) else float("nan")
 
 
 def compute_metrics(
-    setup: Setup, arrays: dict[str, np.ndarray], wall_time: float, diverged: str | None, plant
-) -> dict:
-    t = arrays["time"]
+    setup: Setup, ts: Timeseries, wall_time: float, diverged: str | None, plant: Plant
+) -> RunMetrics:
+    """The run's :class:`RunMetrics`, the plant's own :meth:`Plant.metrics` last."""
+    t = ts.time
     sim_time = float(t[-1]) if len(t) else 0.0
     tail = t >= 0.9 * setup.scenario.duration
-    expect = evaluate_expect(setup, arrays, diverged)
-    est = arrays["estimates"][-1] if len(t) else np.full((setup.size, 2), np.nan)
-    true = arrays["params_true"][-1] if len(t) else np.full((setup.size, 2), np.nan)
-    metrics = {
+    expect = evaluate_expect(setup, ts, diverged)
+    est = ts.estimates[-1] if len(t) else np.full((setup.size, 2), np.nan)
+    true = ts.params_true[-1] if len(t) else np.full((setup.size, 2), np.nan)
+    plant_metrics = plant.metrics()
+    return {
         "scenario": setup.scenario.name,
         "plant": setup.scenario.plant,
         "robots": setup.size,
-        "completed": completed(setup, arrays, diverged),
+        "completed": completed(setup, ts, diverged),
         "diverged": diverged,
-        "formation_error_initial": float(arrays["formation_error"][0]) if len(t) else float("nan"),
-        "formation_error_final": _final(arrays, "formation_error"),
-        "formation_error_tail_max": float(np.max(arrays["formation_error"][tail]))
+        "formation_error_initial": float(ts.formation_error[0]) if len(t) else float("nan"),
+        "formation_error_final": _final(ts.formation_error),
+        "formation_error_tail_max": float(np.max(ts.formation_error[tail]))
         if tail.any()
         else float("nan"),
-        "heading_error_final": _final(arrays, "heading_error"),
-        "centroid_error_final": _final(arrays, "centroid_error"),
-        "centroid_error_tail_max": float(np.max(arrays["centroid_error"][tail]))
+        "heading_error_final": _final(ts.heading_error),
+        "centroid_error_final": _final(ts.centroid_error),
+        "centroid_error_tail_max": float(np.max(ts.centroid_error[tail]))
         if tail.any()
         else float("nan"),
-        "lyapunov_initial": float(arrays["lyapunov"][0]) if len(t) else float("nan"),
-        "lyapunov_final": _final(arrays, "lyapunov"),
-        "torque_peak": float(np.max(np.abs(arrays["torque"]))) if len(t) else float("nan"),
+        "lyapunov_initial": float(ts.lyapunov[0]) if len(t) else float("nan"),
+        "lyapunov_final": _final(ts.lyapunov),
+        "torque_peak": float(np.max(np.abs(ts.torque))) if len(t) else float("nan"),
         "expect": expect,
         "expect_passed": None if expect is None else expect["passed"],
         "sim_time_s": sim_time,
@@ -90,13 +173,12 @@ def compute_metrics(
             "inertia_effective": true[:, 1].tolist(),
             "mass_estimate_final": est[:, 0].tolist(),
             "inertia_estimate_final": est[:, 1].tolist(),
-            "mass_estimate_max_abs": np.max(np.abs(arrays["estimates"][..., 0]), axis=0).tolist()
+            "mass_estimate_max_abs": np.max(np.abs(ts.estimates[..., 0]), axis=0).tolist()
             if len(t)
             else [],
-            "inertia_estimate_max_abs": np.max(np.abs(arrays["estimates"][..., 1]), axis=0).tolist()
+            "inertia_estimate_max_abs": np.max(np.abs(ts.estimates[..., 1]), axis=0).tolist()
             if len(t)
             else [],
         },
+        **plant_metrics,
     }
-    metrics.update(plant.metrics())
-    return metrics

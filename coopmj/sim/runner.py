@@ -17,8 +17,9 @@ from tqdm import tqdm
 from ..plants.base import Plant, SimulationDiverged, Snapshot
 from ..scenario.build import Setup
 from .loop import build_controller, drive, make_plant
-from .metrics import compute_metrics
+from .metrics import RunMetrics, compute_metrics
 from .recorder import Recorder, sample_errors
+from .timeseries import Timeseries
 
 __all__ = ["RunResult", "record_times", "simulate"]
 
@@ -34,8 +35,8 @@ def record_times(setup: Setup) -> np.ndarray:
 
 @dataclass
 class RunResult:
-    metrics: dict
-    arrays: dict[str, np.ndarray]
+    metrics: RunMetrics
+    timeseries: Timeseries
     recorder: Recorder
     diverged: str | None
 
@@ -104,6 +105,6 @@ def simulate(
     finally:
         bar.close()
     wall = time.perf_counter() - start
-    arrays = recorder.arrays()
-    metrics = compute_metrics(setup, arrays, wall, diverged, plant)
-    return RunResult(metrics, arrays, recorder, diverged)
+    timeseries = recorder.timeseries()
+    metrics = compute_metrics(setup, timeseries, wall, diverged, plant)
+    return RunResult(metrics, timeseries, recorder, diverged)
