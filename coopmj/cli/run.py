@@ -6,13 +6,19 @@ import argparse
 import sys
 import time
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from .load import load_setup
+
+if TYPE_CHECKING:
+    from collections.abc import Mapping
+
+    from ..sim.metrics import ExpectCheck, RunMetrics
 
 __all__ = ["add_parsers", "summary"]
 
 
-def summary(metrics: dict) -> str:
+def summary(metrics: RunMetrics) -> str:
     """The table ``coopmj run`` prints of a run's ``metrics.json``."""
     rows = [
         ("formation error, final [m]", metrics["formation_error_final"]),
@@ -25,12 +31,10 @@ def summary(metrics: dict) -> str:
         ),
         ("peak wheel torque [N m]", metrics["torque_peak"]),
     ]
-    for key, label in (
-        ("torque_saturation_fraction", "control steps at the torque limit"),
-        ("wheel_slip_peak", "peak wheel slip [m/s]"),
-    ):
-        if key in metrics:
-            rows.append((label, metrics[key]))
+    if "torque_saturation_fraction" in metrics:  # the MuJoCo plant's
+        rows.append(("control steps at the torque limit", metrics["torque_saturation_fraction"]))
+    if "wheel_slip_peak" in metrics:
+        rows.append(("peak wheel slip [m/s]", metrics["wheel_slip_peak"]))
     rows += [
         (
             "simulated / wall time [s]",
@@ -58,7 +62,8 @@ def summary(metrics: dict) -> str:
     if exp is None:
         lines.append("  expect: none")
     else:
-        for key, c in exp["checks"].items():
+        checks: Mapping[str, ExpectCheck] = exp["checks"]  # type: ignore[assignment]
+        for key, c in checks.items():
             lines.append(
                 f"  expect {key} < {c['below']:g} for t >= {exp['after']:g} s: max {c['max_after']:.3g} "
                 f"{'PASS' if c['passed'] else 'FAIL'}"

@@ -198,7 +198,8 @@ class CooperativeController:
         self, t: float, pose: np.ndarray, nu: np.ndarray, a_hat: np.ndarray
     ) -> ControlOutput:
         """:meth:`evaluate` through the numba kernels: the same quantities, robot by robot."""
-        k, m = self._kernels, self.size
+        k, law, m = self._kernels, self.compiled_law, self.size
+        assert k is not None and law is not None  # only called when compiled
         ref = self.trajectory.chained_reference(t)
         pose = np.ascontiguousarray(pose, dtype=float)
         nu = np.ascontiguousarray(nu, dtype=float)
@@ -206,14 +207,13 @@ class CooperativeController:
         out = np.empty((m, WIDTH))
         s = np.empty((m, 2), complex)
         if self.history is None:
-            k.evaluate_current(pose, nu, a_hat, ref, *self.compiled_law, out, s)
+            k.evaluate_current(pose, nu, a_hat, ref, *law, out, s)
         else:
             q3, delta = np.empty(m, complex), np.empty(m, complex)
             z = np.empty((m, 3), complex)
-            law = self.compiled_law
             k.local_terms(pose, nu, ref, law.gains, law.robot, q3, z, delta, s)
             received = self.history.received(t, s)
-            k.finish_law(nu, a_hat, ref, *self.compiled_law, q3, z, delta, s, received, out)
+            k.finish_law(nu, a_hat, ref, *law, q3, z, delta, s, received, out)
         return ControlOutput(out, s)
 
     def commit(self, t: float, output: ControlOutput) -> None:

@@ -7,6 +7,7 @@ sparse adjacency A, so the cost per step is linear in the number of edges.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cached_property
 from typing import Literal
@@ -124,7 +125,7 @@ def make_graph(
     topology: Topology,
     size: int,
     weight: float = 1.0,
-    edges: list[tuple[int, int, float]] | None = None,
+    edges: Sequence[Sequence[float]] | None = None,
 ) -> Graph:
     """``ring``, ``line``, ``star`` (hub robot 0), ``complete``, or ``custom`` edges (i, j, w).
 

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Literal
+from typing import Any, Literal
 
 import numpy as np
 
@@ -31,6 +31,10 @@ __all__ = [
 ]
 
 
+Series = Any
+"""A float at a scalar t, an array over an array of times (numpy's arithmetic treats both
+alike; a union would make every use site narrow it)."""
+
 TrajectoryKind = Literal["circle", "figure8", "line"]
 """The reference families: :class:`Circle`, :class:`Figure8`, :class:`Line`."""
 
@@ -40,13 +44,13 @@ class ReferenceJet:
     """The reference at time t and the derivatives the controller needs (eq. 8, n = 3)."""
 
     pose: np.ndarray  # (..., 3): x_d, y_d, theta_d
-    speed: np.ndarray  # v_d, signed forward speed
+    speed: Series  # v_d, signed forward speed
     qd: np.ndarray  # (..., 3) chained reference q_d
-    w1: np.ndarray  # theta_d'
-    w1_dot: np.ndarray
-    w1_ddot: np.ndarray
-    w2: np.ndarray  # q_d2'
-    w2_dot: np.ndarray
+    w1: Series  # theta_d'
+    w1_dot: Series
+    w1_ddot: Series
+    w2: Series  # q_d2'
+    w2_dot: Series
 
 
 class Trajectory:

@@ -382,7 +382,7 @@ def rehash() -> None:
     """Record the current source hashes in both kernel modules: the law's first, because
     this module's hash covers the law's file."""
     for module in (law, sys.modules[__name__]):
-        changed = record_sha256(Path(module.__file__), module.SOURCES)
+        changed = record_sha256(Path(str(module.__file__)), module.SOURCES)
         print(f"{module.__file__}: {'updated' if changed else 'current'}")
 
 

@@ -120,11 +120,12 @@ class MujocoPlant:
         self._slip, self._tau, self._saturated = col["slip"], col["tau"], col["saturated"]
         self._contact = col["contact"][:, 0]  # since the last snapshot
         # Index tuples of the columns a snapshot hands out (built once: indexing is cheaper).
-        self._views = tuple(
+        views: list[tuple[slice, slice | int]] = [
             (slice(None), slice(*STATE_COLUMNS[name]))
             for name in ("pose", "nu", "a_hat", "tau", "slip", "saturated")
-        )
-        self._views += ((slice(None), STATE_COLUMNS["contact"][0]),)
+        ]
+        views.append((slice(None), STATE_COLUMNS["contact"][0]))
+        self._views = tuple(views)
         self.a_hat[:] = initial.a_hat
         pose, _ = read_states(self.model, self.data, self.index)
         # Continuous heading on the branch of the initial pose (near theta_d(0)).
@@ -176,7 +177,8 @@ class MujocoPlant:
         )
         self.fused = cfg.fused and possible
         # control_period's arguments after the per-period ones (_compiled.PER_CALL).
-        self._period_args = (*loop, *controller.compiled_law) if self.fused else ()
+        law = controller.compiled_law
+        self._period_args = (*loop, *law) if self.fused and law is not None else ()
         self._references, self._reference_k0 = np.empty((0, 8)), 0
 
         # The first instant: read, evaluate, hold (out is still zero: nothing to integrate,

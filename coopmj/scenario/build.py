@@ -68,11 +68,13 @@ class Setup:
 
 
 def make_trajectory(cfg: TrajectoryCfg) -> Trajectory:
+    """The reference of a ``trajectory:`` section (``center`` is checked to be [x, y])."""
+    center = (float(cfg.center[0]), float(cfg.center[1]))
     if cfg.type == "circle":
-        return Circle(cfg.radius, cfg.rate, tuple(cfg.center))
+        return Circle(cfg.radius, cfg.rate, center)
     if cfg.type == "figure8":
-        return Figure8(cfg.radius, cfg.rate, tuple(cfg.center))
-    return Line(cfg.speed, cfg.heading, tuple(cfg.center))
+        return Figure8(cfg.radius, cfg.rate, center)
+    return Line(cfg.speed, cfg.heading, center)
 
 
 def formation_offsets(cfg: FormationCfg, count: int) -> np.ndarray:

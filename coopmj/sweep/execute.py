@@ -17,7 +17,7 @@ import signal
 import socket
 import threading
 import time
-from collections.abc import Callable, Generator, Iterable, Iterator, Mapping
+from collections.abc import Callable, Generator, Iterable, Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -193,7 +193,7 @@ def _init_worker() -> None:
     threading.Thread(target=watch, name="coopmj-parent-watch", daemon=True).start()
 
 
-def run_local(points: list[Point], workers: int | None) -> Iterator[dict]:
+def run_local(points: list[Point], workers: int | None) -> Generator[dict, None, None]:
     """Rows as points finish, from a pool of ``workers`` processes (default: the cores)."""
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -229,7 +229,7 @@ def connect(address: str, timeout: float = 20.0):
     return Client(address, set_as_default=False, timeout=timeout)
 
 
-def run_dask(points: list[Point], client) -> Iterator[dict]:
+def run_dask(points: list[Point], client) -> Generator[dict, None, None]:
     """Rows as points finish, from the workers of a Dask ``client``; the workers need coopmj
     installed (each point travels as plain data, no files). Closes the client at the end."""
     from distributed import as_completed

@@ -12,6 +12,8 @@ desired slots, graph edges, trails and labels. Needs no OpenGL.
 
 from __future__ import annotations
 
+from typing import Any
+
 import mujoco
 import numpy as np
 import trimesh
@@ -80,8 +82,9 @@ class RobotMeshes:
         per_robot = [np.flatnonzero(index.geom_robot == j) for j in range(m)]
         if len({len(g) for g in per_robot}) != 1:
             raise ValueError("robots of the scene do not have the same geoms")
-        self._parts: list[tuple[object, np.ndarray]] = []
-        for k, gid in enumerate(per_robot[0]):
+        self._parts: list[tuple[Any, np.ndarray]] = []  # (viser mesh handle, body ids)
+        for k, g in enumerate(per_robot[0]):
+            gid = int(g)
             rgba = geom_rgba(model, gid)
             mesh = geom_mesh(model, gid)
             if model.geom_group[gid] not in _VISIBLE_GROUPS or rgba[3] == 0 or mesh is None:

@@ -16,6 +16,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from .gl import GLUnavailable, require_backend, select_backend
 
@@ -227,7 +228,7 @@ class _Writer:
         self.path, self.fps, self.frames = path, fps, 0
         self._gif = path.suffix.lower() == ".gif"
         if self._gif:
-            self._images = []
+            self._images: list[Any] = []  # PIL images
         else:
             # Sizes that are not multiples of 16 are scaled up by imageio (with a warning):
             # with macro_block_size=1 an odd size makes libx264 write an empty file silently.

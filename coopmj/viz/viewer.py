@@ -220,7 +220,8 @@ class _History:
         self.clear()
 
     def clear(self) -> None:
-        self.spacing, self.rows, self._last = self.spacing0, [], -np.inf
+        self.rows: list[np.ndarray] = []
+        self.spacing, self._last = self.spacing0, -np.inf
 
     def due(self, t: float) -> bool:
         return t < self._last or t - self._last >= self.spacing - 1e-12
@@ -359,11 +360,11 @@ class Viewer:
     def _build_plots(self, gui) -> list:
         m = self.setup.size
         colours = [f"rgb({r},{g},{b})" for r, g, b in self._colours]
-        x = {"label": "t [s]"}
+        x: dict[str, Any] = {"label": "t [s]"}
         legend = {"show": m <= 6}
 
-        def est(symbol):
-            series = [x]
+        def est(symbol: str) -> tuple[dict[str, Any], ...]:
+            series: list[dict[str, Any]] = [x]
             for j in range(m):
                 series.append({"label": f"{symbol}\u0302{j}", "stroke": colours[j], "width": 2})
             for j in range(m):
@@ -436,7 +437,9 @@ class Viewer:
             if cols.shape[1] < 2:  # uPlot wants two points to draw a line
                 cols = np.repeat(cols, 2, axis=1)
             return cols
-        a, k = self.src.timeseries, self.src.index
+        replay = self.src
+        assert isinstance(replay, ReplaySource)  # the only source that is not live
+        a, k = replay.timeseries, replay.index
         n = len(a)
         idx = np.unique(np.linspace(0, n - 1, min(n, PLOT_POINTS)).astype(int))
         idx = np.append(idx[idx < k], k) if k > 0 else np.array([0, 0])
