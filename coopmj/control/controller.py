@@ -77,13 +77,28 @@ class ControlOutput:
 
 
 class CooperativeController:
-    """Dong & Farrell's controller for m differential-drive robots (Theorems 1 and 2).
+    """Dong & Farrell's controller for m differential-drive robots (Theorems 1 and 2):
+    laws (13)-(14), or (20)-(21) with delays, under (18)-(19).
 
-    ``offsets`` (m, 2) are the formation offsets p_j (summing to zero), ``wheel_radius`` and
-    ``half_axle`` the robots' R_j and L_j (scalars or (m,)), ``delays`` the constant
-    per-sender communication delays delta_i (None or all zero: Theorem 1). ``compiled``
-    selects the compiled twin (:mod:`._compiled`, numba) or, False, the numpy reference
-    implementation; both compute the same outputs to rounding."""
+    Parameters
+    ----------
+    cfg
+        Gains and options (``mu`` a scalar or one per robot).
+    graph
+        The communication graph (Assumption 1).
+    offsets
+        (m, 2) formation offsets p_j [m], summing to zero.
+    wheel_radius, half_axle
+        The robots' R_j and L_j [m] (scalars or (m,)): the only robot constants it knows.
+    trajectory
+        The reference (Assumption 2).
+    delays
+        (m,) constant per-sender communication delays delta_i [s]; None or all zero:
+        Theorem 1.
+    compiled
+        Evaluate in the compiled twin (:mod:`._compiled`, numba) or, False, in the numpy
+        reference implementation; both compute the same outputs to rounding.
+    """
 
     def __init__(
         self,

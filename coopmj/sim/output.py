@@ -17,6 +17,18 @@ __all__ = ["write_run"]
 
 
 def write_run(out: Path, setup: Setup, result: RunResult) -> None:
+    """Write a run directory.
+
+    Parameters
+    ----------
+    out
+        The directory (created if missing): ``scenario.yaml`` (every default filled in),
+        ``timeseries.npz``, ``metrics.json`` and the figures.
+    setup
+        The built scenario that was run.
+    result
+        What :func:`coopmj.sim.runner.simulate` returned (also for a run that diverged).
+    """
     out.mkdir(parents=True, exist_ok=True)
     (out / "scenario.yaml").write_text(yaml.safe_dump(to_mapping(setup.scenario), sort_keys=False))
     result.timeseries.save(out / "timeseries.npz")

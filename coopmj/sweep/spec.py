@@ -191,7 +191,23 @@ def _describe(values: dict) -> str:
 
 
 def load_spec(path: str | Path) -> Spec:
-    """Parse, check and expand a spec file; raise :class:`SpecError` on anything wrong."""
+    """Parse, check and expand a sweep spec file into fully validated points.
+
+    Parameters
+    ----------
+    path
+        The spec file (YAML, see the module docstring); its ``base`` is relative to it.
+
+    Returns
+    -------
+    Spec
+        The grid's dimensions and every point's resolved scenario.
+
+    Raises
+    ------
+    SpecError
+        On anything wrong, naming the key path, before anything runs.
+    """
     path = Path(path)
     try:
         text = path.read_text()

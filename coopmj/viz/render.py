@@ -294,11 +294,38 @@ def render(
     speed: float = 1.0,
     progress: bool | None = None,
 ) -> RenderResult:
-    """Simulate ``setup`` (its first ``duration`` seconds if given) and write a video of it,
-    ``speed`` simulated seconds per second of video.
+    """Simulate ``setup`` and write a video of it.
 
-    Raises :class:`GLUnavailable` when no off-screen OpenGL works. A diverging simulation
-    ends the video early (the result says why)."""
+    Parameters
+    ----------
+    setup
+        A built scenario.
+    out_path
+        The video file: MP4 (libx264), or GIF by its extension.
+    width, height
+        Frame size [pixels].
+    fps
+        Frames per second of video.
+    camera
+        ``follow`` (tracks the formation's centroid) or ``top`` (the whole path).
+    duration
+        Render only the first ``duration`` simulated seconds (default: the scenario's).
+    speed
+        Simulated seconds per second of video.
+    progress
+        Show a progress bar (None: only on a terminal).
+
+    Returns
+    -------
+    RenderResult
+        The file, its frame count, the last frame's time, and why the simulation stopped
+        early if it diverged (the video then ends there).
+
+    Raises
+    ------
+    GLUnavailable
+        When no off-screen OpenGL works.
+    """
     from ..sim.loop import build_controller, drive, make_plant
 
     require_backend()

@@ -585,9 +585,23 @@ def serve(
     port: int = 8080,
     max_seconds: float | None = None,
 ) -> int:
-    """Serve the viewer until Ctrl-C (KeyboardInterrupt propagates, after a clean stop),
-    SIGTERM or ``max_seconds``; returns 0. ``replay``: a run's time series
-    (:func:`load_replay`) to play back instead of simulating."""
+    """Serve the browser viewer until Ctrl-C (KeyboardInterrupt propagates, after a clean
+    stop), SIGTERM or ``max_seconds``; returns 0.
+
+    Parameters
+    ----------
+    setup
+        A built scenario: simulated live, or the one a replay was recorded from.
+    name
+        Title shown in the GUI.
+    replay
+        A run's time series (:func:`load_replay`) to play back instead of simulating.
+    host, port
+        Address to bind (this machine only by default) and port (the next free one if
+        taken, 0: any free port).
+    max_seconds
+        Stop after this much wall time (for scripts and tests).
+    """
     import viser
 
     source = LiveSource(setup) if replay is None else ReplaySource(setup, replay)
