@@ -2,7 +2,7 @@
 # pentagon whose centroid follows a 4 m circle at 0.25 rad/s (1 m/s). The controller starts
 # believing every robot weighs 1 kg and learns through (19); the true masses and inertias
 # exist only in the compiled model. Robots start up to 0.5 m (per axis) and 0.3 rad off
-# their slots. Gains are lowered from the paper's (math.md section 6): with b = mu = 1 and
+# their slots. Gains are lowered from the paper's (docs/math.md section 6): with b = mu = 1 and
 # K = (20, 2) the commanded forces exceed wheel traction from such starts.
 name: mujoco-circle
 seed: 0

@@ -57,7 +57,7 @@ def test_circle_closed_form_equals_generic_jet():
 
 
 def test_paper_reference_in_chained_form():
-    """(40 sin 2t, -40 cos 2t, 2t) gives q_d = (2t, 0, 40), w1 = 2, w2 = 0 (math.md section 2)."""
+    """(40 sin 2t, -40 cos 2t, 2t) gives q_d = (2t, 0, 40), w1 = 2, w2 = 0 (docs/math.md section 2)."""
     j = Circle(40.0, 2.0).jet(np.array([0.0, 0.7, 3.1]))
     np.testing.assert_allclose(j.qd, [[0, 0, 40], [1.4, 0, 40], [6.2, 0, 40]], atol=1e-12)
     np.testing.assert_allclose(j.w1, 2.0)

@@ -83,7 +83,7 @@ def _cmd_validate(args) -> int:
     if s.controller.law == "paper" and lam <= 1 / (4 * s.controller.k):
         print(
             f"note: law 'paper' with lambda_min(L + diag(mu)) = {lam:.4g} <= 1/(4 k3) = "
-            f"{1 / (4 * s.controller.k):.4g}: V may rise (math.md section 3)",
+            f"{1 / (4 * s.controller.k):.4g}: V may rise (docs/math.md section 3)",
             file=sys.stderr,
         )
     return 0

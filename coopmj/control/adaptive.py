@@ -1,4 +1,4 @@
-"""Adaptive dynamic law (18)-(19) written in body velocities (math.md section 4).
+"""Adaptive dynamic law (18)-(19) written in body velocities (docs/math.md section 4).
 
 Robot j's reduced dynamics (6) are Mbar nu' = Bbar tau with nu = (v, omega),
 Mbar = diag(m, I), Bbar = (1/R) [[1, 1], [L, -L]] (columns: right, left wheel) and the
@@ -15,7 +15,7 @@ badly conditioned: for K = (20, 2) its eigenvalues are about 3220 and 0.012, so 
 error direction decays on a time scale of minutes while the other makes the loop stiff.
 ``gain_frame="body"`` (the default) uses -K e_nu instead; the proof of Theorem 1 goes
 through unchanged, with e_nu^T K e_nu in place of (u - eta)^T K (u - eta) in V'
-(math.md section 4).
+(docs/math.md section 4).
 """
 
 from __future__ import annotations

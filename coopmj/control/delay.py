@@ -6,7 +6,7 @@ seconds later. The buffer keeps just enough past to cover the largest delay and
 interpolates between stored samples with cubic Hermite polynomials built from the values
 and their time derivatives, so the delayed signal stays smooth (an adaptive ODE solver
 then keeps long steps) and its derivative is that of the interpolant. Before t = delta_i the earliest value is used
-(math.md section 5).
+(docs/math.md section 5).
 """
 
 from __future__ import annotations

@@ -54,7 +54,7 @@ class Graph:
 
     def damped_min_eigenvalue(self, mu: np.ndarray) -> float:
         """lambda_min(L + diag(mu)): the paper's law (14) keeps V' <= 0 only when it exceeds
-        1 / (4 k3) (the Lemma 3 erratum in math.md section 3)."""
+        1 / (4 k3) (the Lemma 3 erratum in docs/math.md section 3)."""
         return float(_smallest_eigenvalues(self.laplacian() + sp.diags_array(mu), 1)[0])
 
     def validate(self, mu: np.ndarray) -> None:

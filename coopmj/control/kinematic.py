@@ -1,6 +1,6 @@
 """Kinematic cooperative law for n = 3: tracking errors (9)-(10), z dynamics (11), laws (13)-(14).
 
-Notation follows the paper and math.md section 3. For robot j with chained state q_j and the
+Notation follows the paper and docs/math.md section 3. For robot j with chained state q_j and the
 reference q_d, w1, w2 (eq. 8):
 
     z1 = q1 - q_d1,  z3 = q3 - q_d3,  z2 = q2 - q_d2 + k3 w1 z3      (phi_2 = -k3 w1 z3)
@@ -67,7 +67,7 @@ def kinematic_law(
 
     ``disagreement`` is sum_i b_ji (s_j - s_i) (see :meth:`Graph.disagreement`). With
     ``law="corrected"`` eta2 gains the backstepping term -w1 z3 that cancels the cross term
-    w1 z2 z3 left in V' (math.md section 3, erratum to Lemma 3); ``law="paper"`` is (14) as
+    w1 z2 z3 left in V' (docs/math.md section 3, erratum to Lemma 3); ``law="paper"`` is (14) as
     printed.
     """
     z2, z3 = z[..., 1], z[..., 2]
