@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from coopmj.scenario import build, load_scenario
+from coopmj.sim.figures import write_figures
 from coopmj.sim.output import write_run
 from coopmj.sim.runner import simulate
 from coopmj.sim.timeseries import Timeseries
@@ -23,6 +24,9 @@ KEYS = (
     "time pose velocity torque z e_nu estimates params_true reference lyapunov "
     "lyapunov_kinematic formation_error centroid_error heading_error"
 ).split()
+# Added since: the recorded nu_d_dot after params_true, the derived parameter convergence
+# series at the end. Older files lack them and still load.
+NOW = KEYS[:8] + ["nu_d_dot"] + KEYS[8:] + ["estimate_error", "excitation"]
 
 
 @pytest.fixture
@@ -37,7 +41,7 @@ def run_dir(small, tmp_path):
 def test_a_run_saves_and_loads_whole(run_dir):
     path, recorded = run_dir
     with np.load(path / "timeseries.npz") as z:
-        assert z.files == KEYS
+        assert z.files == NOW
     loaded = Timeseries.load(path / "timeseries.npz")
     assert len(loaded) == len(recorded) == 26  # 0.5 s every 0.02 s
     assert loaded.wheel_slip is None and loaded.floor_contact is None  # ideal plant
@@ -58,13 +62,29 @@ def test_the_diagnostics_round_trip(run_dir, tmp_path):
     }
     arrays = recorded.arrays()
     # In the order the MuJoCo plant's runs have them: after params_true.
-    arrays = {**dict(list(arrays.items())[:8]), **diagnostics, **dict(list(arrays.items())[8:])}
+    arrays = {**dict(list(arrays.items())[:9]), **diagnostics, **dict(list(arrays.items())[9:])}
     Timeseries(**arrays).save(tmp_path / "mj.npz")
     with np.load(tmp_path / "mj.npz") as z:
-        assert z.files == KEYS[:8] + list(diagnostics) + KEYS[8:]
+        assert z.files == NOW[:9] + list(diagnostics) + NOW[9:]
     loaded = Timeseries.load(tmp_path / "mj.npz")
     for name, value in diagnostics.items():
         np.testing.assert_array_equal(getattr(loaded, name), value)
+
+
+def test_an_older_file_loads_with_its_convergence_series_derived(run_dir, tmp_path):
+    """A timeseries.npz written before nu_d_dot was recorded: the estimate error is derived
+    on load, the excitation (which needs nu_d_dot) is absent, and the figures still draw."""
+    _, recorded = run_dir
+    np.savez(tmp_path / "old.npz", **{k: recorded.arrays()[k] for k in KEYS})
+    loaded = Timeseries.load(tmp_path / "old.npz")
+    np.testing.assert_array_equal(loaded.estimate_error, recorded.estimate_error)
+    assert loaded.nu_d_dot is None and loaded.excitation is None
+    assert "estimate_error.png" in write_figures(loaded, np.zeros((0, 2), int), tmp_path, "old")
+    # with nu_d_dot but without the excitation (written in between): derived too
+    np.savez(tmp_path / "mid.npz", **{k: recorded.arrays()[k] for k in KEYS + ["nu_d_dot"]})
+    mid = Timeseries.load(tmp_path / "mid.npz")
+    assert mid.excitation is not None
+    np.testing.assert_array_equal(mid.excitation, recorded.excitation)
 
 
 def test_load_refuses_a_truncated_file(run_dir, tmp_path):

@@ -1,8 +1,9 @@
 """Preallocated time series of a run, handed over as a :class:`.timeseries.Timeseries`.
 
 Each sample stores only what the plant reports (copies into preallocated arrays); the
-derived series (errors, Lyapunov functions, reference) are computed once, vectorised, when
-the time series is read, which keeps logging cheap inside the loop. A run that stops early
+derived series (errors, Lyapunov functions, reference, estimate error, excitation) are
+computed once, vectorised, when the time series is read, which keeps logging cheap inside
+the loop. A run that stops early
 keeps what it recorded: :meth:`Recorder.timeseries` holds only the samples taken so far.
 """
 
@@ -13,6 +14,7 @@ import numpy as np
 from ..control.adaptive import lyapunov_dynamic
 from ..control.kinematic import lyapunov_kinematic
 from ..plants.base import Snapshot
+from .convergence import estimate_error, excitation
 from .errors import centroid_error, formation_error, heading_spread
 from .timeseries import Timeseries
 
@@ -62,6 +64,7 @@ class Recorder:
             "e_nu": (m, 2),
             "estimates": (m, 2),
             "params_true": (m, 2),
+            "nu_d_dot": (m, 2),
         }
         shapes.update(extras or {})
         self._data = {k: np.full((n_samples,) + tuple(s), np.nan) for k, s in shapes.items()}
@@ -75,7 +78,7 @@ class Recorder:
         d["time"][k] = snap.t
         d["pose"][k], d["velocity"][k], d["torque"][k] = snap.pose, snap.nu, snap.tau
         d["z"][k], d["e_nu"][k], d["estimates"][k] = out.z, out.e_nu, snap.a_hat
-        d["params_true"][k] = snap.params_true
+        d["params_true"][k], d["nu_d_dot"][k] = snap.params_true, out.nu_d_dot
         for name in self._extras:
             d[name][k] = snap.extras[name]
         self.n += 1
@@ -99,6 +102,7 @@ class Recorder:
             e_nu=e_nu,
             estimates=estimates,
             params_true=params_true,
+            nu_d_dot=a["nu_d_dot"],
             **{name: a[name] for name in self._extras},  # the plant's diagnostics
             reference=reference,
             lyapunov=lyapunov_dynamic(z, e_nu, a_tilde, params_true, self.Gamma).sum(-1),
@@ -106,5 +110,7 @@ class Recorder:
             formation_error=_formation_errors(pose, self.offsets),
             centroid_error=np.linalg.norm(pose[:, :, :2].mean(axis=1) - reference[:, :2], axis=-1),
             heading_error=pose[:, :, 2].max(axis=1) - pose[:, :, 2].min(axis=1),  # eq. (23)
+            estimate_error=estimate_error(estimates, params_true),
+            excitation=excitation(t, a["nu_d_dot"]),
         )
         return self._series

@@ -4,18 +4,24 @@ Shapes are written with ``n`` (samples) and ``m`` (robots). The recorded series 
 the plant reports at each sample; the MuJoCo plant adds its diagnostics (None on the ideal
 plant); the derived series are computed from the recorded ones when the recorder hands
 its :class:`Timeseries` over (:meth:`.recorder.Recorder.timeseries`). The file's keys are
-the field names, so run directories written before this type existed still load.
+the field names, so run directories written before this type existed still load; a derived
+series that such a file lacks is recomputed on load when its inputs are there
+(``estimate_error`` always, ``excitation`` when ``nu_d_dot`` was recorded), and a recorded
+one it lacks (``nu_d_dot``) is None.
 """
 
 from __future__ import annotations
 
 import zipfile
 import zlib
+from collections.abc import Callable
 from dataclasses import MISSING, Field, dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from .convergence import EXCITATION_WINDOW, estimate_error, excitation
 
 __all__ = ["Timeseries"]
 
@@ -27,7 +33,7 @@ def _series(shape: tuple[str | int, ...], doc: str, *, optional: bool = False) -
 
 
 def _required(f: Field) -> bool:
-    return f.default is MISSING  # the diagnostics default to None
+    return f.default is MISSING  # the optional series (diagnostics, ...) default to None
 
 
 def _shape_text(shape: tuple[str | int, ...]) -> str:
@@ -53,6 +59,12 @@ class Timeseries:
     params_true: np.ndarray = _series(
         ("n", "m", 2), "effective (m [kg], I [kg m^2]) as the reduced model (6) sees them"
     )
+    nu_d_dot: np.ndarray | None = _series(
+        ("n", "m", 2),
+        "nu_d' (v_d' [m/s^2], omega_d' [rad/s^2]), the regressor Y = diag(nu_d') of (18)-(19); "
+        "None in runs recorded before it was",
+        optional=True,
+    )
     # -- the MuJoCo plant's diagnostics (None on the ideal plant)
     wheel_slip: np.ndarray | None = _series(
         ("n", "m", 2), "wheel slip speed (left, right) [m/s]", optional=True
@@ -73,6 +85,15 @@ class Timeseries:
         ("n",),
         "spread of the headings between robots, max |theta_l - theta_j|, eq. (23) [rad]; "
         "NOT the error theta - theta_d against the reference",
+    )
+    estimate_error: np.ndarray = _series(
+        ("n", "m"), "relative estimate error ||(a_hat - a) / a|| against params_true [-]"
+    )
+    excitation: np.ndarray | None = _series(
+        ("n", "m"),
+        f"lambda_min of the integral of Y^T Y over the last {EXCITATION_WINDOW:g} s, "
+        "Y = diag(nu_d') (persistent excitation) [SI: m^2/s^3, rad^2/s^3]; None without nu_d_dot",
+        optional=True,
     )
 
     def __post_init__(self) -> None:
@@ -100,11 +121,13 @@ class Timeseries:
 
     @classmethod
     def required(cls) -> tuple[str, ...]:
-        """The keys a ``timeseries.npz`` must hold (every field but the diagnostics)."""
+        """The fields a Timeseries must have (all but the optional ones: the diagnostics,
+        ``nu_d_dot`` and ``excitation``); a ``timeseries.npz`` may lack those it derives on
+        load."""
         return tuple(f.name for f in fields(cls) if _required(f))
 
     def arrays(self) -> dict[str, np.ndarray]:
-        """The series by name, in field order, without the absent diagnostics."""
+        """The series by name, in field order, without the absent optional ones."""
         return {f.name: value for f in fields(self) if (value := getattr(self, f.name)) is not None}
 
     def save(self, path: Path) -> None:
@@ -123,13 +146,27 @@ class Timeseries:
             if not isinstance(z, np.lib.npyio.NpzFile):
                 raise ValueError("a single array, not an archive")
             with z:
-                missing = [k for k in cls.required() if k not in z.files]
+                missing = [k for k in cls.required() if k not in z.files and k not in _DERIVED]
                 arrays = {} if missing else {k: z[k] for k in z.files if k in names}
         except (ValueError, zipfile.BadZipFile, zlib.error, EOFError) as exc:
             raise ValueError(f"{path.name} is not a readable npz file ({exc})") from None
         if missing:
             raise ValueError(f"{path.name} lacks {', '.join(missing)}")
+        for name, derive in _DERIVED.items():  # written before the series existed
+            if name not in arrays and (value := derive(arrays)) is not None:
+                arrays[name] = value
         try:
             return cls(**arrays)
         except ValueError as exc:
             raise ValueError(f"{path.name}: {exc}") from None
+
+
+def _excitation(a: dict[str, np.ndarray]) -> np.ndarray | None:
+    return None if "nu_d_dot" not in a else excitation(a["time"], a["nu_d_dot"])
+
+
+_DERIVED: dict[str, Callable[[dict[str, np.ndarray]], np.ndarray | None]] = {
+    "estimate_error": lambda a: estimate_error(a["estimates"], a["params_true"]),
+    "excitation": _excitation,
+}
+"""Derived series that older run directories lack, recomputed on load from recorded ones."""
