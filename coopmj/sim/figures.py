@@ -1,4 +1,5 @@
-"""PNG figures of a run: paths with formations (the paper's Fig. 3), errors, estimates, V."""
+"""PNG figures of a run: paths with formations (the paper's Fig. 3), errors, estimates and
+their relative error with the excitation, V."""
 
 from __future__ import annotations
 
@@ -10,6 +11,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from .convergence import EXCITATION_WINDOW  # noqa: E402
 from .timeseries import Timeseries  # noqa: E402
 
 __all__ = ["write_figures"]
@@ -73,6 +75,34 @@ def _estimates(a: Timeseries, out: Path) -> None:
     plt.close(fig)
 
 
+def _estimate_error(a: Timeseries, out: Path) -> None:
+    """The relative estimate error per robot (log axis) and, below, the excitation that
+    lets it shrink (sim/convergence.py)."""
+    rows = 1 if a.excitation is None else 2  # runs recorded before nu_d_dot have no excitation
+    fig, axes = plt.subplots(rows, 1, figsize=(8, 3 + 2.5 * rows), sharex=True, squeeze=False)
+    t, floor = a.time, 1e-12  # the log axes cannot show exact zeros
+    ax = axes[0, 0]
+    for j in range(a.estimate_error.shape[1]):
+        ax.semilogy(t, np.maximum(a.estimate_error[:, j], floor), lw=1, label=f"robot {j}")
+    ax.axhline(0.1, color="0.5", ls=":", lw=0.8, label="10 %")
+    ax.set_ylabel("||(a_hat - a_eff) / a_eff|| [-]")
+    ax.set_title("relative estimate error (mass and inertia, componentwise)")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=7, ncol=2)
+    if a.excitation is not None:
+        ax = axes[1, 0]
+        # not drawn where zero (t = 0: an empty window) rather than squashing the axis
+        positive = np.where(a.excitation > 0, a.excitation, np.nan)
+        for j in range(a.excitation.shape[1]):
+            ax.semilogy(t, positive[:, j], lw=1)
+        ax.set_ylabel("lambda_min int Y^T Y [m^2/s^3 | rad^2/s^3]")
+        ax.set_title(f"persistent excitation: the last {EXCITATION_WINDOW:g} s of Y = diag(nu_d')")
+        ax.grid(True, which="both", alpha=0.3)
+    axes[-1, 0].set_xlabel("t [s]")
+    fig.savefig(out / "estimate_error.png", dpi=120, bbox_inches="tight")
+    plt.close(fig)
+
+
 def _lyapunov(a: Timeseries, out: Path) -> None:
     fig, ax = plt.subplots(figsize=(8, 4))
     ax.semilogy(a.time, np.maximum(a.lyapunov, 1e-300), label="V (Theorem 1)")
@@ -85,11 +115,13 @@ def _lyapunov(a: Timeseries, out: Path) -> None:
 
 
 def write_figures(ts: Timeseries, edges: np.ndarray, out: Path, name: str) -> list[str]:
-    """Write paths.png, errors.png, estimates.png and lyapunov.png into ``out``."""
+    """Write paths.png, errors.png, estimates.png, estimate_error.png and lyapunov.png into
+    ``out``."""
     if len(ts) < 2:
         return []
     _paths(ts, edges, out, name)
     _errors(ts, out)
     _estimates(ts, out)
+    _estimate_error(ts, out)
     _lyapunov(ts, out)
-    return ["paths.png", "errors.png", "estimates.png", "lyapunov.png"]
+    return ["paths.png", "errors.png", "estimates.png", "estimate_error.png", "lyapunov.png"]

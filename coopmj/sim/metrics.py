@@ -12,6 +12,7 @@ import numpy as np
 
 from ..plants.base import Plant, PlantMetrics
 from ..scenario.build import Setup
+from .convergence import estimate_error_unweighted
 from .timeseries import Timeseries
 
 __all__ = [
@@ -65,6 +66,12 @@ class PerRobotMetrics(TypedDict):
     inertia_estimate_final: list[float]
     mass_estimate_max_abs: list[float]
     inertia_estimate_max_abs: list[float]
+    # parameter convergence (sim/convergence.py); tails over the last 10 % of the duration
+    estimate_error_final: list[float]  # ||(a_hat - a_eff) / a_eff||, componentwise relative
+    estimate_error_tail_max: list[float]
+    estimate_error_unweighted_final: list[float]  # ||a_hat - a_eff|| / ||a_eff||
+    excitation_final: list[float]  # lambda_min of int Y^T Y over the last 10 s [SI]
+    excitation_tail_min: list[float]
 
 
 class RunMetrics(PlantMetrics):
@@ -129,6 +136,13 @@ def _final(series: np.ndarray) -> float:
     return float(series[-1]) if len(series) else float("nan")
 
 
+def _tail(series: np.ndarray | None, tail: np.ndarray, reduce) -> list[float]:
+    """Per robot ``reduce`` over the tail samples of an (n, m) series (NaN if none)."""
+    if series is None or not tail.any():
+        return [float("nan")] * (0 if series is None else series.shape[1])
+    return reduce(series[tail], axis=0).tolist()
+
+
 def compute_metrics(
     setup: Setup, ts: Timeseries, wall_time: float, diverged: str | None, plant: Plant
 ) -> RunMetrics:
@@ -140,6 +154,7 @@ def compute_metrics(
     est = ts.estimates[-1] if len(t) else np.full((setup.size, 2), np.nan)
     true = ts.params_true[-1] if len(t) else np.full((setup.size, 2), np.nan)
     plant_metrics = plant.metrics()
+    excitation = ts.excitation
     return {
         "scenario": setup.scenario.name,
         "plant": setup.scenario.plant,
@@ -179,6 +194,11 @@ def compute_metrics(
             "inertia_estimate_max_abs": np.max(np.abs(ts.estimates[..., 1]), axis=0).tolist()
             if len(t)
             else [],
+            "estimate_error_final": ts.estimate_error[-1].tolist() if len(t) else [],
+            "estimate_error_tail_max": _tail(ts.estimate_error, tail, np.max),
+            "estimate_error_unweighted_final": estimate_error_unweighted(est, true).tolist(),
+            "excitation_final": [] if excitation is None or not len(t) else excitation[-1].tolist(),
+            "excitation_tail_min": _tail(excitation, tail, np.min),
         },
         **plant_metrics,
     }
