@@ -44,9 +44,11 @@ class ControllerCfg:
     k: float = bound(1.0, gt=0.0)
     """k_3 > 0 of phi_2 = -k_3 w1 z3 (the YAML key is ``k``)."""
     mu: float | list[float] = 1.0
-    """Damping mu_j >= 0 towards the reference per robot (scalar or list), sum > 0."""
+    """Damping mu_j >= 0 towards the reference per robot (scalar or list), sum > 0. A scenario's
+    default depends on its plant: ideal 1, mujoco 0.1 (coopmj.scenario.schema.PLANT_DEFAULTS)."""
     K: list[float] = field(default_factory=lambda: [20.0, 2.0])
-    """Diagonal of K_j (velocity-error gain)."""
+    """Diagonal of K_j (velocity-error gain). A scenario's default depends on its plant: ideal
+    (20, 2), mujoco (10, 1) (coopmj.scenario.schema.PLANT_DEFAULTS)."""
     gain_frame: GainFrame = "body"
     """K on body velocity errors (default) or on chained ones as printed (stiff, slow)."""
     Gamma: list[float] = field(default_factory=lambda: [5.0, 0.5])

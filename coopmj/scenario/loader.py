@@ -18,7 +18,7 @@ from typing import Any, Literal, get_args, get_origin
 import yaml
 
 from .errors import ScenarioError
-from .schema import Scenario
+from .schema import PLANT_DEFAULTS, Scenario
 from .validate import validate
 
 __all__ = [
@@ -26,6 +26,7 @@ __all__ = [
     "field_types",
     "ScenarioError",
     "apply_overrides",
+    "apply_plant_defaults",
     "from_mapping",
     "load_scenario",
     "parse_yaml",
@@ -84,6 +85,44 @@ def apply_overrides(data: dict, overrides: list[str]) -> dict:
     return data
 
 
+def apply_plant_defaults(data: Any) -> Any:
+    """A copy of scenario data with the defaults of its plant (:data:`PLANT_DEFAULTS`) set
+    for every key path it does not give; anything else returned unchanged.
+
+    A key given as null counts as given (``robots.torque_limit: null`` keeps MuJoCo's
+    motors unlimited). Missing sections are created only where the schema has a default
+    for them, and a section given as something other than a mapping is left for
+    :func:`from_mapping` to refuse, so the messages stay the ones without defaults.
+    """
+    if not isinstance(data, dict):
+        return data
+    plant = data.get("plant", _PLANT_FIELD.default)
+    # An unknown plant gets no defaults; from_mapping refuses it with what is allowed.
+    table = next((v for k, v in PLANT_DEFAULTS.items() if k == plant), None)
+    if not table:
+        return data
+    data = copy.deepcopy(data)
+    for key, value in table.items():
+        node: dict = data
+        cls: Any = Scenario
+        *sections, leaf = key.split(".")
+        for part in sections:
+            if part not in node:
+                f = {f.name: f for f in dataclasses.fields(cls)}[part]
+                if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING:
+                    break  # a required section: its absence is reported as such
+                node[part] = {}
+            if not isinstance(node[part], dict):
+                break
+            node, cls = node[part], typing.get_type_hints(cls)[part]
+        else:
+            node.setdefault(leaf, copy.deepcopy(value))
+    return data
+
+
+_PLANT_FIELD = {f.name: f for f in dataclasses.fields(Scenario)}["plant"]
+
+
 def load_scenario(source: str | Path | dict, overrides: list[str] | None = None) -> Scenario:
     """Read a scenario from a YAML file (or an already parsed mapping), apply ``overrides``,
     and validate it fully: types, ranges, cross-field rules and the paper's Assumptions 1-2.
@@ -98,7 +137,9 @@ def load_scenario(source: str | Path | dict, overrides: list[str] | None = None)
     Returns
     -------
     Scenario
-        The typed scenario, every default filled in.
+        The typed scenario, every default filled in: the plant's own
+        (:data:`~coopmj.scenario.schema.PLANT_DEFAULTS`) for keys neither the file nor the
+        overrides give, the schema's for the rest.
 
     Raises
     ------
@@ -110,7 +151,7 @@ def load_scenario(source: str | Path | dict, overrides: list[str] | None = None)
         if not isinstance(data, dict):
             raise ScenarioError("", "the file must hold a mapping at top level")
         data = apply_overrides(data, overrides)
-    scenario = from_mapping(Scenario, data, "")
+    scenario = from_mapping(Scenario, apply_plant_defaults(data), "")
     validate(scenario)
     return scenario
 

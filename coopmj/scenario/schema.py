@@ -3,12 +3,17 @@
 Every field has a default where a sensible one exists and a docstring under it; ``bound``
 metadata gives its allowed range. :mod:`coopmj.scenario.loader` turns YAML into these
 classes and refuses anything else with the key path and what is allowed.
+
+A few defaults depend on the plant: the class defaults are the paper's (its 40 m circle at
+2 rad/s, b = mu = 1, K = (20, 2), no torque limit), which suit the ideal plant; for
+``plant: mujoco`` the loader first fills the keys a file does not give from
+:data:`PLANT_DEFAULTS`, values sized for the MJCF robot. Their docstrings say so.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import Any, Literal
 
 from ..control.config import ControllerCfg, EstimatesCfg
 from ..control.graph import Topology
@@ -19,6 +24,26 @@ from ..plants.config import IntegratorCfg, NoiseCfg
 PlantKind = Literal["ideal", "mujoco"]
 """``ideal``: the paper's reduced model (:mod:`coopmj.plants.ideal`); ``mujoco``: MJCF robots
 in MuJoCo (:mod:`coopmj.plants.mujoco_plant`)."""
+
+PLANT_DEFAULTS: dict[PlantKind, dict[str, Any]] = {
+    "ideal": {},
+    # The main job's operating point (scenarios/mujoco_circle.yaml), sized for the MJCF robot
+    # of 2-6 kg on wheels of R = 0.05 m with friction 1: a 4 m circle at 1 m/s, lowered gains
+    # and a torque limit near the traction of the lightest robot. With the paper's defaults a
+    # MuJoCo run went unstable within 0.05 s (the 40 m circle at 2 rad/s is 80 m/s, with
+    # 16 g of centripetal acceleration against wheels that hold 1 g).
+    "mujoco": {
+        "trajectory.radius": 4.0,
+        "trajectory.rate": 0.25,
+        "graph.weight": 0.1,
+        "controller.mu": 0.1,
+        "controller.K": [10.0, 1.0],
+        "robots.torque_limit": 0.5,
+    },
+}
+"""Per plant, key path -> default applied by :func:`coopmj.scenario.loader.load_scenario` for
+every key the file (with its overrides) does not give, before typing; the class defaults
+hold for the keys not listed. A resolved ``scenario.yaml`` holds the values used."""
 
 FormationShape = Literal["polygon", "line", "wedge", "custom"]
 """The formation patterns :func:`coopmj.scenario.build.formation_offsets` draws."""
@@ -33,6 +58,7 @@ __all__ = [
     "InitialCfg",
     "IntegratorCfg",
     "NoiseCfg",
+    "PLANT_DEFAULTS",
     "PlantKind",
     "RobotsCfg",
     "Scenario",
@@ -73,7 +99,8 @@ class RobotsCfg:
     """True yaw inertia about the axle midpoint [kg m^2], hidden from the controller."""
     initial: InitialCfg = field(default_factory=InitialCfg)
     torque_limit: float | None = bound(None, gt=0.0)
-    """Per-wheel motor torque limit [N m] (MuJoCo plant); None: unlimited."""
+    """Per-wheel motor torque limit [N m] (MuJoCo plant); None: unlimited. Default by plant:
+    ideal None, mujoco 0.5 (:data:`PLANT_DEFAULTS`)."""
 
 
 @dataclass(kw_only=True)
@@ -89,7 +116,8 @@ class FormationCfg:
 class GraphCfg:
     topology: Topology = "ring"
     weight: float = bound(1.0, gt=0.0)
-    """b_ij on every edge of a named topology."""
+    """b_ij on every edge of a named topology. Default by plant: ideal 1, mujoco 0.1
+    (:data:`PLANT_DEFAULTS`)."""
     edges: list[list[float]] | None = None
     """custom: [[i, j, weight], ...], undirected."""
     delays: float | list[float] = 0.0
@@ -100,9 +128,11 @@ class GraphCfg:
 class TrajectoryCfg:
     type: TrajectoryKind = "circle"
     radius: float = bound(40.0, gt=0.0)
-    """circle radius, or figure8 half-length [m]."""
+    """circle radius, or figure8 half-length [m]. Default by plant: ideal 40 (the paper's),
+    mujoco 4 (:data:`PLANT_DEFAULTS`)."""
     rate: float = 2.0
-    """circle: theta_d' [rad/s] (negative: clockwise); figure8: rate of its parameter."""
+    """circle: theta_d' [rad/s] (negative: clockwise); figure8: rate of its parameter.
+    Default by plant: ideal 2 (the paper's), mujoco 0.25 (:data:`PLANT_DEFAULTS`)."""
     center: list[float] = field(default_factory=lambda: [0.0, 0.0])
     speed: float = bound(1.0, gt=0.0)
     """line: speed [m/s] (a line violates Assumption 2 and is refused)."""
@@ -133,6 +163,7 @@ class Scenario:
     name: str
     seed: int = bound(0, ge=0)
     plant: PlantKind = "ideal"
+    """Which plant runs; it also chooses the defaults of the keys in :data:`PLANT_DEFAULTS`."""
     duration: float = bound(gt=0.0)
     """Simulated time [s]."""
     control_dt: float = bound(0.01, gt=0.0)
