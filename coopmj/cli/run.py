@@ -13,9 +13,10 @@ from .load import load_setup
 if TYPE_CHECKING:
     from collections.abc import Mapping
 
+    from ..scenario.build import Setup
     from ..sim.metrics import ExpectCheck, RunMetrics
 
-__all__ = ["add_parsers", "summary"]
+__all__ = ["add_parsers", "summary", "warn_feasibility"]
 
 
 def summary(metrics: RunMetrics) -> str:
@@ -71,6 +72,18 @@ def summary(metrics: RunMetrics) -> str:
     return "\n".join(lines)
 
 
+def warn_feasibility(setup: Setup) -> list[str]:
+    """Print on stderr, one line each, what the reference needs beyond the robots' torque
+    limit or traction (:mod:`coopmj.scenario.feasibility`); the exit status is not
+    changed. Returns the warnings."""
+    from ..scenario.feasibility import feasibility_warnings
+
+    warnings = feasibility_warnings(setup.scenario)
+    for w in warnings:
+        print(f"coopmj: warning: {w}", file=sys.stderr)
+    return warnings
+
+
 def _cmd_validate(args) -> int:
     setup = load_setup(args.file)
     g = setup.graph
@@ -86,6 +99,7 @@ def _cmd_validate(args) -> int:
             f"{1 / (4 * s.controller.k):.4g}: V may rise (math.md section 3)",
             file=sys.stderr,
         )
+    warn_feasibility(setup)
     return 0
 
 
@@ -100,6 +114,7 @@ def _cmd_run(args) -> int:
     from ..sim.runner import simulate
 
     setup = load_setup(args.file, args.set)
+    warn_feasibility(setup)
     out = _run_dir(args, setup.scenario.name)
     hook, finish = None, None
     if args.video:
