@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from coopmj.control import Circle, ControllerCfg, CooperativeController, Figure8, make_graph
+from coopmj.control.config import CommandLimitsCfg
 from coopmj.plants._compiled import read_robots
 from coopmj.plants.scene import compose_scene, read_states, robot_spec, wheel_slip
 
@@ -31,11 +32,12 @@ OPTIONS = list(
 )
 
 
+@pytest.mark.parametrize("limited", [False, True], ids=["", "limited"])
 @pytest.mark.parametrize("law,frame,dynamics,adapt", OPTIONS)
 @pytest.mark.parametrize(
     "traj", [Circle(40.0, 2.0), Figure8(4.0, 0.3, (1.0, 2.0))], ids=["circle", "figure8"]
 )
-def test_compiled_controller_matches_numpy(traj, law, frame, dynamics, adapt):
+def test_compiled_controller_matches_numpy(traj, law, frame, dynamics, adapt, limited):
     m = 7
     rng = np.random.default_rng(3)
     graph = make_graph(
@@ -64,6 +66,14 @@ def test_compiled_controller_matches_numpy(traj, law, frame, dynamics, adapt):
     )
     offsets = rng.normal(size=(m, 2))
     delays = rng.uniform(0, 0.2, m)
+    pose = np.column_stack([rng.normal(size=(m, 2)) * 10, rng.normal(size=m)])
+    nu = rng.normal(size=(m, 2))
+    a_hat = rng.normal(size=(m, 2))
+    limits = None
+    if limited:  # bounds at the median |nu_d|: the limit acts on some robots, not on others
+        plain = CooperativeController(params, graph, offsets, 0.05, 0.16, traj, compiled=False)
+        v, w = np.median(np.abs(plain.evaluate(0.3, pose, nu, a_hat).nu_d), axis=0)
+        params.command_limits = limits = CommandLimitsCfg(speed=v, rate=w)
     ref = CooperativeController(
         params, graph, offsets, 0.05, 0.16, traj, delays=delays, compiled=False
     )
@@ -71,9 +81,6 @@ def test_compiled_controller_matches_numpy(traj, law, frame, dynamics, adapt):
         params, graph, offsets, 0.05, 0.16, traj, delays=delays, compiled=True
     )
     assert fast.compiled and not ref.compiled
-    pose = np.column_stack([rng.normal(size=(m, 2)) * 10, rng.normal(size=m)])
-    nu = rng.normal(size=(m, 2))
-    a_hat = rng.normal(size=(m, 2))
     for k in range(30):  # fill both histories the same way, then compare with delays in play
         t = 0.01 * k
         for c in (ref, fast):
@@ -85,6 +92,10 @@ def test_compiled_controller_matches_numpy(traj, law, frame, dynamics, adapt):
             y, x, rtol=1e-10, atol=1e-10 * (1 + np.abs(x).max()), err_msg=name
         )
     np.testing.assert_allclose(b.broadcast, a.broadcast, rtol=1e-12)
+    if limits is not None:
+        for col, bound in enumerate((limits.speed, limits.rate)):
+            inside = np.abs(a.nu_d[:, col]) <= 0.8 * bound
+            assert inside.any() and not inside.all() and np.all(np.abs(a.nu_d[:, col]) <= bound)
 
 
 def test_compiled_state_read_matches_scene_functions():

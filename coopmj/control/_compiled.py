@@ -16,11 +16,12 @@ call per control step.
 
 numba's on-disk cache keys a kernel on the contents of its own file only, so the kernels
 here are cached only while :data:`SOURCES_SHA256` matches the files in :data:`SOURCES`
-(the output layout they fold in); see :func:`cache_while_current`.
+(the output layout and the command knee they fold in); see :func:`cache_while_current`.
 """
 
 from __future__ import annotations
 
+import cmath
 import hashlib
 import math
 import re
@@ -32,7 +33,8 @@ from typing import NamedTuple
 import numba
 import numpy as np
 
-from . import layout
+from . import command, layout
+from .command import KNEE
 from .layout import A_HAT_DOT, DELTA, E_NU, ETA, ETA_DOT, FORCE, NU_D, NU_D_DOT, TAU, Z_DOT, Z
 
 REHASH = "python -m coopmj.plants._compiled --rehash"
@@ -85,9 +87,9 @@ def record_sha256(path: Path, sources: Iterable[Path]) -> bool:
     return new != text
 
 
-SOURCES = (Path(layout.__file__),)
-"""The files other than this one whose contents the kernels compile in."""
-SOURCES_SHA256 = "757beae83e51cc626a04cfcb3aff6c6436890c9fd381328495ae05b95ac9b782"
+SOURCES = (Path(layout.__file__), Path(command.__file__))
+"""The files other than this one whose contents the kernels compile in (the layout, KNEE)."""
+SOURCES_SHA256 = "04a099ab414e853f81787d31983690deafdfa3bb60d7fa21a177f7e3aca1bef4"
 """Their :func:`sources_sha256` when this file was last updated (:data:`REHASH`)."""
 
 _JIT = dict(
@@ -99,7 +101,8 @@ class LawConstants(NamedTuple):
     """The law's constants, packed in the order the kernels take them (see :func:`pack_law`)."""
 
     gains: np.ndarray
-    """(6,) k3, K_1, K_2, Gamma_1, Gamma_2 and h, the complex-step size."""
+    """(8,) k3, K_1, K_2, Gamma_1, Gamma_2, h (the complex-step size), then the command
+    limits on nu_d (speed [m/s], rate [rad/s]; inf: off, see :mod:`.command`)."""
     flags: np.ndarray
     """(4,) int 0/1: corrected law, chained gain frame, kinematic dynamics, adapt."""
     robot: np.ndarray
@@ -128,17 +131,31 @@ def pack_law(
     L: np.ndarray,
     degree: np.ndarray,
     adjacency,
+    command_speed: float = math.inf,
+    command_rate: float = math.inf,
 ) -> LawConstants:
     """The constants of laws (13)-(14) / (20)-(21) and (18)-(19) for m robots, packed;
-    ``adjacency`` a scipy CSR matrix (the graph's weighted adjacency)."""
+    ``adjacency`` a scipy CSR matrix (the graph's weighted adjacency); ``command_speed``,
+    ``command_rate`` the soft limits on nu_d (inf: off, the paper's law)."""
     return LawConstants(
-        gains=np.array([k3, *K, *Gamma, h], dtype=float),
+        gains=np.array([k3, *K, *Gamma, h, command_speed, command_rate], dtype=float),
         flags=np.array([corrected, chained_gain, kinematic, adapt], dtype=np.int64),
         robot=np.column_stack([offsets, mu, R, L, degree]).astype(float),
         indptr=adjacency.indptr.astype(np.int64),
         cols=adjacency.indices.astype(np.int64),
         weights=adjacency.data.astype(float),
     )
+
+
+@numba.njit(**_JIT)
+def soft_limit(x, limit):
+    """:func:`.command.soft_limit` on one complex-lifted value (identity when limit is inf)."""
+    a = KNEE * limit
+    if abs(x.real) <= a:
+        return x
+    sign = 1.0 if x.real > 0 else -1.0
+    span = limit - a
+    return sign * (a + span * cmath.tanh((sign * x - a) / span))
 
 
 @numba.njit(**_JIT)
@@ -214,8 +231,8 @@ def cooperative_law(
         )
         if corrected:
             eta2 = eta2 - w1 * z3
-        nu_d_v = eta2 + eta1 * q3[j]
-        nu_d_w = eta1
+        nu_d_v = soft_limit(eta2 + eta1 * q3[j], gains[6])
+        nu_d_w = soft_limit(eta1, gains[7])
         eta_out[j, 0], eta_out[j, 1] = eta1, eta2
         nu_d_out[j, 0], nu_d_out[j, 1] = nu_d_v, nu_d_w
         ndv_dot, ndw_dot = nu_d_v.imag / h, nu_d_w.imag / h

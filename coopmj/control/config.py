@@ -14,7 +14,7 @@ from ..fields import bound
 from .adaptive import GainFrame
 from .kinematic import KinematicLaw
 
-__all__ = ["ControllerCfg", "Dynamics", "EstimatesCfg"]
+__all__ = ["CommandLimitsCfg", "ControllerCfg", "Dynamics", "EstimatesCfg"]
 
 Dynamics = Literal["adaptive", "kinematic"]
 """``adaptive``: torques from (18)-(19); ``kinematic``: the ablation without them."""
@@ -28,6 +28,17 @@ class EstimatesCfg:
     """Initial m_hat [kg]."""
     inertia: float = 0.01
     """Initial I_hat [kg m^2]."""
+
+
+@dataclass(kw_only=True)
+class CommandLimitsCfg:
+    """Soft bounds on the desired body velocity nu_d = (v_d, omega_d) (beyond the paper;
+    the identity below 0.8 of each bound, docs/command_limits.md)."""
+
+    speed: float = bound(gt=0.0)
+    """Bound on |v_d| [m/s]."""
+    rate: float = bound(gt=0.0)
+    """Bound on |omega_d| [rad/s]."""
 
 
 @dataclass(kw_only=True)
@@ -54,3 +65,5 @@ class ControllerCfg:
     initial_estimates: EstimatesCfg = field(default_factory=EstimatesCfg)
     adapt: bool = True
     """False freezes a_hat at its initial value (the non-adaptive ablation)."""
+    command_limits: CommandLimitsCfg | None = None
+    """Soft limits on nu_d (beyond the paper); None: nu_d = P^-1 eta exactly, as in (18)."""

@@ -17,11 +17,12 @@ differenced over past samples.
 
 from __future__ import annotations
 
+import math
 from typing import TYPE_CHECKING
 
 import numpy as np
 
-from . import adaptive, kinematic
+from . import adaptive, command, kinematic
 from .chained import body_to_chained_inputs, chained_rates, to_chained
 from .config import ControllerCfg
 from .delay import MessageHistory
@@ -71,7 +72,7 @@ class ControlOutput:
     delta = _column("delta", "(m,) Delta_j")
     eta = _column("eta", "(m, 2) kinematic law (13)-(14) / (20)-(21)")
     eta_dot = _column("eta_dot", "(m, 2) its exact time derivative")
-    nu_d = _column("nu_d", "(m, 2) desired body velocity P^-1 eta")
+    nu_d = _column("nu_d", "(m, 2) desired body velocity P^-1 eta (soft-limited if set)")
     nu_d_dot = _column("nu_d_dot", "(m, 2) its exact time derivative")
     e_nu = _column("e_nu", "(m, 2) velocity error nu - nu_d")
 
@@ -148,6 +149,8 @@ class CooperativeController:
                 L=self.L,
                 degree=graph.degree,
                 adjacency=graph.adjacency,
+                command_speed=math.inf if p.command_limits is None else p.command_limits.speed,
+                command_rate=math.inf if p.command_limits is None else p.command_limits.rate,
             )
 
     @property
@@ -185,6 +188,8 @@ class CooperativeController:
         dis = self.graph.disagreement(s, received)
         eta = kinematic.kinematic_law(z, s, dis, self.mu, p.k, w1, w1_dot, w2, p.law)
         nu_d = adaptive.desired_velocity(qc, eta)
+        if p.command_limits is not None:  # on the complex lift: nu_d' stays exact
+            nu_d = command.limit_command(nu_d, p.command_limits.speed, p.command_limits.rate)
 
         nu_d_real, nu_d_dot = nu_d.real, nu_d.imag / _H
         if p.dynamics == "kinematic":

@@ -43,7 +43,7 @@ from ..control._compiled import cache_while_current, evaluate_current, record_sh
 
 SOURCES = (Path(layout.__file__), Path(law.__file__))
 """The files other than this one whose contents the kernels compile in."""
-SOURCES_SHA256 = "64f1cc8d9c168105748ee29b4602ad7c093a41b26fde6231aab5d632bae0748a"
+SOURCES_SHA256 = "7503d1581da0f4c5dd456d2872023c15410319df7f0783a348c878e7e1cdb1fd"
 """Their :func:`..control._compiled.sources_sha256` when this file was last updated."""
 
 _JIT = dict(cache=cache_while_current(__name__, SOURCES, SOURCES_SHA256), nogil=True)

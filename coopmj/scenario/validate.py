@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..control.command import KNEE
 from ..control.graph import GraphError, make_graph
-from ..control.reference import AssumptionError, check_assumption2
+from ..control.reference import AssumptionError, Trajectory, check_assumption2
 from .build import make_trajectory
 from .errors import ScenarioError
 from .schema import Scenario
@@ -138,7 +139,30 @@ def validate(s: Scenario) -> None:
             "centroid_error_below, heading_error_below",
         )
 
+    trajectory = make_trajectory(s.trajectory)
     try:
-        check_assumption2(make_trajectory(s.trajectory), s.duration)
+        check_assumption2(trajectory, s.duration)
     except AssumptionError as exc:
         raise ScenarioError(f"trajectory ({s.trajectory.type})", str(exc)) from None
+    if s.controller.command_limits is not None:
+        _check_command_limits(s, trajectory)
+
+
+def _check_command_limits(s: Scenario, trajectory: Trajectory) -> None:
+    """Refuse command limits whose knee the reference itself crosses: there the soft limit
+    changes nu_d even at zero error, so the formation could never sit on the reference."""
+    limits = s.controller.command_limits
+    assert limits is not None
+    jet = trajectory.jet(np.linspace(0.0, s.duration, max(2001, int(s.duration / 0.005) + 1)))
+    for key, need, unit, what in (
+        ("speed", np.abs(jet.speed).max(), "m/s", "speed |v_d|"),
+        ("rate", np.abs(jet.w1).max(), "rad/s", "turn rate |w1|"),
+    ):
+        bound = getattr(limits, key)
+        if need > KNEE * bound:
+            raise ScenarioError(
+                f"controller.command_limits.{key}",
+                f"got {bound:g}; the reference's {what} reaches {need:.3g} {unit}, allowed: "
+                f">= {need / KNEE:.3g} (the limit is the identity only below {KNEE:g} of it; "
+                f"above, it would bend the reference itself and leave a steady tracking error)",
+            )
