@@ -176,6 +176,11 @@ REFUSED = [
         {"zip": [{"controller.K": [[10, 1]], "controller.Gamma": [[5, 1], [1, 1]]}]},
         "zip[0]",
     ),
+    (
+        "zip row repeated",
+        {"zip": [{"controller.K": [[10, 1], [10, 1]], "controller.Gamma": [[5, 1], [5, 1]]}]},
+        "zip[0]: row 1 repeats row 0",
+    ),
     ("key in set and axes", {"set": {"seed": 3}}, "axes.seed: given more than once"),
     ("unknown set key", {"set": {"durration": 3}}, "set.durration"),
     ("unknown convergence key", {"convergence": {"formation": 0.1}}, "convergence.formation"),

@@ -133,9 +133,11 @@ def set_path(data: dict, key: str, value: Any) -> None:
         raise SpecError(f"{key}: {exc}") from None
 
 
-def _values(value: Any, where: str) -> list:
+def _values(value: Any, where: str, distinct: bool = True) -> list:
     if not isinstance(value, list) or not value:
         raise SpecError(f"{where}: got {value!r}; allowed: a non-empty list of values")
+    if not distinct:
+        return value
     seen = []
     for v in value:
         if v in seen:
@@ -165,10 +167,17 @@ def _dimensions(data: SpecFile) -> list[dict[str, list]]:
             raise SpecError(f"{where}: empty; allowed: a mapping key.path -> [values]")
         for key, values in group.items():
             claim(key, where)
-            _values(values, f"{where}.{key}")
+            # A value may repeat in one list of a group: the group's rows must differ.
+            _values(values, f"{where}.{key}", distinct=len(group) == 1)
         lengths = {len(v) for v in group.values()}
         if len(lengths) > 1:
             raise SpecError(f"{where}: lists of lengths {sorted(lengths)}; allowed: equal lengths")
+        rows = [[values[i] for values in group.values()] for i in range(lengths.pop())]
+        for i, row in enumerate(rows):
+            if row in rows[:i]:
+                raise SpecError(
+                    f"{where}: row {i} repeats row {rows.index(row)}; allowed: distinct rows"
+                )
         dims.append(group)
     if not dims:
         raise SpecError("axes: no axis; allowed: a mapping key.path -> [values] (or zip groups)")
