@@ -76,6 +76,42 @@ CASES = [
     ("mujoco control period not a multiple", "plant", "mujoco", "control_dt"),
     ("noise on the ideal plant", "sensing", {"noise": {"position": 0.01}}, "sensing.noise"),
     ("unknown noise key", "sensing", {"noise": {"positon": 0.01}}, "sensing.noise.positon"),
+    (
+        "estimate bounds reversed",
+        "controller.estimate_bounds",
+        {"mass": [10.0, 0.5], "inertia": [0.005, 0.5]},
+        "controller.estimate_bounds.mass",
+    ),
+    (
+        "estimate bound not positive",
+        "controller.estimate_bounds",
+        {"mass": [0.5, 10.0], "inertia": [0.0, 0.5]},
+        "controller.estimate_bounds.inertia",
+    ),
+    (
+        "estimate bounds of three numbers",
+        "controller.estimate_bounds",
+        {"mass": [0.5, 5.0, 10.0], "inertia": [0.005, 0.5]},
+        "controller.estimate_bounds.mass",
+    ),
+    (
+        "initial estimate outside its bounds",
+        "controller.estimate_bounds",
+        {"mass": [2.0, 10.0], "inertia": [0.005, 0.5]},
+        "controller.estimate_bounds.mass",
+    ),
+    (
+        "estimate bounds without inertia",
+        "controller.estimate_bounds",
+        {"mass": [0.5, 10.0]},
+        "controller.estimate_bounds.inertia",
+    ),
+    (
+        "text for an estimate bound",
+        "controller.estimate_bounds",
+        {"mass": ["low", 10.0], "inertia": [0.005, 0.5]},
+        "controller.estimate_bounds.mass[0]",
+    ),
 ]
 
 

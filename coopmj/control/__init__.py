@@ -11,7 +11,7 @@ Importing this package never imports mujoco or viser.
 - :mod:`.controller`: all of it composed, with the exact eta'
 """
 
-from .config import ControllerCfg, EstimatesCfg
+from .config import ControllerCfg, EstimateBoundsCfg, EstimatesCfg
 from .controller import ControlOutput, CooperativeController
 from .graph import Graph, GraphError, make_graph
 from .reference import AssumptionError, Circle, Figure8, Line, Trajectory, check_assumption2
@@ -22,6 +22,7 @@ __all__ = [
     "ControlOutput",
     "ControllerCfg",
     "CooperativeController",
+    "EstimateBoundsCfg",
     "EstimatesCfg",
     "Figure8",
     "Graph",

@@ -14,7 +14,7 @@ from ..fields import bound
 from .adaptive import GainFrame
 from .kinematic import KinematicLaw
 
-__all__ = ["ControllerCfg", "Dynamics", "EstimatesCfg"]
+__all__ = ["ControllerCfg", "Dynamics", "EstimateBoundsCfg", "EstimatesCfg"]
 
 Dynamics = Literal["adaptive", "kinematic"]
 """``adaptive``: torques from (18)-(19); ``kinematic``: the ablation without them."""
@@ -28,6 +28,18 @@ class EstimatesCfg:
     """Initial m_hat [kg]."""
     inertia: float = 0.01
     """Initial I_hat [kg m^2]."""
+
+
+@dataclass(kw_only=True)
+class EstimateBoundsCfg:
+    """The box [lo, hi] that projection keeps a_hat_j in, the same for every robot (beyond
+    the paper: docs/robust_adaptation.md). It must contain the true (effective) parameters
+    for the proof of Theorem 1 to go through."""
+
+    mass: list[float]
+    """[lo, hi] of m_hat [kg], 0 < lo < hi."""
+    inertia: list[float]
+    """[lo, hi] of I_hat [kg m^2], 0 < lo < hi."""
 
 
 @dataclass(kw_only=True)
@@ -54,3 +66,9 @@ class ControllerCfg:
     initial_estimates: EstimatesCfg = field(default_factory=EstimatesCfg)
     adapt: bool = True
     """False freezes a_hat at its initial value (the non-adaptive ablation)."""
+    estimate_bounds: EstimateBoundsCfg | None = None
+    """Projection of (19) onto a box (beyond the paper); null: the paper's unprojected law."""
+    adapt_when_saturated: bool = True
+    """False stops (19) for a robot while one of its wheels is at the torque limit
+    (conditional integration, beyond the paper); true: the paper's law, which keeps
+    adapting. No effect without a known torque limit."""

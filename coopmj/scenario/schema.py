@@ -10,7 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Literal
 
-from ..control.config import ControllerCfg, EstimatesCfg
+from ..control.config import ControllerCfg, EstimateBoundsCfg, EstimatesCfg
 from ..control.graph import Topology
 from ..control.reference import TrajectoryKind
 from ..fields import bound
@@ -25,6 +25,7 @@ FormationShape = Literal["polygon", "line", "wedge", "custom"]
 
 __all__ = [
     "ControllerCfg",
+    "EstimateBoundsCfg",
     "EstimatesCfg",
     "ExpectCfg",
     "FormationCfg",

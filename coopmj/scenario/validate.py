@@ -39,6 +39,27 @@ def _rows(rows, width: int, count: int | None, path: str, what: str) -> None:
             raise ScenarioError(f"{path}[{k}]", f"has {len(row)} numbers; allowed: {what}")
 
 
+def _estimate_bounds(s: Scenario) -> None:
+    """The projection box of (19): [lo, hi] with 0 < lo < hi per parameter, holding the
+    initial estimate (projection keeps a_hat in the box only if it starts there)."""
+    box = s.controller.estimate_bounds
+    if box is None:
+        return
+    initial = s.controller.initial_estimates
+    for name, unit in (("mass", "kg"), ("inertia", "kg m^2")):
+        path = f"controller.estimate_bounds.{name}"
+        pair = getattr(box, name)
+        if len(pair) != 2 or not 0 < pair[0] < pair[1]:
+            raise ScenarioError(path, f"got {pair}; allowed: [lo, hi] [{unit}] with 0 < lo < hi")
+        a0 = getattr(initial, name)
+        if not pair[0] <= a0 <= pair[1]:
+            raise ScenarioError(
+                path,
+                f"[{pair[0]:g}, {pair[1]:g}] does not hold controller.initial_estimates.{name} "
+                f"({a0:g}); allowed: lo <= initial estimate <= hi",
+            )
+
+
 def validate(s: Scenario) -> None:
     """Raise :class:`ScenarioError` (with the key path) for anything the run cannot honour."""
     m = s.robots.count
@@ -51,6 +72,7 @@ def validate(s: Scenario) -> None:
             "controller.Gamma",
             f"got {s.controller.Gamma}; allowed: two numbers > 0 (diagonal of Gamma_j)",
         )
+    _estimate_bounds(s)
     mu = _per_robot(s.controller.mu, m, "controller.mu", ge=0.0)
     if not mu.sum() > 0:
         raise ScenarioError(
