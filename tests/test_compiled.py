@@ -7,7 +7,14 @@ import mujoco
 import numpy as np
 import pytest
 
-from coopmj.control import Circle, ControllerCfg, CooperativeController, Figure8, make_graph
+from coopmj.control import (
+    Circle,
+    ControllerCfg,
+    CooperativeController,
+    EstimateBoundsCfg,
+    Figure8,
+    make_graph,
+)
 from coopmj.plants._compiled import read_robots
 from coopmj.plants.scene import compose_scene, read_states, robot_spec, wheel_slip
 
@@ -85,6 +92,51 @@ def test_compiled_controller_matches_numpy(traj, law, frame, dynamics, adapt):
             y, x, rtol=1e-10, atol=1e-10 * (1 + np.abs(x).max()), err_msg=name
         )
     np.testing.assert_allclose(b.broadcast, a.broadcast, rtol=1e-12)
+
+
+@pytest.mark.parametrize("bounds,freeze", [(True, False), (False, True), (True, True)])
+@pytest.mark.parametrize("delayed", [False, True], ids=["current", "delayed"])
+def test_compiled_projection_and_freeze_match_numpy(bounds, freeze, delayed):
+    """Projection of (19) onto a box and (19) stopped at the torque limit: the compiled
+    twin zeroes the same components as the numpy reference, and both do zero some."""
+    m = 8
+    rng = np.random.default_rng(5)
+    box = EstimateBoundsCfg(mass=[0.5, 10.0], inertia=[0.005, 0.5])
+    params = ControllerCfg(
+        mu=0.5,
+        estimate_bounds=box if bounds else None,
+        adapt_when_saturated=not freeze,
+    )
+    graph = make_graph("ring", m)
+    offsets = rng.normal(size=(m, 2))
+    delays = rng.uniform(0, 0.2, m) if delayed else None
+    pose = np.column_stack([rng.normal(size=(m, 2)), rng.normal(size=m)])
+    nu = rng.normal(size=(m, 2))
+    # Estimates inside, at and beyond each bound, so both rate signs meet each case.
+    a_hat = np.column_stack(
+        [rng.choice([0.4, 0.5, 3.0, 10.0, 11.0], m), rng.choice([0.001, 0.005, 0.1, 0.5, 0.7], m)]
+    )
+    traj = Circle(4.0, 0.25)
+
+    def make(compiled, limit, cfg=params):
+        return CooperativeController(
+            cfg, graph, offsets, 0.05, 0.16, traj, delays, compiled, torque_limit=limit
+        )
+
+    def evaluate(c):  # fill the history, then compare with delays in play
+        for k in range(30):
+            c.commit(0.01 * k, c.evaluate(0.01 * k, pose + 0.01 * k, nu, a_hat))
+        return c.evaluate(0.3, pose, nu, a_hat)
+
+    paper = ControllerCfg(mu=0.5)  # the paper's law: no projection, adapting at the limit
+    plain = evaluate(make(False, None, paper))
+    limit = float(np.median(np.abs(plain.tau).max(axis=1)))  # about half the robots at it
+    a, b = evaluate(make(False, limit)), evaluate(make(True, limit))
+    np.testing.assert_array_equal(b.a_hat_dot == 0, a.a_hat_dot == 0)
+    np.testing.assert_allclose(b.a_hat_dot, a.a_hat_dot, rtol=1e-10, atol=1e-12)
+    np.testing.assert_allclose(b.tau, a.tau, rtol=1e-10, atol=1e-12)
+    zeroed = (a.a_hat_dot == 0) & (plain.a_hat_dot != 0)
+    assert zeroed.any() and not zeroed.all()
 
 
 def test_compiled_state_read_matches_scene_functions():

@@ -99,9 +99,13 @@ class LawConstants(NamedTuple):
     """The law's constants, packed in the order the kernels take them (see :func:`pack_law`)."""
 
     gains: np.ndarray
-    """(6,) k3, K_1, K_2, Gamma_1, Gamma_2 and h, the complex-step size."""
+    """(7,) k3, K_1, K_2, Gamma_1, Gamma_2, h, the complex-step size, and the torque limit
+    at which (19) stops (inf: none)."""
     flags: np.ndarray
-    """(4,) int 0/1: corrected law, chained gain frame, kinematic dynamics, adapt."""
+    """(6,) int 0/1: corrected law, chained gain frame, kinematic dynamics, adapt, projection
+    of (19) onto ``bounds``, (19) stopped at the torque limit."""
+    bounds: np.ndarray
+    """(2, 2) the projection box, rows (mass, inertia) of [lo, hi] (infinite: none)."""
     robot: np.ndarray
     """(m, 6) per robot: offset x, offset y, mu_j, R_j, L_j, weighted degree."""
     indptr: np.ndarray
@@ -122,6 +126,8 @@ def pack_law(
     chained_gain: bool,
     kinematic: bool,
     adapt: bool,
+    bounds: np.ndarray,
+    freeze_limit: float | None,
     offsets: np.ndarray,
     mu: np.ndarray,
     R: np.ndarray,
@@ -130,10 +136,19 @@ def pack_law(
     adjacency,
 ) -> LawConstants:
     """The constants of laws (13)-(14) / (20)-(21) and (18)-(19) for m robots, packed;
-    ``adjacency`` a scipy CSR matrix (the graph's weighted adjacency)."""
+    ``bounds`` (2, 2) the projection box of (19) (infinite: none), ``freeze_limit`` the
+    torque limit at which (19) stops (None: never), ``adjacency`` a scipy CSR matrix (the
+    graph's weighted adjacency)."""
+    bounds = np.ascontiguousarray(bounds, dtype=float).reshape(2, 2)
+    project = bool(np.any(np.isfinite(bounds)))
+    freeze = freeze_limit is not None
+    limit = np.inf if freeze_limit is None else float(freeze_limit)
     return LawConstants(
-        gains=np.array([k3, *K, *Gamma, h], dtype=float),
-        flags=np.array([corrected, chained_gain, kinematic, adapt], dtype=np.int64),
+        gains=np.array([k3, *K, *Gamma, h, limit], dtype=float),
+        flags=np.array(
+            [corrected, chained_gain, kinematic, adapt, project, freeze], dtype=np.int64
+        ),
+        bounds=bounds,
         robot=np.column_stack([offsets, mu, R, L, degree]).astype(float),
         indptr=adjacency.indptr.astype(np.int64),
         cols=adjacency.indices.astype(np.int64),
@@ -178,6 +193,7 @@ def cooperative_law(
     ref,
     gains,
     flags,
+    bounds,
     robot,
     indptr,
     cols,
@@ -192,9 +208,13 @@ def cooperative_law(
     tau_out,
     a_hat_dot_out,
 ):
-    """Laws (13)-(14) / (20)-(21) with ``received`` neighbour broadcasts, then (18)-(19)."""
+    """Laws (13)-(14) / (20)-(21) with ``received`` neighbour broadcasts, then (18)-(19),
+    optionally projected onto ``bounds`` and stopped at the torque limit (beyond the paper:
+    :func:`.adaptive.project_rate`, :func:`.adaptive.freeze_saturated`)."""
     k3, K1, K2, G1, G2, h = gains[0], gains[1], gains[2], gains[3], gains[4], gains[5]
+    limit = gains[6]
     corrected, chained_gain, kinematic, adapt = flags[0], flags[1], flags[2], flags[3]
+    project, freeze = flags[4], flags[5]
     w1 = ref[3] + 1j * h * ref[4]
     w1_dot = ref[4] + 1j * h * ref[5]
     w2 = ref[6] + 1j * h * ref[7]
@@ -240,13 +260,36 @@ def cooperative_law(
             else:
                 a_hat_dot_out[j, 0], a_hat_dot_out[j, 1] = 0.0, 0.0
         force_out[j, 0], force_out[j, 1] = fv, fw
-        tau_out[j, 0] = R * (0.5 * fv + fw / (2.0 * L))
-        tau_out[j, 1] = R * (0.5 * fv - fw / (2.0 * L))
+        tau_r = R * (0.5 * fv + fw / (2.0 * L))
+        tau_l = R * (0.5 * fv - fw / (2.0 * L))
+        tau_out[j, 0], tau_out[j, 1] = tau_r, tau_l
+        if project:
+            for i in range(2):
+                rate, a = a_hat_dot_out[j, i], a_hat[j, i]
+                if (a <= bounds[i, 0] and rate < 0.0) or (a >= bounds[i, 1] and rate > 0.0):
+                    a_hat_dot_out[j, i] = 0.0
+        if freeze and (abs(tau_r) >= limit or abs(tau_l) >= limit):
+            a_hat_dot_out[j, 0], a_hat_dot_out[j, 1] = 0.0, 0.0
 
 
 @numba.njit(**_JIT)
 def finish_law(
-    nu, a_hat, ref, gains, flags, robot, indptr, cols, weights, q3, z, delta, s, received, out
+    nu,
+    a_hat,
+    ref,
+    gains,
+    flags,
+    bounds,
+    robot,
+    indptr,
+    cols,
+    weights,
+    q3,
+    z,
+    delta,
+    s,
+    received,
+    out,
 ):
     """:func:`cooperative_law` on the received broadcasts, everything written into ``out``
     (columns :mod:`.layout`): values from the real parts, time derivatives from the
@@ -260,6 +303,7 @@ def finish_law(
         ref,
         gains,
         flags,
+        bounds,
         robot,
         indptr,
         cols,
@@ -288,11 +332,15 @@ def finish_law(
 
 
 @numba.njit(**_JIT)
-def evaluate_current(pose, nu, a_hat, ref, gains, flags, robot, indptr, cols, weights, out, s):
+def evaluate_current(
+    pose, nu, a_hat, ref, gains, flags, bounds, robot, indptr, cols, weights, out, s
+):
     """Both passes in one call when every broadcast is received at once (Theorem 1)."""
     m = pose.shape[0]
     q3 = np.empty(m, np.complex128)
     z = np.empty((m, 3), np.complex128)
     delta = np.empty(m, np.complex128)
     local_terms(pose, nu, ref, gains, robot, q3, z, delta, s)
-    finish_law(nu, a_hat, ref, gains, flags, robot, indptr, cols, weights, q3, z, delta, s, s, out)
+    finish_law(
+        nu, a_hat, ref, gains, flags, bounds, robot, indptr, cols, weights, q3, z, delta, s, s, out
+    )

@@ -34,7 +34,9 @@ __all__ = [
     "adaptive_law",
     "body_forces",
     "desired_velocity",
+    "freeze_saturated",
     "lyapunov_dynamic",
+    "project_rate",
     "velocity_loop",
     "wheel_torques",
 ]
@@ -71,6 +73,26 @@ def adaptive_law(
     F = -k_e + nu_d_dot * a_hat - _pt(q, lam)
     a_hat_dot = -Gamma * nu_d_dot * e_nu if adapt else np.zeros_like(a_hat)
     return F, a_hat_dot
+
+
+def project_rate(a_hat: np.ndarray, a_hat_dot: np.ndarray, bounds: np.ndarray) -> np.ndarray:
+    """(19) projected onto the box ``bounds`` (2, 2) = ((m_lo, m_hi), (I_lo, I_hi)): the
+    projection operator of Ioannou & Sun (beyond the paper). A component of ``a_hat_dot``
+    is 0 where a_hat is at (or beyond) a bound and the unprojected rate points out of the
+    box; elsewhere the rate is unchanged. With diagonal Gamma this is the Gamma^-1-weighted
+    orthogonal projection onto the box's tangent cone, so V' <= 0 of Theorem 1 still holds
+    while the true parameters lie in the box (docs/robust_adaptation.md)."""
+    lo, hi = bounds[:, 0], bounds[:, 1]
+    outward = ((a_hat <= lo) & (a_hat_dot < 0)) | ((a_hat >= hi) & (a_hat_dot > 0))
+    return np.where(outward, 0.0, a_hat_dot)
+
+
+def freeze_saturated(a_hat_dot: np.ndarray, tau: np.ndarray, limit: float) -> np.ndarray:
+    """(19) stopped for every robot with a wheel torque at the limit, |tau| >= ``limit``
+    (conditional integration, beyond the paper: the plant clips such a torque, so the
+    velocity error it leaves is not one that a_hat can explain)."""
+    saturated = np.any(np.abs(tau) >= limit, axis=-1, keepdims=True)
+    return np.where(saturated, 0.0, a_hat_dot)
 
 
 def velocity_loop(nu: np.ndarray, nu_d: np.ndarray, K: np.ndarray) -> np.ndarray:

@@ -98,6 +98,10 @@ class CooperativeController:
     compiled
         Evaluate in the compiled twin (:mod:`._compiled`, numba) or, False, in the numpy
         reference implementation; both compute the same outputs to rounding.
+    torque_limit
+        The actuators' limit |tau| <= torque_limit [N m] per wheel, which
+        ``cfg.adapt_when_saturated = False`` needs to know when to stop (19); None: no
+        limit known (the law then never stops adapting).
     """
 
     def __init__(
@@ -110,6 +114,7 @@ class CooperativeController:
         trajectory: Trajectory,
         delays=None,
         compiled: bool = True,
+        torque_limit: float | None = None,
     ):
         m = graph.size
         self.cfg = cfg
@@ -124,6 +129,18 @@ class CooperativeController:
         delays = None if delays is None else np.broadcast_to(np.asarray(delays, float), (m,))
         self.history = (
             MessageHistory(delays, _H) if delays is not None and np.any(delays > 0) else None
+        )
+        box = cfg.estimate_bounds
+        self.estimate_bounds = (
+            np.array([[-np.inf, np.inf]] * 2)
+            if box is None
+            else np.array([box.mass, box.inertia], dtype=float)
+        )
+        """(2, 2) the projection box of (19), rows (mass, inertia) of [lo, hi]; infinite
+        without ``cfg.estimate_bounds`` (projection is then the identity)."""
+        self.torque_limit = torque_limit
+        self._freeze_limit = (
+            None if cfg.adapt_when_saturated or torque_limit is None else float(torque_limit)
         )
         self._kernels = None
         self.compiled_law: LawConstants | None = None
@@ -142,6 +159,8 @@ class CooperativeController:
                 chained_gain=p.gain_frame == "chained",
                 kinematic=p.dynamics == "kinematic",
                 adapt=p.adapt,
+                bounds=self.estimate_bounds,
+                freeze_limit=self._freeze_limit,
                 offsets=self.offsets,
                 mu=self.mu,
                 R=self.R,
@@ -194,6 +213,10 @@ class CooperativeController:
                 q, nu, nu_d_real, nu_d_dot, s.real, a_hat, self.K, self.Gamma, p.adapt, p.gain_frame
             )
         tau = adaptive.wheel_torques(force, self.R, self.L)
+        if p.estimate_bounds is not None:
+            a_hat_dot = adaptive.project_rate(a_hat, a_hat_dot, self.estimate_bounds)
+        if self._freeze_limit is not None:
+            a_hat_dot = adaptive.freeze_saturated(a_hat_dot, tau, self._freeze_limit)
         return ControlOutput.from_fields(
             s,
             tau=tau,

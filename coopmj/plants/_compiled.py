@@ -43,7 +43,7 @@ from ..control._compiled import cache_while_current, evaluate_current, record_sh
 
 SOURCES = (Path(layout.__file__), Path(law.__file__))
 """The files other than this one whose contents the kernels compile in."""
-SOURCES_SHA256 = "64f1cc8d9c168105748ee29b4602ad7c093a41b26fde6231aab5d632bae0748a"
+SOURCES_SHA256 = "03418d57e99718410e8309b6532a96fdf8141071c98438eba3d108d311399036"
 """Their :func:`..control._compiled.sources_sha256` when this file was last updated."""
 
 _JIT = dict(cache=cache_while_current(__name__, SOURCES, SOURCES_SHA256), nogil=True)
@@ -271,11 +271,19 @@ def observe(
 
 
 @numba.njit(**_JIT)
-def integrate_estimates(a_hat_dot, dt, state):
-    """a_hat += dt a_hat_dot: (19) under the zero-order hold of one control period."""
+def integrate_estimates(a_hat_dot, dt, bounds, state):
+    """a_hat += dt a_hat_dot: (19) under the zero-order hold of one control period, then
+    clipped to the projection box ``bounds`` (2, 2) (rows mass, inertia: [lo, hi]). The
+    projected rate stops only at a bound, so a discrete step taken from inside can overshoot
+    it; clipping (the identity for infinite bounds) keeps the estimates in the box."""
     for j in range(state.shape[0]):
-        state[j, A_HAT] += dt * a_hat_dot[j, 0]
-        state[j, A_HAT + 1] += dt * a_hat_dot[j, 1]
+        for i in range(2):
+            a = state[j, A_HAT + i] + dt * a_hat_dot[j, i]
+            if a < bounds[i, 0]:
+                a = bounds[i, 0]
+            elif a > bounds[i, 1]:
+                a = bounds[i, 1]
+            state[j, A_HAT + i] = a
 
 
 @numba.njit(**_JIT)
@@ -326,6 +334,7 @@ def control_period(
     s,
     gains,
     flags,
+    bounds,
     robot,
     indptr,
     cols,
@@ -333,9 +342,9 @@ def control_period(
 ):
     """End one control period and start the next (law (13)-(14) under (18)-(19), every
     broadcast received at once): :func:`observe`; a_hat integrated with the a_hat' held over
-    the ended period (still in ``out``); the law evaluated at the new instant (reference
-    ``ref``) into ``out`` and ``s`` (:func:`..control._compiled.evaluate_current`);
-    :func:`hold`. Returns False as soon as the state or the torques are not finite or
+    the ended period (still in ``out``) and clipped to the law's ``bounds``; the law
+    evaluated at the new instant (reference ``ref``) into ``out`` and ``s``
+    (:func:`..control._compiled.evaluate_current`); :func:`hold`. Returns False as soon as the state or the torques are not finite or
     MuJoCo has warned (see :func:`observe`).
 
     Arguments: :data:`PER_CALL`, then :class:`LoopArgs`, then the law's ``LawConstants``."""
@@ -360,7 +369,7 @@ def control_period(
         counters,
     ):
         return False
-    integrate_estimates(out[:, layout.A_HAT_DOT : layout.A_HAT_DOT + 2], dt, state)
+    integrate_estimates(out[:, layout.A_HAT_DOT : layout.A_HAT_DOT + 2], dt, bounds, state)
     evaluate_current(
         state[:, POSE : POSE + 3],
         state[:, NU : NU + 2],
@@ -368,6 +377,7 @@ def control_period(
         ref,
         gains,
         flags,
+        bounds,
         robot,
         indptr,
         cols,

@@ -3,7 +3,8 @@
 Every ``control_dt`` the controller reads the robots' poses (continuous heading) and body
 velocities (optionally with Gaussian sensor noise), computes wheel torques through
 Bbar^-1, and those torques, clipped to the motor limit, are held over the physics steps of
-the control period (zero-order hold). The estimates a_hat follow (19) with the same hold.
+the control period (zero-order hold). The estimates a_hat follow (19) with the same hold,
+clipped to the controller's projection box (if any) after each period.
 The true masses and inertias exist only inside the compiled model.
 
 Between two physics calls the loop makes one compiled call
@@ -227,7 +228,12 @@ class MujocoPlant:
             )
         if not observe(self.data.ncon, contact.geom, contact.pos, *self._observe_args):
             return False
-        integrate_estimates(self._out[:, A_HAT_DOT : A_HAT_DOT + 2], self._dt, self._state)
+        integrate_estimates(
+            self._out[:, A_HAT_DOT : A_HAT_DOT + 2],
+            self._dt,
+            self.controller.estimate_bounds,
+            self._state,
+        )
         t = self.time
         out = self.controller.evaluate(t, *self._measure(self._pose, self._nu), self.a_hat)
         self.controller.commit(t, out)
