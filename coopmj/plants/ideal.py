@@ -8,6 +8,13 @@ laws form one ODE integrated by a scipy adaptive Runge-Kutta solver (DOP853 by d
 Its step control handles the fast first instants, where the law's gains are largest, and
 then lengthens the step. With communication delays the step is capped at the shortest
 positive delay so that every delayed value lies in the stored history (method of steps).
+
+With a projection box (``controller.estimate_bounds``) the solver integrates the projected
+(19), whose rate stops at a bound. A Runge-Kutta step whose stages were taken inside the
+box can still end slightly beyond it (the switch happens within the step), so the state's
+estimates are clipped to the box wherever they are used: the controller is evaluated, and
+a snapshot reports them, at the clipped values. The overshoot of the solver's own state is
+at most one step's worth of (19) and never reaches the law or the record.
 """
 
 from __future__ import annotations
@@ -53,6 +60,9 @@ class IdealPlant:
         self.controller = controller
         self._m = initial.size
         self._params = np.column_stack([cfg.mass, cfg.inertia])
+        box = controller.estimate_bounds
+        self._lo, self._hi = box[:, 0], box[:, 1]
+        self._clip = bool(np.any(np.isfinite(box)))
         solver = cfg.integrator
         y0 = np.concatenate([initial.pose.ravel(), initial.nu.ravel(), initial.a_hat.ravel()])
         self.evaluations = 0
@@ -75,8 +85,13 @@ class IdealPlant:
         return self._t
 
     def _split(self, y: np.ndarray):
+        """Poses, body velocities and the estimates clipped to the projection box (a copy
+        when a bound is finite; see the module docstring)."""
         m = self._m
-        return y[: 3 * m].reshape(m, 3), y[3 * m : 5 * m].reshape(m, 2), y[5 * m :].reshape(m, 2)
+        a_hat = y[5 * m :].reshape(m, 2)
+        if self._clip:
+            a_hat = np.clip(a_hat, self._lo, self._hi)
+        return y[: 3 * m].reshape(m, 3), y[3 * m : 5 * m].reshape(m, 2), a_hat
 
     def _rhs(self, t: float, y: np.ndarray) -> np.ndarray:
         self.evaluations += 1

@@ -27,7 +27,8 @@ __all__ = ["build_controller", "drive", "make_plant"]
 
 def build_controller(setup: Setup, *, compiled: bool = True) -> CooperativeController:
     """The cooperative controller of ``setup``: its gains, graph, offsets, reference,
-    delays, and the robots' wheel radius and half axle (never their mass or inertia).
+    delays, the robots' wheel radius and half axle (never their mass or inertia), and the
+    MuJoCo motors' torque limit (what ``controller.adapt_when_saturated`` needs).
 
     Parameters
     ----------
@@ -46,6 +47,7 @@ def build_controller(setup: Setup, *, compiled: bool = True) -> CooperativeContr
         setup.trajectory,
         delays=setup.delays,
         compiled=compiled,
+        torque_limit=setup.plant.torque_limit if isinstance(setup.plant, MujocoPlantCfg) else None,
     )
 
 
