@@ -120,3 +120,22 @@ def test_adapt_when_saturated_needs_the_limit_from_the_plant(mj):
     ideal.update(plant="ideal")
     ideal["robots"]["torque_limit"] = None
     assert build_controller(build(load_scenario(ideal))).torque_limit is None
+
+
+def test_robust_mass_sweep_is_the_plain_one_with_both_options():
+    """The shipped robust sweep runs the plain sweep's 120 points, each with the box and
+    conditional integration (and each point's box holds its initial estimate: it loads)."""
+    import yaml
+
+    from coopmj.sweep.spec import load_spec
+
+    from .conftest import SCENARIOS
+
+    folder = SCENARIOS / "sweeps"
+    plain = yaml.safe_load((folder / "mass_uncertainty.yaml").read_text())
+    robust = load_spec(folder / "mass_uncertainty_robust.yaml")
+    assert yaml.safe_load(robust.text)["axes"] == plain["axes"]
+    assert len(robust.points) == 120
+    for point in robust.points:
+        assert point.scenario["controller"]["estimate_bounds"] is not None
+        assert point.scenario["controller"]["adapt_when_saturated"] is False
