@@ -3,7 +3,9 @@
 # is at the 0.5 N m torque limit (conditional integration). The box must hold every initial
 # estimate of the axis (0.25-32 kg) and the effective parameters (true mass 0.4-7.6 kg plus
 # the wheels' spin inertia), so it is wide; what it removes is the negative and runaway
-# estimates. Same 120 points as the plain sweep:
+# estimates. Same 120 points as the plain sweep; measured 101/120 (plain: 103/120):
+# stopping (19) at the limit freezes a 32 kg initial estimate in runs that saturate from
+# the start (docs/robust_adaptation.md).
 #   coopmj sweep scenarios/sweeps/mass_uncertainty_robust.yaml  # -> runs/sweeps/mass-uncertainty-robust/
 base: ../mujoco_circle.yaml
 name: mass-uncertainty-robust
