@@ -4,11 +4,13 @@
   diffdrive.xml per robot; this file's <option> and <visual> are the scene's.
 -->
 <mujoco model="arena">
-  <!-- dt = 2 ms: wheel contacts (default solref time constant 0.02 s) need dt well below
-       the time constant; implicitfast is MuJoCo's recommended integrator and is stable for
-       the stiff contact/actuator dynamics. Elliptic cones with impratio > 1 make friction
-       stiffer than normal forces, which reduces creep (micro-slip) of rolling wheels: 1.0 mm/s
-       against 3.1 mm/s with pyramidal cones, impratio 1, in the 0.1 N m push test. -->
+  <!-- dt = 2 ms: contacts need a time constant of at least 2 dt (MuJoCo raises a smaller
+       one to 2 dt); the wheels' is exactly that, 0.004 s (diffdrive.xml, docs/contact.md),
+       so a different physics_dt changes their creep with it. implicitfast is MuJoCo's
+       recommended integrator and is stable for the stiff contact/actuator dynamics.
+       Elliptic cones with impratio > 1 make friction stiffer than normal forces: with the
+       wheels' 0.004 s, the creep on a 4 m circle at 1 m/s is 0.48 mm/s against 0.53 mm/s
+       with impratio 1 (1.0 against 3.1 mm/s in the push test at the old 0.02 s). -->
   <option timestep="0.002" integrator="implicitfast" cone="elliptic" impratio="10"/>
 
   <statistic center="0 0 0.5" extent="8"/>
@@ -35,9 +37,9 @@
            castshadow="true"/>
     <light name="fill" directional="true" pos="0 0 20" dir="-0.3 -0.2 -1"
            diffuse="0.25 0.25 0.25" castshadow="false"/>
-    <!-- Wheel-floor friction: the pair uses the max of both geoms' friction, so mu = 1
-         sliding. condim 3 (no torsional/rolling friction): the robot's yaw resistance then
-         comes only from the wheel contacts' geometry, as in the reduced model. -->
+    <!-- The wheels' contact class has priority over the floor, so wheel-floor pairs take
+         the wheel's parameters (diffdrive.xml); these apply to a chassis that touches
+         down. condim 3: no torsional/rolling friction. -->
     <geom name="floor" type="plane" size="100 100 0.1" material="grid" condim="3"
           friction="1 0.005 0.0001" contype="1" conaffinity="1"/>
     <!-- Looks at the paper-scaled circle (radius 4 m around the origin) from the south. -->

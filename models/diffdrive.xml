@@ -22,6 +22,24 @@
     </default>
     <default class="collision">
       <geom contype="2" conaffinity="1" group="3" density="0"/>
+      <!-- Wheel-floor contact (docs/contact.md). MuJoCo's friction constraint is a soft
+           velocity constraint, a1 = -b v with b = 2 / (dmax timeconst), and a1 = J qacc
+           leaves out the velocity-product term of the rotating contact: on a curve of
+           centripetal acceleration a_c = v omega the wheels creep outward at a steady
+           v_y = a_c / b = a_c dmax timeconst / 2, whatever the mass and solimp. MuJoCo's
+           default 0.02 s gave 2.4 mm/s at 1 m/s on a 4 m circle, which the chained form
+           reads as a lateral disturbance (centroid bias 58 mm). timeconst 0.004 s =
+           2 physics steps at dt 0.002 is the stiffest MuJoCo allows (a smaller one is
+           raised to 2 dt; a direct damping above 1 / dt diverges): 0.48 mm/s. Damping
+           ratio 1; the normal penetration under the weight drops from 0.36 to 0.017 mm.
+           priority 1 (the floor has 0) makes the pair take the wheel's solref, solimp,
+           friction and condim instead of mixing them with the floor's. condim 3: sliding
+           friction mu = 1 only; torsional friction (condim 4) would brake the point
+           contact's spin about the normal, i.e. the robot's yaw, and rolling friction
+           (condim 6) its speed, neither of which the reduced model (6) has. -->
+      <default class="wheel_contact">
+        <geom type="sphere" solref="0.004 1" priority="1" condim="3" friction="1 0.005 0.0001"/>
+      </default>
     </default>
   </default>
 
@@ -64,8 +82,7 @@
       <body name="wheel_right" pos="0 -0.16 0">
         <joint name="wheel_right" type="hinge" axis="0 1 0"/>
         <inertial pos="0 0 0" mass="0.15" diaginertia="1.05e-4 1.875e-4 1.05e-4"/>
-        <geom name="wheel_right" class="collision" type="sphere" size="0.05"
-              friction="1 0.005 0.0001"/>
+        <geom name="wheel_right" class="wheel_contact" size="0.05"/>
         <geom name="wheel_right_tyre" class="visual" type="cylinder" size="0.05 0.015"
               zaxis="0 1 0" material="tyre"/>
         <geom name="wheel_right_hub" class="visual" type="box" size="0.03 0.017 0.006"
@@ -74,8 +91,7 @@
       <body name="wheel_left" pos="0 0.16 0">
         <joint name="wheel_left" type="hinge" axis="0 1 0"/>
         <inertial pos="0 0 0" mass="0.15" diaginertia="1.05e-4 1.875e-4 1.05e-4"/>
-        <geom name="wheel_left" class="collision" type="sphere" size="0.05"
-              friction="1 0.005 0.0001"/>
+        <geom name="wheel_left" class="wheel_contact" size="0.05"/>
         <geom name="wheel_left_tyre" class="visual" type="cylinder" size="0.05 0.015"
               zaxis="0 1 0" material="tyre"/>
         <geom name="wheel_left_hub" class="visual" type="box" size="0.03 0.017 0.006"

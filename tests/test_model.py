@@ -54,7 +54,8 @@ def test_open_loop_push_matches_reduced_model():
     tau = 0.1
     acc, m_eff, _, geo, slip = _open_loop(tau, tau)
     expected = (2 * tau / geo.wheel_radius) / m_eff
-    # Measured: +0.36 % (soft contacts: the wheels sink 0.33 mm, shortening the lever R).
+    # Measured: +0.08 % (soft contacts: the wheels sink 0.017 mm, shortening the lever R;
+    # +0.36 % and 0.36 mm with MuJoCo's default contact time constant 0.02 s).
     assert acc[0] == pytest.approx(expected, rel=0.03)
     assert abs(acc[1]) < 1e-6
     assert slip < 2e-3  # m/s: creep of the soft friction constraint only
@@ -64,11 +65,64 @@ def test_open_loop_turn_matches_reduced_model():
     tau = 0.05
     acc, _, i_eff, geo, slip = _open_loop(tau, -tau)  # right forward, left back: turn left
     expected = (2 * tau * geo.half_axle / geo.wheel_radius) / i_eff
-    # Measured: +0.32 %, like the push. Point (sphere) wheel contacts do not scrub; with
-    # cylinder contacts this came out at -33 % (10 mm tread) and -92 % (30 mm tread).
+    # Measured: +0.015 % (+0.32 % with the default 0.02 s). Point (sphere) wheel contacts
+    # do not scrub; with cylinder contacts this came out at -33 % (10 mm tread) and -92 %
+    # (30 mm tread).
     assert acc[1] == pytest.approx(expected, rel=0.01)
     assert abs(acc[0]) < 1e-6
     assert slip < 2e-3
+
+
+def _coast_on_circle(radius: float, speed: float, mass: float, seconds: float = 3.0):
+    """One robot set rolling on a left-hand circle (pure rolling: wheel rates (v +- L omega)
+    / R) and left to coast with zero torques, which the reduced model (6) keeps on the
+    circle. Returns the outward lateral velocity of the axle midpoint (body -y for a left
+    turn) over the last second [m/s], the speed at the end, and the settled height [m]."""
+    model, index = compose_scene(robot_spec(), [mass], [0.08], [[radius, 0.0, np.pi / 2]])
+    data = mujoco.MjData(model)
+    settle(model, data, SETTLE)
+    height = data.qpos[index.qpos_adr[0] + 2]
+    geo, d, omega = index.geometry, index.qvel_adr[0], speed / radius
+    data.qvel[d : d + 6] = [0.0, speed, 0.0, 0.0, 0.0, omega]
+    rolling = (speed + np.array([1.0, -1.0]) * geo.half_axle * omega) / geo.wheel_radius
+    data.qvel[index.wheel_qvel_adr[0]] = rolling
+    outward = []
+    steps = round(seconds / model.opt.timestep)
+    for k in range(steps):
+        mujoco.mj_step(model, data)
+        if k >= steps - round(1.0 / model.opt.timestep):
+            theta = read_states(model, data, index)[0][0, 2]
+            vx, vy = data.qvel[d : d + 2]
+            outward.append(np.sin(theta) * vx - np.cos(theta) * vy)
+    return np.array(outward), read_states(model, data, index)[1][0, 0], height
+
+
+# The stated bound on sideslip: a velocity-level friction constraint with the stiffest time
+# constant MuJoCo accepts (2 physics steps) lets a wheel on a curve creep outward at
+# a_c dmax dt = 0.475 mm/s for a_c = v omega = 0.25 m/s^2 at dt = 0.002 (docs/contact.md).
+# MuJoCo's default 0.02 s gives 2.4 mm/s, whatever the mass; the chained form reads the
+# creep as a lateral disturbance and mujoco_circle's centroid keeps a 58 mm bias.
+SIDESLIP_BOUND = 0.6e-3  # m/s at 1 m/s on a 4 m circle
+
+
+@pytest.mark.parametrize("mass", [2.0, 6.0])
+def test_sideslip_on_a_circle_is_within_the_bound(mass):
+    outward, speed, _ = _coast_on_circle(radius=4.0, speed=1.0, mass=mass)
+    # Measured: 0.48 mm/s for both masses, steady (the friction constraint settles within
+    # a few time constants); outward, as a centripetal load makes a real tyre drift.
+    assert np.all(outward > 0)
+    assert outward.mean() <= SIDESLIP_BOUND, f"{1e3 * outward.mean():.3f} mm/s"
+    assert np.ptp(outward) < 0.05 * SIDESLIP_BOUND
+    assert speed == pytest.approx(1.0, abs=1e-3)  # the contact does not brake the wheels
+
+
+def test_wheels_sink_a_small_fraction_of_the_radius():
+    """The normal penetration under the weight shortens the rolling radius R."""
+    geo = robot_geometry()
+    for mass in (2.0, 6.0):
+        _, _, height = _coast_on_circle(radius=4.0, speed=1.0, mass=mass, seconds=0.0)
+        # Measured: 0.014 mm (2 kg) and 0.020 mm (6 kg); 0.31 and 0.40 mm at 0.02 s.
+        assert 0.0 < geo.wheel_radius - height < 0.05e-3
 
 
 def test_composition_sets_total_mass_and_yaw_inertia():

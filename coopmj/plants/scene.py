@@ -246,8 +246,9 @@ def settle(model: mujoco.MjModel, data: mujoco.MjData, seconds: float = 0.2) -> 
     then reset ``data.time`` to 0.
 
     Robots are composed just touching the floor; the contact force builds up over about
-    the contact time constant (0.02 s), and a wheel torque applied before that spins the
-    wheels (0.05 m/s of slip on the first step at 0.1 N m). Poses do not change.
+    the contacts' time constant (0.004 s for the wheels), and a wheel torque applied
+    before that spins the wheels (0.05 m/s of slip on the first step at 0.1 N m). Poses do
+    not change.
     """
     data.ctrl[:] = 0.0
     for _ in range(round(seconds / model.opt.timestep)):
