@@ -31,14 +31,19 @@
            reads as a lateral disturbance (centroid bias 58 mm). timeconst 0.004 s =
            2 physics steps at dt 0.002 is the stiffest MuJoCo allows (a smaller one is
            raised to 2 dt; a direct damping above 1 / dt diverges): 0.48 mm/s. Damping
-           ratio 1; the normal penetration under the weight drops from 0.36 to 0.017 mm.
+           ratio 3 acts on the normal direction only (friction rows have no position
+           term): normal stiffness as a 0.012 s critically damped contact, overdamped.
+           With ratio 1 the wheels are so stiff (0.017 mm sink) that a chassis rocking onto
+           its front caster under braking lifts a wheel off for a step (0.31 m/s slip at
+           t = 0.04 s in mujoco_figure8; 0.13 m/s at ratio 2, none at 3). Sink under the
+           weight: 0.12-0.20 mm for 2-6 kg (0.31-0.40 mm at 0.02 s).
            priority 1 (the floor has 0) makes the pair take the wheel's solref, solimp,
            friction and condim instead of mixing them with the floor's. condim 3: sliding
            friction mu = 1 only; torsional friction (condim 4) would brake the point
            contact's spin about the normal, i.e. the robot's yaw, and rolling friction
            (condim 6) its speed, neither of which the reduced model (6) has. -->
       <default class="wheel_contact">
-        <geom type="sphere" solref="0.004 1" priority="1" condim="3" friction="1 0.005 0.0001"/>
+        <geom type="sphere" solref="0.004 3" priority="1" condim="3" friction="1 0.005 0.0001"/>
       </default>
     </default>
   </default>

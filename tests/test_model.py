@@ -54,7 +54,7 @@ def test_open_loop_push_matches_reduced_model():
     tau = 0.1
     acc, m_eff, _, geo, slip = _open_loop(tau, tau)
     expected = (2 * tau / geo.wheel_radius) / m_eff
-    # Measured: +0.08 % (soft contacts: the wheels sink 0.017 mm, shortening the lever R;
+    # Measured: +0.19 % (soft contacts: the wheels sink 0.15 mm, shortening the lever R;
     # +0.36 % and 0.36 mm with MuJoCo's default contact time constant 0.02 s).
     assert acc[0] == pytest.approx(expected, rel=0.03)
     assert abs(acc[1]) < 1e-6
@@ -65,7 +65,7 @@ def test_open_loop_turn_matches_reduced_model():
     tau = 0.05
     acc, _, i_eff, geo, slip = _open_loop(tau, -tau)  # right forward, left back: turn left
     expected = (2 * tau * geo.half_axle / geo.wheel_radius) / i_eff
-    # Measured: +0.015 % (+0.32 % with the default 0.02 s). Point (sphere) wheel contacts
+    # Measured: +0.13 % (+0.32 % with the default 0.02 s). Point (sphere) wheel contacts
     # do not scrub; with cylinder contacts this came out at -33 % (10 mm tread) and -92 %
     # (30 mm tread).
     assert acc[1] == pytest.approx(expected, rel=0.01)
@@ -121,8 +121,8 @@ def test_wheels_sink_a_small_fraction_of_the_radius():
     geo = robot_geometry()
     for mass in (2.0, 6.0):
         _, _, height = _coast_on_circle(radius=4.0, speed=1.0, mass=mass, seconds=0.0)
-        # Measured: 0.014 mm (2 kg) and 0.020 mm (6 kg); 0.31 and 0.40 mm at 0.02 s.
-        assert 0.0 < geo.wheel_radius - height < 0.05e-3
+        # Measured: 0.12 mm (2 kg) and 0.20 mm (6 kg); 0.31 and 0.40 mm at 0.02 s.
+        assert 0.0 < geo.wheel_radius - height < 0.25e-3  # 0.5 % of R
 
 
 def test_composition_sets_total_mass_and_yaw_inertia():
