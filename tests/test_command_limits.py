@@ -157,22 +157,24 @@ def test_validate_refuses_limits_the_reference_itself_crosses():
 def _paper_gains_run(limits: bool):
     overrides = [*PAPER_GAINS, "duration=30", "expect=null"]
     if limits:
-        overrides.append("controller.command_limits={speed: 1.5, rate: 1.0}")
+        # (1.5 m/s, 1.0 rad/s) converged with MuJoCo's default wheel contacts, but with the
+        # stiffer wheel_contact class it goes unstable at 19 s (README, "Beyond the paper").
+        overrides.append("controller.command_limits={speed: 1.25, rate: 0.5}")
     return simulate(build(load_scenario(CIRCLE, overrides)), progress=False)
 
 
 def test_paper_gains_converge_in_mujoco_with_limits_and_not_without():
     """The issue's target, shortened to 30 s: b = mu = 1, K = (20, 2), 0.5 N m per wheel,
-    0.5 m / 0.3 rad offsets. With the limits the formation error falls from 0.68 m to a few
-    cm and keeps falling (6.2 cm at 30 s, 0.8 cm at 60 s); the plain law's is 22 m at 10 s
-    and 39 m at 30 s (258 m at 60 s), with the torques at the limit all the time."""
+    0.5 m / 0.3 rad offsets. With limits (1.25 m/s, 0.5 rad/s) the formation error falls
+    from 0.68 m to a few cm and keeps falling (0.25 m at 10 s, 6.6 cm at 30 s, 8 mm at
+    60 s); the plain law's grows to kilometres, with the torques at the limit all the time."""
     limited = _paper_gains_run(True)
     ts = limited.timeseries
     assert limited.metrics["completed"] and not limited.metrics["diverged"]
     at = [ts.formation_error[np.searchsorted(ts.time, T)] for T in (10.0, 20.0)]
     assert ts.formation_error[-1] < 0.1 and ts.formation_error[-1] < at[1] < at[0]
     # The first second's transient (the wheels slip while the torques are at the limit)
-    # peaks at 1.12 m at t = 1.06 s; nothing grows after it.
+    # peaks at 0.76 m at t = 0.86 s; nothing grows after it (0.44 m at 3 s).
     assert np.max(ts.formation_error) < 2.0 and np.max(ts.formation_error[ts.time > 3]) < 0.5
     plain = _paper_gains_run(False)
     assert plain.metrics["diverged"] or np.max(plain.timeseries.formation_error) > 10.0
