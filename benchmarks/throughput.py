@@ -101,7 +101,7 @@ def interleaved(setup: Setup, controls: list, chunk: float = 0.5) -> tuple[float
         bare_wall += time.perf_counter() - start
         replayed = upto
 
-    def take_turns(snap, errors) -> None:
+    def take_turns(snap) -> None:
         if plant.periods >= replayed + per_chunk:
             replay(plant.periods)
 

@@ -35,7 +35,7 @@ def mujoco_run():
     result = simulate(
         build(load_scenario(_shortened("mujoco_circle", DURATION))),
         progress=False,
-        on_sample=lambda snap, _: seen.append(np.array(snap.control.nu_d_dot)),
+        on_sample=lambda snap: seen.append(np.array(snap.control.nu_d_dot)),
     )
     return result, np.array(seen)
 

@@ -86,7 +86,7 @@ def test_run_that_diverges_keeps_what_it_recorded(mj, tmp_path):
     setup = build(load_scenario(mj))
     plant = _plant(setup)
 
-    def corrupt(snap, errors):
+    def corrupt(snap):
         if snap.t >= 1.0:
             plant.data.qvel[:] = np.inf
 

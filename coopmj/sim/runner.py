@@ -18,7 +18,7 @@ from ..plants.base import Plant, SimulationDiverged, Snapshot
 from ..scenario.build import Setup
 from .loop import build_controller, drive, make_plant
 from .metrics import RunMetrics, compute_metrics
-from .recorder import Recorder, sample_errors
+from .recorder import Recorder
 from .timeseries import Timeseries
 
 __all__ = ["RunResult", "record_times", "simulate"]
@@ -46,7 +46,7 @@ def simulate(
     *,
     plant: Plant | None = None,
     progress: bool | None = None,
-    on_sample: Callable[[Snapshot, dict], None] | None = None,
+    on_sample: Callable[[Snapshot], None] | None = None,
 ) -> RunResult:
     """Run a scenario to its end (or until it diverges) and compute its metrics.
 
@@ -60,8 +60,8 @@ def simulate(
     progress
         Show a progress bar (None: only on a terminal).
     on_sample
-        Called with each recorded snapshot and its errors (``run --video`` and the
-        benchmark hook in here).
+        Called with each recorded snapshot (``run --video`` and the benchmark hook in
+        here); it costs nothing else per sample (errors: :func:`.recorder.sample_errors`).
 
     Returns
     -------
@@ -96,7 +96,7 @@ def simulate(
             t = snap.t
             recorder.add(snap)
             if on_sample is not None:
-                on_sample(snap, sample_errors(snap, setup.offsets, setup.trajectory))
+                on_sample(snap)
             if k % 50 == 0 or k == len(times) - 1:
                 bar.n = float(t)
                 bar.refresh()

@@ -379,7 +379,7 @@ def video_hook(
     state = {"next": 0}
     step = speed / fps  # simulated seconds between frames
 
-    def hook(snap: Snapshot, errors: dict) -> None:
+    def hook(snap: Snapshot) -> None:
         if state["next"] * step > snap.t + 1e-9:
             return
         view.set_poses(snap.pose)
