@@ -274,15 +274,12 @@ class MujocoPlant:
             self._unstable("non-finite state or torque")
 
     def advance(self, t_end: float) -> None:
-        model, data, substeps = self.model, self.data, self._substeps
         if self._failed_at_start:
             self._unstable("non-finite initial state or torque")
         k_end = math.ceil((t_end - 1e-9) / self._dt)
         while self._k < k_end:
-            mujoco.mj_step(model, data, nstep=substeps)
-            self._k += 1
-            if not self._end_period():
-                self._unstable("non-finite state or torque")
+            self.step_physics()
+            self.end_period()
 
     def _unstable(self, reason: str) -> None:
         warned = np.flatnonzero(self._warnings > self._warnings0)
