@@ -119,14 +119,7 @@ def shares(setup: Setup) -> dict:
     applied controls, for the bare replay."""
     plant = _plant(setup)
     times = record_times(setup)
-    recorder = Recorder(
-        len(times),
-        setup.size,
-        setup.offsets,
-        setup.trajectory,
-        np.asarray(setup.controller.Gamma, float),
-        plant.extra_shapes,
-    )
+    recorder = Recorder.for_run(setup, plant, len(times))
     physics = control = logging = 0.0
     controls = []
     clock = time.perf_counter

@@ -13,7 +13,8 @@ import numpy as np
 
 from ..control.adaptive import lyapunov_dynamic
 from ..control.kinematic import lyapunov_kinematic
-from ..plants.base import Snapshot
+from ..plants.base import Plant, Snapshot
+from ..scenario.build import Setup
 from .convergence import estimate_error, excitation
 from .errors import centroid_error, formation_error, heading_spread
 from .timeseries import Timeseries
@@ -70,6 +71,19 @@ class Recorder:
         self._data = {k: np.full((n_samples,) + tuple(s), np.nan) for k, s in shapes.items()}
         self._extras = tuple(extras or ())
         self._series: Timeseries | None = None
+
+    @classmethod
+    def for_run(cls, setup: Setup, plant: Plant, n_samples: int) -> Recorder:
+        """A recorder of ``n_samples`` samples of ``plant`` running ``setup`` (the runner's,
+        and the benchmark's)."""
+        return cls(
+            n_samples,
+            setup.size,
+            setup.offsets,
+            setup.trajectory,
+            np.asarray(setup.controller.Gamma, float),
+            plant.extra_shapes,
+        )
 
     def add(self, snap: Snapshot) -> None:
         """Record one snapshot."""

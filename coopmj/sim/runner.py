@@ -72,14 +72,7 @@ def simulate(
     if plant is None:
         plant = make_plant(setup, build_controller(setup))
     times = record_times(setup)
-    recorder = Recorder(
-        len(times),
-        setup.size,
-        setup.offsets,
-        setup.trajectory,
-        np.asarray(setup.controller.Gamma, float),
-        plant.extra_shapes,
-    )
+    recorder = Recorder.for_run(setup, plant, len(times))
     diverged = None
     start = time.perf_counter()
     bar = tqdm(
