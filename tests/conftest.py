@@ -35,6 +35,16 @@ def small():
     return copy.deepcopy(SMALL)
 
 
+@pytest.fixture
+def mj(small):
+    """The small scenario on the MuJoCo plant with the main job's gains and torque limit."""
+    small.update(plant="mujoco", control_dt=0.01, physics_dt=0.002, duration=3.0)
+    small["robots"]["torque_limit"] = 0.5
+    small["controller"].update(mu=0.1, K=[10.0, 1.0])
+    small["graph"]["weight"] = 0.1
+    return small
+
+
 @pytest.fixture(autouse=True)
 def _mujoco_log_in_tmp(tmp_path, monkeypatch):
     """MuJoCo appends its warnings to MUJOCO_LOG.TXT in the working directory: keep that in

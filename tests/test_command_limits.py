@@ -14,6 +14,8 @@ from coopmj.control.config import CommandLimitsCfg
 from coopmj.scenario import ScenarioError, build, load_scenario
 from coopmj.sim.runner import simulate
 
+from .motion import arc, random_state
+
 CIRCLE = Path(__file__).resolve().parents[1] / "scenarios" / "mujoco_circle.yaml"
 M = 5
 TRAJ = Circle(4.0, 0.25)  # the main job's reference: 1 m/s, 0.25 rad/s
@@ -28,33 +30,6 @@ def _controller(limits, compiled):
     return CooperativeController(
         cfg, make_graph("ring", M), offsets, 0.05, 0.16, TRAJ, compiled=compiled
     )
-
-
-def _state(rng, t, spread):
-    """Poses around the formation slots (spread [m], 0.3 spread [rad]), velocities near the
-    reference's."""
-    ref = TRAJ.jet(t)
-    ctrl = _controller(None, False)
-    pose = np.column_stack(
-        [
-            ref.pose[0] + ctrl.offsets[:, 0],
-            ref.pose[1] + ctrl.offsets[:, 1],
-            np.full(M, ref.pose[2]),
-        ]
-    )
-    pose += rng.uniform(-spread, spread, (M, 3)) * [1, 1, 0.3]
-    nu = np.column_stack(
-        [ref.speed + rng.uniform(-0.5, 0.5, M), ref.w1 + rng.uniform(-0.3, 0.3, M)]
-    )
-    return pose, nu
-
-
-def _arc(pose, nu, h):
-    """Exact unicycle motion for time h at constant body velocity."""
-    th = pose[:, 2] + nu[:, 1] * h
-    x = pose[:, 0] + nu[:, 0] / nu[:, 1] * (np.sin(th) - np.sin(pose[:, 2]))
-    y = pose[:, 1] - nu[:, 0] / nu[:, 1] * (np.cos(th) - np.cos(pose[:, 2]))
-    return np.column_stack([x, y, th])
 
 
 def test_soft_limit_is_identity_below_knee_bounded_and_c1_with_exact_complex_step():
@@ -83,7 +58,7 @@ def test_nu_d_stays_within_limits_far_from_the_formation(compiled):
     beyond = 0
     for _ in range(20):
         t = rng.uniform(0, 30)
-        pose, nu = _state(rng, t, spread=3.0)
+        pose, nu = random_state(_controller(None, False), rng, t, spread=3.0)
         free = plain.evaluate(t, pose, nu, a_hat).nu_d
         bounded = limited.evaluate(t, pose, nu, a_hat).nu_d
         beyond += np.sum(np.abs(free) > [LIMITS.speed, LIMITS.rate])
@@ -102,7 +77,7 @@ def test_law_unchanged_where_nu_d_is_inside_the_knee(compiled):
     seen_inside = seen_beyond = 0
     for _ in range(20):
         t = rng.uniform(0, 30)
-        pose, nu = _state(rng, t, spread=0.6)
+        pose, nu = random_state(_controller(None, False), rng, t, spread=0.6)
         a = plain.evaluate(t, pose, nu, a_hat)
         b = limited.evaluate(t, pose, nu, a_hat)
         inside = np.all(np.abs(a.nu_d) <= knee, axis=1)
@@ -125,11 +100,11 @@ def test_limited_nu_d_dot_matches_finite_difference(compiled):
     active = 0
     for _ in range(10):
         t = rng.uniform(0, 30)
-        pose, nu = _state(rng, t, spread=1.5)
+        pose, nu = random_state(_controller(None, False), rng, t, spread=1.5)
         out = ctrl.evaluate(t, pose, nu, a_hat)
         h = 1e-5
-        plus = ctrl.evaluate(t + h, _arc(pose, nu, h), nu, a_hat)
-        minus = ctrl.evaluate(t - h, _arc(pose, nu, -h), nu, a_hat)
+        plus = ctrl.evaluate(t + h, arc(pose, nu, h), nu, a_hat)
+        minus = ctrl.evaluate(t - h, arc(pose, nu, -h), nu, a_hat)
         np.testing.assert_allclose(
             out.nu_d_dot,
             (plus.nu_d - minus.nu_d) / (2 * h),

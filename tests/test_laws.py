@@ -11,6 +11,8 @@ from coopmj.control.kinematic import z_dynamics
 from coopmj.scenario import build, load_scenario
 from coopmj.sim.runner import simulate
 
+from .motion import arc, random_state
+
 M = 5
 
 
@@ -20,30 +22,6 @@ def _controller(traj, law="corrected", k3=1.0, mu=1.0, topology="ring"):
     offsets = np.column_stack([np.cos(ang), np.sin(ang)])
     params = ControllerCfg(law=law, k=k3, mu=[mu] * M, K=[20.0, 2.0], Gamma=[5.0, 0.5])
     return CooperativeController(params, graph, offsets, 0.05, 0.16, traj)
-
-
-def _random_state(ctrl, rng, t=0.7, spread=0.5):
-    ref = ctrl.trajectory.jet(t)
-    pose = np.column_stack(
-        [
-            ref.pose[0] + ctrl.offsets[:, 0],
-            ref.pose[1] + ctrl.offsets[:, 1],
-            np.full(M, ref.pose[2]),
-        ]
-    )
-    pose += rng.uniform(-spread, spread, (M, 3)) * [1, 1, 0.3]
-    nu = np.column_stack(
-        [ref.speed + rng.uniform(-0.5, 0.5, M), ref.w1 + rng.uniform(-0.3, 0.3, M)]
-    )
-    return pose, nu
-
-
-def _arc(pose, nu, h):
-    """Exact unicycle motion for time h at constant body velocity."""
-    th = pose[:, 2] + nu[:, 1] * h
-    x = pose[:, 0] + nu[:, 0] / nu[:, 1] * (np.sin(th) - np.sin(pose[:, 2]))
-    y = pose[:, 1] - nu[:, 0] / nu[:, 1] * (np.cos(th) - np.cos(pose[:, 2]))
-    return np.column_stack([x, y, th])
 
 
 @pytest.mark.parametrize(
@@ -60,11 +38,11 @@ def test_exact_eta_dot_matches_finite_difference(traj, law):
     a_hat = np.tile([1.0, 0.01], (M, 1))
     for _ in range(5):
         t = rng.uniform(0, 10)
-        pose, nu = _random_state(ctrl, rng, t)
+        pose, nu = random_state(ctrl, rng, t)
         out = ctrl.evaluate(t, pose, nu, a_hat)
         h = 1e-5
-        plus = ctrl.evaluate(t + h, _arc(pose, nu, h), nu, a_hat)
-        minus = ctrl.evaluate(t - h, _arc(pose, nu, -h), nu, a_hat)
+        plus = ctrl.evaluate(t + h, arc(pose, nu, h), nu, a_hat)
+        minus = ctrl.evaluate(t - h, arc(pose, nu, -h), nu, a_hat)
         scale = 1 + np.abs(out.eta_dot).max()
         np.testing.assert_allclose(out.eta_dot, (plus.eta - minus.eta) / (2 * h), atol=1e-5 * scale)
         np.testing.assert_allclose(
@@ -84,7 +62,7 @@ def test_error_dynamics_match_eq_11(law):
     a_hat = np.zeros((M, 2))
     for _ in range(5):
         t = rng.uniform(0, 20)
-        pose, nu = _random_state(ctrl, rng, t)
+        pose, nu = random_state(ctrl, rng, t)
         jet = traj.jet(t)
         out = ctrl.evaluate(t, pose, nu, a_hat)
         q = to_chained(pose, ctrl.offsets)

@@ -16,15 +16,6 @@ def _plant(setup):
     return make_plant(setup, build_controller(setup))
 
 
-@pytest.fixture
-def mj(small):
-    small.update(plant="mujoco", control_dt=0.01, physics_dt=0.002, duration=3.0)
-    small["robots"]["torque_limit"] = 0.5
-    small["controller"].update(mu=0.1, K=[10.0, 1.0])
-    small["graph"]["weight"] = 0.1
-    return small
-
-
 def test_true_parameters_are_hidden_from_the_controller(mj):
     """Changing the true masses and inertias changes nothing the controller reads at t = 0:
     measured poses, velocities, its estimates, and so its torques."""

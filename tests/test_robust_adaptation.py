@@ -15,16 +15,6 @@ from coopmj.sim.runner import simulate
 BOX = {"mass": [0.5, 10.0], "inertia": [0.005, 0.5]}
 
 
-@pytest.fixture
-def mj(small):
-    """The small scenario on MuJoCo with the main job's gains (as in test_mujoco_plant)."""
-    small.update(plant="mujoco", control_dt=0.01, physics_dt=0.002, duration=3.0)
-    small["robots"]["torque_limit"] = 0.5
-    small["controller"].update(mu=0.1, K=[10.0, 1.0])
-    small["graph"]["weight"] = 0.1
-    return small
-
-
 def _estimates(data, plant=None):
     setup = build(load_scenario(data))
     result = simulate(setup, plant=plant(setup) if plant else None, progress=False)
