@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import sys
 from typing import TYPE_CHECKING
 
 from .errors import CliError
@@ -26,11 +27,16 @@ def load_setup(path: str, overrides: list[str] | None = None) -> Setup:
     ------
     CliError
         The file is missing or malformed: the message names the file and the key.
+
+    Notes of the loader (an expect window moved with ``--set duration``) go to stderr.
     """
     from ..scenario import ScenarioError, build, load_scenario
 
+    notes: list[str] = []
     try:
-        scenario = load_scenario(path, overrides)
+        scenario = load_scenario(path, overrides, notes)
     except ScenarioError as exc:
         raise CliError(f"{path}: {exc}") from None
+    for note in notes:
+        print(f"coopmj: note: {note}", file=sys.stderr)
     return build(scenario)

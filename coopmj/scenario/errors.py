@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
-__all__ = ["ScenarioError"]
+import reprlib
+from typing import Any
+
+__all__ = ["ScenarioError", "shown"]
 
 
 class ScenarioError(ValueError):
@@ -11,3 +14,15 @@ class ScenarioError(ValueError):
     def __init__(self, path: str, message: str):
         super().__init__(f"{path}: {message}" if path else message)
         self.path = path
+
+
+_REPR = reprlib.Repr()  # (keyword arguments only from Python 3.12 on)
+_REPR.maxlevel, _REPR.maxlist, _REPR.maxtuple, _REPR.maxdict = 2, 4, 4, 4
+_REPR.maxstring = _REPR.maxother = 40
+
+
+def shown(value: Any) -> str:
+    """``value`` as a refusal message quotes it: a short repr, truncated with ``...``, at
+    a cost bounded whatever the value (a nested list that aliases expand to 10^9 items is
+    never printed whole)."""
+    return _REPR.repr(value)

@@ -9,17 +9,17 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import difflib
 import math
 import types
 import typing
 from pathlib import Path
-from typing import Any, Literal, get_args, get_origin
+from typing import Any, Literal, TypeGuard, get_args, get_origin
 
-import yaml
-
-from .errors import ScenarioError
+from .errors import ScenarioError, shown
 from .schema import PLANT_DEFAULTS, Scenario
 from .validate import validate
+from .yaml_io import parse_yaml, read_yaml
 
 __all__ = [
     "check_key_path",
@@ -37,23 +37,9 @@ __all__ = [
 
 
 def read_mapping(path: str | Path) -> Any:
-    """The parsed YAML of a scenario file (``yaml.safe_load``), unchecked."""
-    path = Path(path)
-    try:
-        text = path.read_text()
-    except OSError as exc:
-        raise ScenarioError("", f"cannot read {path}: {exc.strerror}") from None
-    return parse_yaml(text)
-
-
-def parse_yaml(text: str) -> Any:
-    """YAML text parsed with ``yaml.safe_load``; a syntax error is refused with its place."""
-    try:
-        return yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark else ""
-        raise ScenarioError("", f"not valid YAML{where}: {getattr(exc, 'problem', exc)}") from None
+    """The parsed YAML of a scenario file, unchecked beyond the bounds and rules of
+    :func:`.yaml_io.read_yaml` (size, encoding, aliases, repeated keys)."""
+    return read_yaml(path)
 
 
 def set_key(data: dict, key: str, value: Any) -> None:
@@ -76,12 +62,8 @@ def apply_overrides(data: dict, overrides: list[str]) -> dict:
     for item in overrides:
         key, sep, text = item.partition("=")
         if not sep or not key:
-            raise ScenarioError("", f"override {item!r}; allowed: key.path=value")
-        try:
-            value = yaml.safe_load(text)
-        except yaml.YAMLError:
-            raise ScenarioError(key, f"value {text!r} is not valid YAML") from None
-        set_key(data, key, value)
+            raise ScenarioError("", f"override {shown(item)}; allowed: key.path=value")
+        set_key(data, key, parse_yaml(text, key))
     return data
 
 
@@ -123,7 +105,11 @@ def apply_plant_defaults(data: Any) -> Any:
 _PLANT_FIELD = {f.name: f for f in dataclasses.fields(Scenario)}["plant"]
 
 
-def load_scenario(source: str | Path | dict, overrides: list[str] | None = None) -> Scenario:
+def load_scenario(
+    source: str | Path | dict,
+    overrides: list[str] | None = None,
+    notes: list[str] | None = None,
+) -> Scenario:
     """Read a scenario from a YAML file (or an already parsed mapping), apply ``overrides``,
     and validate it fully: types, ranges, cross-field rules and the paper's Assumptions 1-2.
 
@@ -133,6 +119,11 @@ def load_scenario(source: str | Path | dict, overrides: list[str] | None = None)
         A scenario file's path, or its already parsed mapping.
     overrides
         ``key.path=value`` items, values parsed as YAML (as ``coopmj run --set`` takes them).
+        One that changes ``duration`` and not ``expect.after`` moves the expect window with
+        it: ``after`` is scaled by the same factor, so a shortened trial run still checks
+        its last part (a run shortened below ``after`` would otherwise be refused).
+    notes
+        Receives one line per such adjustment, for the user to see.
 
     Returns
     -------
@@ -150,31 +141,65 @@ def load_scenario(source: str | Path | dict, overrides: list[str] | None = None)
     if overrides:
         if not isinstance(data, dict):
             raise ScenarioError("", "the file must hold a mapping at top level")
+        given = data
         data = apply_overrides(data, overrides)
+        note = _expect_follows_duration(given, data, overrides)
+        if note and notes is not None:
+            notes.append(note)
     scenario = from_mapping(Scenario, apply_plant_defaults(data), "")
     validate(scenario)
     return scenario
 
 
-def _describe(tp: Any) -> str:
+def _expect_follows_duration(given: dict, data: dict, overrides: list[str]) -> str | None:
+    """Scale ``expect.after`` in ``data`` (in place) with an overridden ``duration``, unless
+    an override sets it too; the note saying so, or None when nothing changed."""
+    keys = {item.partition("=")[0] for item in overrides}
+    if "duration" not in keys or keys & {"expect", "expect.after"}:
+        return None
+    old, new, expect = given.get("duration"), data.get("duration"), data.get("expect")
+    if not isinstance(expect, dict):
+        return None
+    after = expect.get("after")
+    if not (_is_number(old) and _is_number(new) and _is_number(after)) or old <= 0 or old == new:
+        return None
+    expect["after"] = after * new / old
+    return (
+        f"expect.after scaled with duration ({old:g} -> {new:g} s): {after:g} -> "
+        f"{expect['after']:.4g} s"
+    )
+
+
+def _is_number(value: Any) -> TypeGuard[float]:
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+
+
+def _describe(tp: Any, plural: bool = False) -> str:
+    """What a value of type ``tp`` may be, in words ("a list of numbers"); ``plural``: the
+    same for several of them ("lists of numbers")."""
     origin = get_origin(tp)
     if origin is Literal:
         return "one of " + ", ".join(repr(a) for a in get_args(tp))
     if origin in (typing.Union, types.UnionType):
-        return " or ".join(_describe(a) for a in get_args(tp))
+        return " or ".join(_describe(a, plural) for a in get_args(tp))
     if origin is list:
-        return f"a list of {_describe(get_args(tp)[0])}"
+        return f"{'lists' if plural else 'a list'} of {_describe(get_args(tp)[0], True)}"
     if origin is dict:
-        return f"a mapping key -> {_describe(get_args(tp)[1])}"
+        head = "mappings" if plural else "a mapping"
+        return f"{head} key -> {_describe(get_args(tp)[1])}"
     if tp is Any:
-        return "any value"
+        return "any values" if plural else "any value"
     if tp is type(None):
         return "null"
     if dataclasses.is_dataclass(tp):
-        return "a mapping"
-    return {float: "a number", int: "an integer", bool: "true or false", str: "a string"}.get(
-        tp, str(tp)
-    )
+        return "mappings" if plural else "a mapping"
+    words = {
+        float: ("a number", "numbers"),
+        int: ("an integer", "integers"),
+        bool: ("true or false", "true or false"),
+        str: ("a string", "strings"),
+    }
+    return words[tp][plural] if tp in words else str(tp)
 
 
 def _convert(tp: Any, value: Any, path: str) -> Any:
@@ -198,30 +223,30 @@ def _convert(tp: Any, value: Any, path: str) -> Any:
         # A single real alternative reports its own, more precise error.
         if len(errors) == 1:
             raise errors[0]
-        raise ScenarioError(path, f"got {value!r}; allowed: {_describe(tp)}")
+        raise ScenarioError(path, f"got {shown(value)}; allowed: {_describe(tp)}")
     if origin is Literal:
         if value not in get_args(tp):
-            raise ScenarioError(path, f"got {value!r}; allowed: {_describe(tp)}")
+            raise ScenarioError(path, f"got {shown(value)}; allowed: {_describe(tp)}")
         return value
     if origin is list:
         if not isinstance(value, list):
-            raise ScenarioError(path, f"got {value!r}; allowed: {_describe(tp)}")
+            raise ScenarioError(path, f"got {shown(value)}; allowed: {_describe(tp)}")
         (item,) = get_args(tp)
         return [_convert(item, v, f"{path}[{i}]") for i, v in enumerate(value)]
     if origin is dict:
         if not isinstance(value, dict):
-            raise ScenarioError(path, f"got {value!r}; allowed: {_describe(tp)}")
+            raise ScenarioError(path, f"got {shown(value)}; allowed: {_describe(tp)}")
         key_type, item = get_args(tp)
         for key in value:
             _convert(key_type, key, path)
         return {k: _convert(item, v, _join(path, str(k))) for k, v in value.items()}
     if tp is bool:
         if not isinstance(value, bool):
-            raise ScenarioError(path, f"got {value!r}; allowed: true or false")
+            raise ScenarioError(path, f"got {shown(value)}; allowed: true or false")
         return value
     if tp is int:
         if isinstance(value, bool) or not isinstance(value, int):
-            raise ScenarioError(path, f"got {value!r}; allowed: an integer")
+            raise ScenarioError(path, f"got {shown(value)}; allowed: an integer")
         return value
     if tp is float:
         if (
@@ -229,11 +254,11 @@ def _convert(tp: Any, value: Any, path: str) -> Any:
             or not isinstance(value, (int, float))
             or not math.isfinite(value)
         ):
-            raise ScenarioError(path, f"got {value!r}; allowed: a finite number")
+            raise ScenarioError(path, f"got {shown(value)}; allowed: a finite number")
         return float(value)
     if tp is str:
         if not isinstance(value, str) or not value:
-            raise ScenarioError(path, f"got {value!r}; allowed: a non-empty string")
+            raise ScenarioError(path, f"got {shown(value)}; allowed: a non-empty string")
         return value
     raise TypeError(f"unsupported field type {tp!r} at {path}")  # a schema bug, not user input
 
@@ -266,7 +291,7 @@ def from_mapping(cls: type, data: Any, path: str = "", *, root: str = "scenario"
     if not isinstance(data, dict):
         raise ScenarioError(
             path,
-            f"expected a mapping, got {data!r}"
+            f"expected a mapping, got {shown(data)}"
             if path
             else f"the file must hold a mapping at top level, got {type(data).__name__}",
         )
@@ -274,8 +299,12 @@ def from_mapping(cls: type, data: Any, path: str = "", *, root: str = "scenario"
     fields = {f.name: f for f in dataclasses.fields(cls)}
     unknown = [k for k in data if k not in fields]
     if unknown:
+        key = unknown[0]
+        if not isinstance(key, str) or len(key) > 40:
+            key = shown(key)
         raise ScenarioError(
-            _join(path, str(unknown[0])), f"unknown key in {where}; allowed: {', '.join(fields)}"
+            _join(path, key),
+            f"unknown key in {where}{_did_you_mean(key, fields)}; allowed: {', '.join(fields)}",
         )
     kwargs = {}
     for name, f in fields.items():
@@ -305,7 +334,7 @@ def check_key_path(key: Any, cls: type = Scenario) -> None:
     """Refuse (:class:`ScenarioError` with ``path`` = the key) a key path such as
     ``robots.mass.spread`` that names no field of ``cls``'s vocabulary."""
     if not isinstance(key, str) or not key:
-        raise ScenarioError("", f"key {key!r}; allowed: a key path such as robots.mass.spread")
+        raise ScenarioError("", f"key {shown(key)}; allowed: a key path such as robots.mass.spread")
     fields = field_types(cls)
     done: list[str] = []
     for part in key.split("."):
@@ -314,10 +343,18 @@ def check_key_path(key: Any, cls: type = Scenario) -> None:
         if part not in fields:
             section = ".".join(done) or "scenario"
             raise ScenarioError(
-                key, f"unknown key {part!r} in {section}; allowed: {', '.join(fields)}"
+                key,
+                f"unknown key {shown(part)} in {section}{_did_you_mean(part, fields)}; "
+                f"allowed: {', '.join(fields)}",
             )
         done.append(part)
         fields = field_types(fields[part])
+
+
+def _did_you_mean(key: str, allowed: Any) -> str:
+    """ ", did you mean 'duration'?" for a near miss of an allowed key, else ""."""
+    close = difflib.get_close_matches(key, list(allowed), n=1, cutoff=0.75)
+    return f", did you mean {close[0]!r}?" if close else ""
 
 
 def _join(path: str, key: str) -> str:

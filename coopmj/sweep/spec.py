@@ -39,11 +39,11 @@ from ..scenario.loader import check_key_path as loader_check_key_path
 from ..scenario.loader import (
     from_mapping,
     load_scenario,
-    parse_yaml,
     read_mapping,
     set_key,
     to_mapping,
 )
+from ..scenario.yaml_io import parse_yaml, read_text
 
 __all__ = ["Point", "Spec", "SpecError", "load_spec"]
 
@@ -219,10 +219,7 @@ def load_spec(path: str | Path) -> Spec:
     """
     path = Path(path)
     try:
-        text = path.read_text()
-    except OSError as exc:
-        raise SpecError(f"cannot read {path}: {exc.strerror}") from None
-    try:
+        text = read_text(path)
         data = from_mapping(SpecFile, parse_yaml(text), root="the spec")
     except ScenarioError as exc:
         raise SpecError(str(exc)) from None
@@ -237,7 +234,7 @@ def load_spec(path: str | Path) -> Spec:
     try:
         base = read_mapping(base_path)
     except ScenarioError as exc:
-        raise SpecError(f"base: {exc}") from None
+        raise SpecError(f"base: {base_path}: {exc}") from None
     if not isinstance(base, dict):
         raise SpecError(f"base: {base_path} must hold a mapping at top level")
     for key, value in (data.set or {}).items():
