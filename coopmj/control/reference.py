@@ -60,6 +60,9 @@ class Trajectory:
     and ``heading(t)``: a continuous (unwrapped) theta_d.
     """
 
+    period: float | None = None
+    """Seconds after which the motion repeats (the heading up to whole turns); None: never."""
+
     def derivatives(self, t: np.ndarray) -> np.ndarray:  # pragma: no cover - interface
         raise NotImplementedError
 
@@ -125,6 +128,7 @@ class Circle(Trajectory):
 
     def __init__(self, radius: float, rate: float, center: tuple[float, float] = (0.0, 0.0)):
         self.radius, self.rate, self.center = float(radius), float(rate), tuple(map(float, center))
+        self.period = 2 * np.pi / abs(self.rate)
 
     def derivatives(self, t: np.ndarray) -> np.ndarray:
         dx = _harmonic(self.radius, self.rate, 0.0, t)
@@ -197,8 +201,8 @@ class Figure8(Trajectory):
 
     def __init__(self, radius: float, rate: float, center: tuple[float, float] = (0.0, 0.0)):
         self.radius, self.rate, self.center = float(radius), float(rate), tuple(map(float, center))
-        period = 2 * np.pi / abs(self.rate)
-        d = self.derivatives(np.linspace(0.0, period, 4001))
+        self.period = 2 * np.pi / abs(self.rate)
+        d = self.derivatives(np.linspace(0.0, self.period, 4001))
         swing = np.unwrap(np.arctan2(d[1, 1], d[1, 0]))
         self._mid = 0.5 * (swing.max() + swing.min())
 
@@ -235,6 +239,19 @@ class Line(Trajectory):
         return np.full(np.shape(t), self.angle)
 
 
+CHECK_SAMPLES = 200_001
+"""Most instants a reference check samples."""
+
+
+def check_times(trajectory: Trajectory, duration: float, window: float = 10.0) -> np.ndarray:
+    """Instants that show all of a reference's motion over [0, duration]: every 5 ms (at
+    least 2001 instants) over one period plus ``window`` when it repeats, or over the whole
+    duration, at most :data:`CHECK_SAMPLES` instants."""
+    horizon = duration if trajectory.period is None else min(duration, trajectory.period + window)
+    n = min(CHECK_SAMPLES, max(2001, int(horizon / 0.005) + 1))
+    return np.linspace(0.0, horizon, n)
+
+
 class AssumptionError(ValueError):
     """A reference violates the nonholonomic constraint or the paper's Assumption 2."""
 
@@ -254,10 +271,13 @@ def check_assumption2(
       ``window`` seconds (or the whole run if shorter) is at least ``excitation``;
     - q_d2 stays bounded (|q_d2| <= q2_bound).
 
+    A periodic reference is checked over one period plus a window (what follows repeats
+    it), so the cost does not grow with the duration; an aperiodic one over at most
+    :data:`CHECK_SAMPLES` instants.
+
     Raises :class:`AssumptionError` saying which condition fails and by how much.
     """
-    n = max(2001, int(duration / 0.005) + 1)
-    t = np.linspace(0.0, duration, n)
+    t = check_times(trajectory, duration, window)
     jet = trajectory.jet(t)
     d = trajectory.derivatives(t)
     speed = np.hypot(d[1, 0], d[1, 1])

@@ -118,6 +118,13 @@ def robot_geometry(robot: mujoco.MjSpec | None = None) -> RobotGeometry:
     return RobotGeometry(radius.pop(), half_axle.pop(), half_width.pop())
 
 
+def parts_mass_and_yaw_inertia(robot: mujoco.MjSpec | None = None) -> tuple[float, float]:
+    """Mass [kg] and yaw inertia about the axle midpoint [kg m^2] of a robot's wheels and
+    casters (default: the shipped robot): a robot's total must exceed them, since the
+    chassis takes what they leave (:func:`compose_scene`)."""
+    return _parts_mass_and_yaw_inertia((robot_spec() if robot is None else robot).compile())
+
+
 def _parts_mass_and_yaw_inertia(model: mujoco.MjModel) -> tuple[float, float]:
     """Mass and yaw inertia (about the chassis z axis) of everything but the chassis body,
     measured on the compiled robot alone."""

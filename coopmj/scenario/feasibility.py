@@ -32,6 +32,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..control.reference import check_times
 from .build import make_trajectory
 from .schema import Scenario
 
@@ -104,8 +105,8 @@ def feasibility_warnings(s: Scenario, limits: RobotLimits | None = None) -> list
     if s.plant != "mujoco":
         return []
     lim = robot_limits(s) if limits is None else limits
-    t = np.linspace(0.0, s.duration, max(2001, int(s.duration / 0.005) + 1))
     traj = make_trajectory(s.trajectory)
+    t = check_times(traj, s.duration)
     jet = traj.jet(t)
     d = traj.derivatives(t)
     v = np.asarray(jet.speed, dtype=float) + 0.0 * t

@@ -2,13 +2,16 @@
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 
 from ..control.command import KNEE
 from ..control.graph import GraphError, make_graph
-from ..control.reference import AssumptionError, Trajectory, check_assumption2
+from ..control.reference import AssumptionError, Trajectory, check_assumption2, check_times
 from .build import make_trajectory
-from .errors import ScenarioError
+from .errors import ScenarioError, shown
+from .limits import check_limits
 from .schema import Scenario
 
 __all__ = ["validate"]
@@ -51,7 +54,9 @@ def _estimate_bounds(s: Scenario) -> None:
         path = f"controller.estimate_bounds.{name}"
         pair = getattr(box, name)
         if len(pair) != 2 or not 0 < pair[0] < pair[1]:
-            raise ScenarioError(path, f"got {pair}; allowed: [lo, hi] [{unit}] with 0 < lo < hi")
+            raise ScenarioError(
+                path, f"got {shown(pair)}; allowed: [lo, hi] [{unit}] with 0 < lo < hi"
+            )
         a0 = getattr(initial, name)
         if not pair[0] <= a0 <= pair[1]:
             raise ScenarioError(
@@ -61,17 +66,66 @@ def _estimate_bounds(s: Scenario) -> None:
             )
 
 
+_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]{0,99}")
+
+
+def _name(s: Scenario) -> None:
+    """The name becomes a directory (``runs/<name>-<time>``) and a file name: one path
+    component of safe characters, so it can neither escape ``runs/`` nor break a shell."""
+    if not _NAME.fullmatch(s.name):
+        raise ScenarioError(
+            "name",
+            f"got {shown(s.name)}; allowed: 1-100 letters, digits, '.', '_' or '-', "
+            f"starting with a letter or digit",
+        )
+
+
+def _physical_robots(s: Scenario) -> None:
+    """MuJoCo robots: every mass and inertia the spread can draw must exceed what the
+    wheels and casters of the MJCF robot already carry (the chassis takes the rest)."""
+    from ..plants.scene import parts_mass_and_yaw_inertia
+
+    mass, inertia = parts_mass_and_yaw_inertia()
+    parts = {"mass": mass, "inertia": inertia}
+    for key, unit in (("mass", "kg"), ("inertia", "kg m^2")):
+        spread = getattr(s.robots, key)
+        low = spread.nominal * (1 - spread.spread)
+        if not low > parts[key] * (1 + 1e-6):
+            raise ScenarioError(
+                f"robots.{key}",
+                f"nominal {spread.nominal:g} with spread {spread.spread:g} draws down to "
+                f"{low:.4g} {unit}; allowed with plant: mujoco: nominal (1 - spread) above "
+                f"the wheels' and casters' {parts[key]:.4g} {unit}",
+            )
+
+
+def _slots(s: Scenario) -> None:
+    """Custom formation slots must be distinct: two robots cannot hold one place."""
+    offsets = np.asarray(s.formation.offsets, dtype=float)
+    gaps = np.hypot(*(offsets[:, None, :] - offsets[None, :, :]).transpose(2, 0, 1))
+    gaps[np.diag_indices(len(offsets))] = np.inf
+    i, j = np.unravel_index(np.argmin(gaps), gaps.shape)
+    if gaps[i, j] < 1e-6:
+        raise ScenarioError(
+            f"formation.offsets[{max(i, j)}]",
+            f"coincides with formation.offsets[{min(i, j)}]; allowed: distinct slots",
+        )
+
+
 def validate(s: Scenario) -> None:
     """Raise :class:`ScenarioError` (with the key path) for anything the run cannot honour."""
+    _name(s)
+    check_limits(s)  # before anything is allocated from the scenario's numbers
     m = s.robots.count
     if len(s.controller.K) != 2 or min(s.controller.K) <= 0:
         raise ScenarioError(
-            "controller.K", f"got {s.controller.K}; allowed: two numbers > 0 (diagonal of K_j)"
+            "controller.K",
+            f"got {shown(s.controller.K)}; allowed: two numbers > 0 (diagonal of K_j)",
         )
     if len(s.controller.Gamma) != 2 or min(s.controller.Gamma) <= 0:
         raise ScenarioError(
             "controller.Gamma",
-            f"got {s.controller.Gamma}; allowed: two numbers > 0 (diagonal of Gamma_j)",
+            f"got {shown(s.controller.Gamma)}; allowed: two numbers > 0 (diagonal of Gamma_j)",
         )
     _estimate_bounds(s)
     mu = _per_robot(s.controller.mu, m, "controller.mu", ge=0.0)
@@ -79,7 +133,14 @@ def validate(s: Scenario) -> None:
         raise ScenarioError(
             "controller.mu", "all zero; allowed: mu_j >= 0 with sum(mu) > 0 (Lemma 3)"
         )
-    _per_robot(s.graph.delays, m, "graph.delays", ge=0.0)
+    delays = _per_robot(s.graph.delays, m, "graph.delays", ge=0.0)
+    if delays.max() >= s.duration:
+        k = int(delays.argmax())
+        raise ScenarioError(
+            f"graph.delays[{k}]" if np.ndim(s.graph.delays) else "graph.delays",
+            f"got {delays[k]:g}; allowed: < duration ({s.duration:g}), or no message would "
+            f"ever arrive",
+        )
     if len(s.trajectory.center) != 2:
         raise ScenarioError("trajectory.center", "allowed: [x, y]")
     if s.robots.initial.poses is not None:
@@ -91,6 +152,7 @@ def validate(s: Scenario) -> None:
                 "missing; allowed: [[x, y], ...] one per robot (required when shape is custom)",
             )
         _rows(s.formation.offsets, 2, m, "formation.offsets", "[x, y]")
+        _slots(s)
     elif s.formation.offsets is not None:
         raise ScenarioError(
             "formation.offsets", f"only allowed with shape: custom (shape is {s.formation.shape})"
@@ -123,9 +185,11 @@ def validate(s: Scenario) -> None:
         raise ScenarioError(
             "control_dt", f"got {s.control_dt:g}; allowed: <= duration ({s.duration:g})"
         )
-    if s.record_dt is not None and s.record_dt < s.control_dt:
+    if s.record_dt is not None and not s.control_dt <= s.record_dt <= s.duration:
         raise ScenarioError(
-            "record_dt", f"got {s.record_dt:g}; allowed: >= control_dt ({s.control_dt:g})"
+            "record_dt",
+            f"got {s.record_dt:g}; allowed: >= control_dt ({s.control_dt:g}) and <= "
+            f"duration ({s.duration:g})",
         )
     if s.plant == "mujoco":
         ratio = s.control_dt / s.physics_dt
@@ -134,6 +198,8 @@ def validate(s: Scenario) -> None:
                 "control_dt",
                 f"got {s.control_dt:g}; allowed: a multiple of physics_dt ({s.physics_dt:g})",
             )
+    if s.plant == "mujoco":
+        _physical_robots(s)
     if s.plant == "ideal" and s.sensing.noise.active:
         raise ScenarioError(
             "sensing.noise", "is applied by the MuJoCo plant only; allowed with plant: ideal: zeros"
@@ -161,6 +227,11 @@ def validate(s: Scenario) -> None:
             "centroid_error_below, heading_error_below",
         )
 
+    if s.trajectory.type in ("circle", "figure8") and s.trajectory.rate == 0:
+        raise ScenarioError(
+            "trajectory.rate",
+            f"got 0; allowed: a nonzero rate [rad/s] (a {s.trajectory.type} at rate 0 stands still)",
+        )
     trajectory = make_trajectory(s.trajectory)
     try:
         check_assumption2(trajectory, s.duration)
@@ -175,7 +246,7 @@ def _check_command_limits(s: Scenario, trajectory: Trajectory) -> None:
     changes nu_d even at zero error, so the formation could never sit on the reference."""
     limits = s.controller.command_limits
     assert limits is not None
-    jet = trajectory.jet(np.linspace(0.0, s.duration, max(2001, int(s.duration / 0.005) + 1)))
+    jet = trajectory.jet(check_times(trajectory, s.duration))
     for key, need, unit, what in (
         ("speed", np.abs(jet.speed).max(), "m/s", "speed |v_d|"),
         ("rate", np.abs(jet.w1).max(), "rad/s", "turn rate |w1|"),
