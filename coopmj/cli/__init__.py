@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from . import render, run, sweep, view
+from . import render, run, signals, sweep, view
 from .errors import CliError
 
 __all__ = ["CliError", "main"]
@@ -33,14 +33,20 @@ def main(argv: list[str] | None = None) -> int:
     -------
     int
         The exit status: 0 done (and ``expect`` passed), 1 an ``expect`` failed or the run
-        diverged, 2 bad input (a :class:`CliError`, printed as one line), 130 interrupted.
+        diverged, 2 bad input (a :class:`CliError`, printed as one line), 130 interrupted by
+        Ctrl-C, 143 by SIGTERM (:mod:`.signals`).
     """
     args = _parser().parse_args(argv)
-    try:
-        return args.func(args)
-    except CliError as exc:
-        print(f"coopmj: error: {exc}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print("coopmj: interrupted", file=sys.stderr)
-        return 130
+    with signals.handle_signals():
+        try:
+            return args.func(args)
+        except CliError as exc:
+            print(f"coopmj: error: {exc}", file=sys.stderr)
+            return 2
+        except BaseException:
+            # An interrupt may surface as another exception (module docstring); without
+            # one, a real error keeps its traceback.
+            if signals.received() is None:
+                raise
+            print(f"coopmj: interrupted ({signals.name()})", file=sys.stderr)
+            return signals.exit_status()

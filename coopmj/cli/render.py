@@ -18,12 +18,13 @@ _VIDEO_SUFFIXES = (".mp4", ".mov", ".mkv", ".gif")
 _CAMERAS = ("follow", "top")  # coopmj.viz.render.CAMERAS, without importing OpenGL here
 
 
-def prepare_video(out: Path) -> None:
+def prepare_video(out: Path, flag: str = "--out") -> None:
     """Refuse, before anything runs, a video name whose type is unknown or a machine where
-    no off-screen OpenGL works (shared by ``render`` and ``run --video``)."""
+    no off-screen OpenGL works (shared by ``render`` and ``run --video``, whose option
+    ``flag`` names the file in messages)."""
     if out.suffix.lower() not in _VIDEO_SUFFIXES:
         raise CliError(
-            f"--out {out}: the video type comes from the extension, one of "
+            f"{flag} {out}: the video type comes from the extension, one of "
             f"{', '.join(_VIDEO_SUFFIXES)}"
         )
     from ..viz.gl import GLUnavailable, require_backend

@@ -5,9 +5,13 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from . import signals
+from .errors import CliError
 from .load import load_setup
 
 if TYPE_CHECKING:
@@ -15,6 +19,7 @@ if TYPE_CHECKING:
 
     from ..scenario.build import Setup
     from ..sim.metrics import ExpectCheck, RunMetrics
+    from ..sim.output import RunDirectory
 
 __all__ = ["add_parsers", "summary", "warn_feasibility"]
 
@@ -103,38 +108,94 @@ def _cmd_validate(args) -> int:
     return 0
 
 
-def _run_dir(args, name: str) -> Path:
+def _run_dir(args, name: str) -> RunDirectory:
+    """The run directory, checked and staged before anything runs: ``--out``, or a new
+    ``runs/<name>-<time>`` (with a suffix if a run started in the same second)."""
+    from ..sim.output import OutputError, RunDirectory
+
     if args.out:
-        return Path(args.out)
-    return Path("runs") / f"{name}-{time.strftime('%Y%m%d-%H%M%S')}"
+        path = Path(args.out)
+    else:
+        stem = Path("runs") / f"{name}-{time.strftime('%Y%m%d-%H%M%S')}"
+        path = next(
+            p
+            for k in range(1, 1000)
+            if not (p := stem.with_name(f"{stem.name}-{k}" if k > 1 else stem.name)).exists()
+        )
+    try:
+        return RunDirectory(path, force=args.force)
+    except OutputError as exc:
+        raise CliError(f"--out {exc}") from None
 
 
 def _cmd_run(args) -> int:
-    from ..sim.output import write_run
+    from ..sim.output import OutputError
     from ..sim.runner import simulate
 
     setup = load_setup(args.file, args.set)
     warn_feasibility(setup)
-    out = _run_dir(args, setup.scenario.name)
     hook, finish = None, None
     if args.video:
         from .render import prepare_video
 
-        prepare_video(Path(args.video))
-        from ..viz.render import video_hook
+        prepare_video(Path(args.video), flag="--video")
+    out = _run_dir(args, setup.scenario.name)
+    try:
+        if args.video:
+            from ..viz.render import video_hook
 
-        hook, finish = video_hook(setup, Path(args.video))
-    result = simulate(setup, progress=None if not args.quiet else False, on_sample=hook)
-    if finish is not None:
-        finish()
-    write_run(out, setup, result)
-    if not args.quiet:
-        print(summary(result.metrics))
-    print(f"wrote {out}")
+            hook, finish = video_hook(setup, Path(args.video))
+        with _mujoco_messages(setup) as messages:
+            result = simulate(
+                setup,
+                progress=None if not args.quiet else False,
+                on_sample=hook,
+                keep_on_interrupt=True,
+            )
+        if finish is not None:
+            finish()
+        for text in dict.fromkeys(messages):  # each distinct warning once
+            print(f"coopmj: warning: MuJoCo: {text.strip()}", file=sys.stderr)
+        if not args.quiet:
+            print(summary(result.metrics), flush=True)  # before the files: it is what was asked
+        out.write(setup, result, figures=not args.no_figures)
+    except OutputError as exc:
+        raise CliError(f"--out {exc}") from None
+    except KeyboardInterrupt:
+        out.discard()
+        print(
+            f"coopmj: interrupted ({signals.name()}) while writing; nothing written",
+            file=sys.stderr,
+        )
+        return signals.exit_status()
+    except BaseException:
+        out.discard()
+        raise
+    print(f"wrote {out.path}")
+    if result.interrupted is not None:
+        print(
+            f"coopmj: interrupted ({signals.name()}) at t = {result.metrics['sim_time_s']:.4g} s; "
+            f"kept what was recorded",
+            file=sys.stderr,
+        )
+        return signals.exit_status()
     if result.diverged:
         print(f"coopmj: run stopped: {result.diverged} (kept what was recorded)", file=sys.stderr)
         return 1
     return 0 if result.metrics["expect_passed"] in (None, True) else 1
+
+
+@contextmanager
+def _mujoco_messages(setup: Setup) -> Iterator[list[str]]:
+    """MuJoCo's warning texts of a run, collected instead of printed raw and appended to
+    MUJOCO_LOG.TXT in the working folder (the plant stops at a warning anyway)."""
+    if setup.scenario.plant != "mujoco":
+        yield []
+        return
+    from ..plants.mujoco_plant import mujoco_warnings
+
+    with mujoco_warnings() as messages:
+        yield messages
 
 
 def _cmd_compare(args) -> int:
@@ -180,7 +241,15 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
     v.set_defaults(func=_cmd_validate)
     r = sub.add_parser("run", help="run a scenario headless and write metrics and figures")
     r.add_argument("file")
-    r.add_argument("--out", help="run directory (default runs/<name>-<timestamp>/)")
+    r.add_argument(
+        "--out",
+        help="run directory, new or empty (default runs/<name>-<timestamp>/); written "
+        "whole at the end or not at all",
+    )
+    r.add_argument("--force", action="store_true", help="replace a non-empty --out directory")
+    r.add_argument(
+        "--no-figures", action="store_true", help="skip the PNG figures (metrics and series only)"
+    )
     r.add_argument("--video", help="also render a video (MP4, or GIF by extension)")
     r.add_argument("--quiet", action="store_true", help="no progress bar or summary")
     r.add_argument(

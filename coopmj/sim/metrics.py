@@ -83,6 +83,7 @@ class RunMetrics(PlantMetrics):
     robots: int
     completed: bool
     diverged: str | None  # why the run stopped early, if it did
+    interrupted: bool  # stopped early by Ctrl-C or SIGTERM (what was recorded is kept)
     formation_error_initial: float  # eq. (22)
     formation_error_final: float
     formation_error_tail_max: float  # over the last 10 % of the duration
@@ -144,7 +145,12 @@ def _tail(series: np.ndarray | None, tail: np.ndarray, reduce) -> list[float]:
 
 
 def compute_metrics(
-    setup: Setup, ts: Timeseries, wall_time: float, diverged: str | None, plant: Plant
+    setup: Setup,
+    ts: Timeseries,
+    wall_time: float,
+    diverged: str | None,
+    plant: Plant,
+    interrupted: bool = False,
 ) -> RunMetrics:
     """The run's :class:`RunMetrics`, the plant's own :meth:`Plant.metrics` last."""
     t = ts.time
@@ -161,6 +167,7 @@ def compute_metrics(
         "robots": setup.size,
         "completed": completed(setup, ts, diverged),
         "diverged": diverged,
+        "interrupted": interrupted,
         "formation_error_initial": float(ts.formation_error[0]) if len(t) else float("nan"),
         "formation_error_final": _final(ts.formation_error),
         "formation_error_tail_max": float(np.max(ts.formation_error[tail]))

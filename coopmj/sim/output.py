@@ -1,36 +1,158 @@
-"""The run directory: metrics.json, timeseries.npz, figures and the resolved scenario."""
+"""The run directory: metrics.json, timeseries.npz, figures and the resolved scenario.
+
+A run directory appears complete or not at all. :class:`RunDirectory` checks the place
+before the run starts (so a read-only or occupied ``--out`` is refused before minutes of
+simulation, not after), stages every file in a hidden sibling directory, and renames that
+into place only once all are written. An interrupted or failed write leaves the previous
+state: no directory, or the one that was there.
+"""
 
 from __future__ import annotations
 
 import json
+import os
+import shutil
+import tempfile
 from pathlib import Path
 
 import yaml
 
 from ..scenario.build import Setup
 from ..scenario.loader import to_mapping
-from .figures import write_figures
 from .json_safe import json_safe
 from .runner import RunResult
 
-__all__ = ["write_run"]
+__all__ = ["OutputError", "RunDirectory", "write_run"]
 
 
-def write_run(out: Path, setup: Setup, result: RunResult) -> None:
-    """Write a run directory.
+class OutputError(ValueError):
+    """The run directory cannot be written where asked; the message names the path."""
+
+
+class RunDirectory:
+    """A run directory at ``path``, written atomically (see the module docstring).
+
+    Parameters
+    ----------
+    path
+        Where the run directory goes. It may be missing or an empty directory; one that holds
+        files is replaced only with ``force``.
+    force
+        Replace a non-empty directory at ``path`` (only once the new one is fully written).
+
+    Raises
+    ------
+    OutputError
+        ``path`` is a file, a non-empty directory without ``force``, or its parent cannot be
+        created or written.
+    """
+
+    def __init__(self, path: Path, *, force: bool = False):
+        self.path = Path(path)
+        if self.path.is_symlink() or (self.path.exists() and not self.path.is_dir()):
+            raise OutputError(f"{self.path} exists and is not a directory")
+        if self.path.is_dir() and any(self.path.iterdir()) and not force:
+            raise OutputError(
+                f"{self.path} is not empty; allowed: a new or empty directory (--force replaces it)"
+            )
+        parent = self.path.absolute().parent
+        try:
+            parent.mkdir(parents=True, exist_ok=True)
+            self._staging: Path | None = Path(
+                tempfile.mkdtemp(prefix=f".{self.path.name}.partial-", dir=parent)
+            )
+        except OSError as exc:
+            raise OutputError(f"cannot write in {parent}: {exc.strerror}") from None
+
+    def write(self, setup: Setup, result: RunResult, *, figures: bool = True) -> Path:
+        """Write every file into the staging directory, then move it to :attr:`path`.
+
+        Parameters
+        ----------
+        setup
+            The built scenario that was run.
+        result
+            What :func:`coopmj.sim.runner.simulate` returned (also for a run that stopped
+            early: what it recorded).
+        figures
+            Also draw the PNG figures (matplotlib is imported only then).
+
+        Returns
+        -------
+        Path
+            :attr:`path`, now complete.
+
+        Raises
+        ------
+        OutputError
+            A file could not be written (the message names it); nothing is left behind.
+        """
+        if self._staging is None:
+            raise RuntimeError("this run directory was already written or discarded")
+        staging = self._staging
+        try:
+            _write_files(staging, setup, result, figures)
+            self._move_into_place(staging)
+        except OSError as exc:
+            self.discard()
+            raise OutputError(f"cannot write {exc.filename or self.path}: {exc.strerror}") from None
+        except BaseException:  # an interrupt while writing: leave nothing half-written
+            self.discard()
+            raise
+        self._staging = None
+        return self.path
+
+    def discard(self) -> None:
+        """Remove the staging directory (nothing reaches :attr:`path`)."""
+        if self._staging is not None:
+            shutil.rmtree(self._staging, ignore_errors=True)
+            self._staging = None
+
+    def _move_into_place(self, staging: Path) -> None:
+        # rename() is atomic on one file system, and staging is a sibling of path. A
+        # directory that is there (empty, or forced) is first moved aside, so that at
+        # every instant path is either the old run or the new one.
+        old = None
+        if self.path.exists():
+            old = Path(tempfile.mkdtemp(prefix=f".{self.path.name}.old-", dir=staging.parent))
+            os.rename(self.path, old / "run")
+        os.rename(staging, self.path)
+        if old is not None:
+            shutil.rmtree(old, ignore_errors=True)
+
+
+def _write_files(out: Path, setup: Setup, result: RunResult, figures: bool) -> None:
+    (out / "scenario.yaml").write_text(yaml.safe_dump(to_mapping(setup.scenario), sort_keys=False))
+    result.timeseries.save(out / "timeseries.npz")
+    (out / "metrics.json").write_text(json.dumps(json_safe(result.metrics), indent=2) + "\n")
+    if figures:
+        from .figures import write_figures  # matplotlib: only when figures are drawn
+
+        write_figures(result.timeseries, setup.graph.edges, out, setup.scenario.name)
+
+
+def write_run(
+    out: Path, setup: Setup, result: RunResult, *, figures: bool = True, force: bool = False
+) -> Path:
+    """Write a run directory, atomically (:class:`RunDirectory`).
 
     Parameters
     ----------
     out
-        The directory (created if missing): ``scenario.yaml`` (every default filled in),
-        ``timeseries.npz``, ``metrics.json`` and the figures.
+        The directory: ``scenario.yaml`` (every default filled in), ``timeseries.npz``,
+        ``metrics.json`` and the figures. Missing or empty, or replaced with ``force``.
     setup
         The built scenario that was run.
     result
         What :func:`coopmj.sim.runner.simulate` returned (also for a run that diverged).
+    figures
+        Also draw the PNG figures.
+    force
+        Replace a non-empty directory at ``out``.
+
+    Returns
+    -------
+    Path
+        ``out``.
     """
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "scenario.yaml").write_text(yaml.safe_dump(to_mapping(setup.scenario), sort_keys=False))
-    result.timeseries.save(out / "timeseries.npz")
-    (out / "metrics.json").write_text(json.dumps(json_safe(result.metrics), indent=2) + "\n")
-    write_figures(result.timeseries, setup.graph.edges, out, setup.scenario.name)
+    return RunDirectory(out, force=force).write(setup, result, figures=figures)

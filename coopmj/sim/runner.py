@@ -39,6 +39,8 @@ class RunResult:
     timeseries: Timeseries
     recorder: Recorder
     diverged: str | None
+    interrupted: KeyboardInterrupt | None = None
+    """The interrupt that stopped the run early (``keep_on_interrupt``), if one did."""
 
 
 def simulate(
@@ -47,6 +49,7 @@ def simulate(
     plant: Plant | None = None,
     progress: bool | None = None,
     on_sample: Callable[[Snapshot], None] | None = None,
+    keep_on_interrupt: bool = False,
 ) -> RunResult:
     """Run a scenario to its end (or until it diverges) and compute its metrics.
 
@@ -62,6 +65,9 @@ def simulate(
     on_sample
         Called with each recorded snapshot (``run --video`` and the benchmark hook in
         here); it costs nothing else per sample (errors: :func:`.recorder.sample_errors`).
+    keep_on_interrupt
+        On ``KeyboardInterrupt`` (Ctrl-C, or SIGTERM as the CLI maps it) stop and return
+        what was recorded, with :attr:`RunResult.interrupted` set, instead of raising.
 
     Returns
     -------
@@ -73,7 +79,7 @@ def simulate(
         plant = make_plant(setup, build_controller(setup))
     times = record_times(setup)
     recorder = Recorder.for_run(setup, plant, len(times))
-    diverged = None
+    diverged, interrupted = None, None
     start = time.perf_counter()
     bar = tqdm(
         total=float(times[-1]),
@@ -95,9 +101,13 @@ def simulate(
                 bar.refresh()
     except SimulationDiverged as exc:
         diverged = str(exc)
+    except KeyboardInterrupt as exc:
+        if not keep_on_interrupt:
+            raise
+        interrupted = exc
     finally:
         bar.close()
     wall = time.perf_counter() - start
     timeseries = recorder.timeseries()
-    metrics = compute_metrics(setup, timeseries, wall, diverged, plant)
-    return RunResult(metrics, timeseries, recorder, diverged)
+    metrics = compute_metrics(setup, timeseries, wall, diverged, plant, interrupted is not None)
+    return RunResult(metrics, timeseries, recorder, diverged, interrupted)

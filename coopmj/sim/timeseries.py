@@ -131,8 +131,10 @@ class Timeseries:
         return {f.name: value for f in fields(self) if (value := getattr(self, f.name)) is not None}
 
     def save(self, path: Path) -> None:
-        """Write ``path`` (compressed npz; numpy adds ``.npz`` if the name lacks it)."""
-        np.savez_compressed(path, allow_pickle=False, **self.arrays())
+        """Write ``path`` (npz; numpy adds ``.npz`` if the name lacks it), uncompressed:
+        deflate took 12 s for a 500-robot minute (0.45 s stored) and gains little on
+        floating-point series."""
+        np.savez(path, allow_pickle=False, **self.arrays())
 
     @classmethod
     def load(cls, path: Path) -> Timeseries:
