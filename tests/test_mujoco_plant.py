@@ -85,8 +85,8 @@ def test_run_that_diverges_keeps_what_it_recorded(mj, tmp_path):
     assert result.diverged and "MuJoCo physics went unstable" in result.diverged
     assert 0.99 <= result.timeseries.time[-1] < 1.02
     assert result.metrics["expect_passed"] in (None, False)
-    write_run(tmp_path, setup, result)
-    assert (tmp_path / "metrics.json").exists() and (tmp_path / "timeseries.npz").exists()
+    out = write_run(tmp_path / "run", setup, result)
+    assert (out / "metrics.json").exists() and (out / "timeseries.npz").exists()
 
 
 def test_sensor_noise_reaches_the_controller_only(mj):

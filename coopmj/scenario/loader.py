@@ -288,15 +288,15 @@ def from_mapping(cls: type, data: Any, path: str = "", *, root: str = "scenario"
     ``path`` is the key path of ``data`` in its file (empty at top level), ``root`` what the
     file is called in messages ("scenario", "the spec")."""
     where = path or root
+    fields = {f.name: f for f in dataclasses.fields(cls)}
     if not isinstance(data, dict):
         raise ScenarioError(
             path,
-            f"expected a mapping, got {shown(data)}"
+            f"got {shown(data)}; allowed: a mapping of {', '.join(fields)}"
             if path
-            else f"the file must hold a mapping at top level, got {type(data).__name__}",
+            else f"the file holds {type(data).__name__}; allowed: a mapping at top level",
         )
     hints = typing.get_type_hints(cls)
-    fields = {f.name: f for f in dataclasses.fields(cls)}
     unknown = [k for k in data if k not in fields]
     if unknown:
         key = unknown[0]
