@@ -100,19 +100,23 @@ def _cmd_render(args: argparse.Namespace) -> int:
     setup = load_setup(args.file)
     out = Path(args.out) if args.out else Path(f"{setup.scenario.name}.mp4")
     prepare_video(out)
+    from ..plants.mujoco_plant import mujoco_warnings
     from ..viz.render import render
 
-    result = render(
-        setup,
-        out,
-        width=args.width,
-        height=args.height,
-        fps=args.fps,
-        camera=args.camera,
-        duration=args.duration,
-        speed=args.speed,
-        progress=False if args.quiet else None,
-    )
+    with mujoco_warnings() as messages:  # one line each, not raw text and MUJOCO_LOG.TXT
+        result = render(
+            setup,
+            out,
+            width=args.width,
+            height=args.height,
+            fps=args.fps,
+            camera=args.camera,
+            duration=args.duration,
+            speed=args.speed,
+            progress=False if args.quiet else None,
+        )
+    for text in dict.fromkeys(messages):
+        print(f"coopmj: warning: MuJoCo: {text.strip()}", file=sys.stderr)
     print(
         f"wrote {result.path} ({result.frames} frames, {args.width}x{args.height}, "
         f"{args.fps:g} fps, t = 0-{result.end_time:g} s)"

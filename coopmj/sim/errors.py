@@ -7,7 +7,6 @@ and ``expect.heading_error_below``); it is not a tracking error theta - theta_d.
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial import ConvexHull, QhullError
 
 __all__ = ["centroid_error", "formation_error", "heading_spread"]
 
@@ -19,6 +18,8 @@ def formation_error(pose: np.ndarray, offsets: np.ndarray) -> float:
     convex hull's vertices are compared (O(m log m) instead of O(m^2))."""
     e = pose[:, :2] - offsets
     if len(e) > 64:
+        from scipy.spatial import ConvexHull, QhullError  # (0.2 s to import: only when used)
+
         try:
             e = e[ConvexHull(e).vertices]
         except QhullError:  # all points (nearly) collinear or coincident: compare them all
