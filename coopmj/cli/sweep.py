@@ -3,12 +3,23 @@
 from __future__ import annotations
 
 import argparse
+import math
+import signal
 import sys
+import threading
+from collections.abc import Iterator
+from contextlib import contextmanager, suppress
 from pathlib import Path
 
 from .errors import CliError
 
 __all__ = ["add_parser"]
+
+CONNECT_TIMEOUT = 20.0
+"""Seconds to wait for the scheduler to answer at the start."""
+DEFAULT_WORKER_TIMEOUT = 60.0
+"""Seconds without any worker on the scheduler before the sweep gives up (--worker-timeout):
+long enough for a worker's nanny to restart it or a batch system to bring new ones."""
 
 DESCRIPTION = (
     "Run every point of a sweep spec (a base scenario plus axes, see coopmj/sweep/spec.py) in "
@@ -37,6 +48,13 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         help="run on this Dask distributed scheduler (e.g. tcp://host:8786) instead",
     )
     p.add_argument(
+        "--worker-timeout",
+        type=_seconds,
+        metavar="S",
+        help="with --scheduler: give up after S seconds without any worker "
+        f"(default {DEFAULT_WORKER_TIMEOUT:g})",
+    )
+    p.add_argument(
         "--dry-run", action="store_true", help="check the spec, count the points, run none"
     )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -53,6 +71,16 @@ def _positive(text: str) -> int:
     return n
 
 
+def _seconds(text: str) -> float:
+    try:
+        s = float(text)
+    except ValueError:
+        s = math.nan
+    if not (math.isfinite(s) and s > 0):
+        raise argparse.ArgumentTypeError(f"got {text!r}; allowed: a number of seconds > 0")
+    return s
+
+
 def _require(*modules: str, extra: str) -> None:
     import importlib.util
 
@@ -61,11 +89,46 @@ def _require(*modules: str, extra: str) -> None:
         raise CliError(f"sweep needs {', '.join(missing)}: pip install 'coopmj[{extra}]'")
 
 
+class Terminated(BaseException):
+    """SIGTERM, raised in the main thread like KeyboardInterrupt is for SIGINT (a
+    BaseException for the same reason: no ``except Exception`` on the way may swallow it)."""
+
+
+@contextmanager
+def _sigterm_raises() -> Iterator[None]:
+    def handler(signum, frame):
+        raise Terminated
+
+    if threading.current_thread() is not threading.main_thread():
+        yield  # signal handlers can only be set from the main thread
+        return
+    previous = signal.signal(signal.SIGTERM, handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+STOPS = {KeyboardInterrupt: ("interrupted", 130), Terminated: ("terminated", 143)}
+"""A signal, what the one line calls it and the exit status (128 + the signal number)."""
+
+
 def _cmd_sweep(args: argparse.Namespace) -> int:
+    try:
+        with _sigterm_raises():
+            return _sweep(args)
+    except Terminated:  # before anything was stored (afterwards _sweep says what is)
+        print("coopmj: terminated", file=sys.stderr)
+        return 143
+
+
+def _sweep(args: argparse.Namespace) -> int:
     from ..sweep.spec import SpecError, load_spec
 
     if args.scheduler and args.workers:
         raise CliError("--workers sets the local pool; with --scheduler the cluster's workers run")
+    if args.worker_timeout is not None and not args.scheduler:
+        raise CliError("--worker-timeout is for --scheduler (the local pool's workers are ours)")
     _require("pandas", "pyarrow", extra="sweep")
     if args.scheduler:
         _require("distributed", extra="dask")
@@ -74,9 +137,7 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     except SpecError as exc:
         raise CliError(f"{args.spec}: {exc}") from None
 
-    import yaml
-
-    from ..sweep.execute import PointStore, connect, run_dask, run_local, run_points
+    from ..sweep.execute import PointStore
 
     out = Path(args.out) if args.out else Path("runs") / "sweeps" / spec.name
     if args.dry_run:
@@ -87,12 +148,22 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
             f"{len(done)} already done in {out}"
         )
         return 0
-    client = None
-    if args.scheduler:
-        try:
-            client = connect(args.scheduler)
-        except (OSError, ValueError) as exc:
-            raise CliError(f"--scheduler {args.scheduler}: cannot connect: {exc}") from None
+    client = _connect(args.scheduler) if args.scheduler else None
+    try:
+        return _run(args, spec, out, client)
+    finally:
+        if client is not None:  # closed already unless stopped before the points ran
+            from ..sweep.cluster import close
+
+            close(client)
+
+
+def _run(args: argparse.Namespace, spec, out: Path, client) -> int:
+    """Run the points not yet stored, then write the tables; the exit status."""
+    import yaml
+
+    from ..sweep.execute import PointStore, run_local, run_points
+
     store = PointStore(out)
     (out / "spec.yaml").write_text(spec.text)
     (out / "base.yaml").write_text(yaml.safe_dump(spec.base_scenario, sort_keys=False))
@@ -117,35 +188,68 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
         disable=True if args.quiet else None,
         file=sys.stderr,
     )
-    stopped = None
+    stopped: tuple[str, int] | None = None
     try:
-        runner = run_dask(todo, client) if client else run_local(todo, args.workers)
-        if todo:
-            run_points(store, runner, on_row=lambda _row: bar.update())
-        elif client:
-            client.close()
-    except KeyboardInterrupt:
-        stopped = "interrupted"
+        if client is not None:
+            from ..sweep.cluster import ClusterLost, dask_log_to, run_dask
+
+            log = out / "dask-client.log"
+            timeout = DEFAULT_WORKER_TIMEOUT if args.worker_timeout is None else args.worker_timeout
+            try:
+                with dask_log_to(log):
+                    run_points(
+                        store, run_dask(todo, client, timeout), on_row=lambda _: bar.update()
+                    )
+            except ClusterLost as exc:
+                more = f" (Dask's log: {log})" if log.exists() else ""
+                stopped = (f"stopped: {exc} at {args.scheduler}{more}", 1)
+        else:
+            run_points(store, run_local(todo, args.workers), on_row=lambda _row: bar.update())
+    except (KeyboardInterrupt, Terminated) as exc:
+        stopped = STOPS[type(exc)]
     except BrokenProcessPool:
-        stopped = "stopped: a worker process died (out of memory? a crash in MuJoCo?)"
+        stopped = ("stopped: a worker process died (out of memory? a crash in MuJoCo?)", 1)
     finally:
         bar.close()
-        rows, summary = _finish(spec, store, out)  # also when stopped: the table so far
-    if stopped:
+    stopped_running = stopped is not None
+    if not stopped_running:
+        try:
+            rows, summary = _finish(spec, store, out)
+        except (KeyboardInterrupt, Terminated) as exc:
+            stopped = STOPS[type(exc)]  # while writing the tables: the points are stored
+    if stopped is not None:
+        what, status = stopped
         print(
-            f"coopmj: sweep {stopped}; {summary['finished']} of {summary['points']} points stored "
-            f"in {out}, the same command resumes",
+            f"coopmj: sweep {what}; {len(store.done(spec.points))} of {len(spec.points)} points "
+            f"stored in {out}, the same command resumes",
             file=sys.stderr,
+            flush=True,
         )
-        if stopped == "interrupted":
-            raise KeyboardInterrupt
-        return 1
+        if stopped_running:
+            # The table so far, for a look before resuming; a second Ctrl-C skips it (the
+            # next run rebuilds the tables from the stored points anyway).
+            with suppress(KeyboardInterrupt, Terminated):
+                _finish(spec, store, out)
+        return status
     print(_text(summary), flush=True)
     failed = [r for r in rows if r.get("error")]
     for r in failed[:5]:
         print(f"coopmj: point {r['point']} failed: {r['error']}", file=sys.stderr)
     print(f"wrote {out}")
     return 1 if summary["errors"] else 0
+
+
+def _connect(address: str):
+    from ..sweep.cluster import check_address, connect
+
+    try:
+        check_address(address)
+    except ValueError as exc:
+        raise CliError(f"--scheduler {address}: {exc}") from None
+    try:
+        return connect(address, timeout=CONNECT_TIMEOUT)
+    except OSError as exc:
+        raise CliError(f"--scheduler {address}: cannot connect: {exc}") from None
 
 
 def _finish(spec, store, out: Path) -> tuple[list[dict], dict]:

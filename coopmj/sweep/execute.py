@@ -1,5 +1,6 @@
-"""Running the points: one process per run (a local pool or a Dask cluster), each finished
-point stored at once so an interrupted sweep resumes where it stopped.
+"""Running the points: one process per run (a local pool, or a Dask cluster through
+:mod:`.cluster`), each finished point stored at once so an interrupted sweep resumes where
+it stopped.
 
 Storage: ``<out>/points/<key>.json`` per finished point, written to a temporary name and
 renamed (atomic), so a kill -9 loses at most the points that were running. ``key`` hashes
@@ -30,11 +31,10 @@ if TYPE_CHECKING:
 
 __all__ = [
     "PointStore",
-    "connect",
     "convergence_time",
+    "failed_row",
     "flatten_metrics",
     "replace_atomically",
-    "run_dask",
     "run_local",
     "run_point",
     "run_points",
@@ -112,7 +112,7 @@ def run_point(point: Point) -> dict:
     from ..scenario import build, load_scenario
     from ..sim.runner import simulate
 
-    row = {"point": point.index, "key": point.key, **point.values}
+    row = _head(point)
     try:
         setup = build(load_scenario(point.scenario))
         with mujoco_warnings() as messages:
@@ -134,12 +134,26 @@ def run_point(point: Point) -> dict:
     return row
 
 
+def _head(point: Point) -> dict:
+    return {"point": point.index, "key": point.key, **point.values}
+
+
+def failed_row(point: Point, error: str) -> dict:
+    """The row of a point that could not run where it was sent (its worker died, the cluster
+    cancelled it): stored like a failed run, so the next run of the sweep retries it."""
+    return {**_head(point), "error": error, "finished_at": time.time(), "worker": None}
+
+
 def replace_atomically(path: Path, write: Callable[[Path], object]) -> None:
     """``write`` to a temporary name beside ``path``, then rename it there: atomic on POSIX,
     so readers (and a resumed sweep) see the file whole or absent, never half written."""
     tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-    write(tmp)
-    os.replace(tmp, path)
+    try:
+        write(tmp)
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)  # interrupted or failed: leave no half-written file
+        raise
 
 
 class PointStore:
@@ -182,6 +196,12 @@ def _init_worker() -> None:
     # Ctrl-C goes to the whole process group; the parent alone decides what to stop, so the
     # workers do not each print a traceback.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    # tqdm (the runner's bar, disabled here) would create a multiprocessing lock, a named
+    # semaphore that a worker terminated mid-point leaves behind for the resource tracker
+    # to warn about at exit; a worker's bars are its own, so a thread lock is enough.
+    from tqdm import tqdm
+
+    tqdm.set_lock(threading.RLock())
     # A pool worker whose parent was killed (kill -9) would wait for work forever: leave then.
     parent = os.getppid()
 
@@ -205,44 +225,33 @@ def run_local(points: list[Point], workers: int | None) -> Generator[dict, None,
         mp_context=multiprocessing.get_context("spawn"),
         initializer=_init_worker,
     )
+    finished = False
     try:
         futures = [pool.submit(run_point, p) for p in points]
         for future in as_completed(futures):
             yield future.result()
+        finished = True
     finally:
-        pool.shutdown(wait=False, cancel_futures=True)
-        # On an interrupt the running points are abandoned: stop their processes now rather
-        # than waiting for them (ProcessPoolExecutor has no public terminate before 3.14).
-        terminate = getattr(pool, "terminate_workers", None)
-        if terminate is not None:
-            terminate()
+        if finished:
+            pool.shutdown(wait=True)  # idle workers: they exit at once
         else:
-            for proc in list((getattr(pool, "_processes", None) or {}).values()):
-                proc.terminate()
+            _abandon(pool)
 
 
-def connect(address: str, timeout: float = 20.0):
-    """A Dask client of the scheduler at ``address`` (raises OSError if none answers)."""
-    from distributed import Client
-
-    # Not the default client: nothing else in the process should pick up this cluster.
-    return Client(address, set_as_default=False, timeout=timeout)
-
-
-def run_dask(points: list[Point], client) -> Generator[dict, None, None]:
-    """Rows as points finish, from the workers of a Dask ``client``; the workers need coopmj
-    installed (each point travels as plain data, no files). Closes the client at the end."""
-    from distributed import as_completed
-
-    with client:
-        futures = [
-            client.submit(run_point, p, key=f"coopmj-point-{p.key}", pure=False) for p in points
-        ]
-        try:
-            for future in as_completed(futures, loop=client.loop):  # this client's loop
-                yield future.result()
-        finally:
-            client.cancel([f for f in futures if not f.done()])  # only on an interrupt
+def _abandon(pool) -> None:
+    """Stop a pool's workers now, abandoning the points they run (on an interrupt, or a
+    worker that died): waiting for them would hold the exit for as long as a point takes."""
+    terminate = getattr(pool, "terminate_workers", None)  # Python >= 3.14; shuts down too
+    if terminate is not None:
+        terminate()
+        return
+    # Before 3.14 there is no public way: take the processes before shutdown forgets them.
+    processes = list((getattr(pool, "_processes", None) or {}).values())
+    pool.shutdown(wait=False, cancel_futures=True)
+    for proc in processes:
+        proc.terminate()
+    for proc in processes:
+        proc.join(timeout=5.0)
 
 
 def run_points(
