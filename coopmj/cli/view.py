@@ -46,21 +46,16 @@ def _cmd_view(args: argparse.Namespace) -> int:
         raise CliError("view needs a scenario FILE or --replay RUN_DIR (one of them)")
     if not 0 <= args.port <= 65535:
         raise CliError(f"--port must be in 0-65535, not {args.port}")
-    from ..viz.viewer import load_replay, serve
-
     if args.replay is not None:
+        from ..viz.replay import ReplayError, load_replay
+
         run_dir = Path(args.replay)
-        missing = [f for f in ("timeseries.npz", "scenario.yaml") if not (run_dir / f).is_file()]
-        if not run_dir.is_dir():
-            raise CliError(f"--replay {run_dir}: no such directory")
-        if missing:
-            raise CliError(f"--replay {run_dir}: not a run directory (no {', '.join(missing)})")
         try:
             setup, series = load_replay(run_dir)
-        except (ValueError, OSError, KeyError) as exc:  # ScenarioError is a ValueError
+        except ReplayError as exc:
             raise CliError(f"--replay {run_dir}: {exc}") from None
-        if len(series) == 0:
-            raise CliError(f"--replay {run_dir}: the run recorded no samples")
+        from ..viz.viewer import serve  # viser: only once there is something to serve
+
         name = f"{setup.scenario.name} (replay of {run_dir.name})"
         return serve(
             setup,
@@ -71,6 +66,8 @@ def _cmd_view(args: argparse.Namespace) -> int:
             max_seconds=args.max_seconds,
         )
     setup = load_setup(args.file)
+    from ..viz.viewer import serve
+
     return serve(
         setup,
         name=setup.scenario.name,

@@ -23,7 +23,6 @@ import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any, Protocol
 
 import numpy as np
@@ -595,7 +594,8 @@ def serve(
     name
         Title shown in the GUI.
     replay
-        A run's time series (:func:`load_replay`) to play back instead of simulating.
+        A run's time series (:func:`coopmj.viz.replay.load_replay`) to play back instead
+        of simulating.
     host, port
         Address to bind (this machine only by default) and port (the next free one if
         taken, 0: any free port).
@@ -623,12 +623,3 @@ def serve(
         if main:
             signal.signal(signal.SIGTERM, previous)
     return 0
-
-
-def load_replay(run_dir: Path) -> tuple[Setup, Timeseries]:
-    """The setup (from ``scenario.yaml``) and time series (``timeseries.npz``) of a run
-    directory. ValueError on a bad scenario or time series (:meth:`Timeseries.load`)."""
-    from ..scenario import build, load_scenario
-
-    setup = build(load_scenario(run_dir / "scenario.yaml"))
-    return setup, Timeseries.load(run_dir / "timeseries.npz")
