@@ -251,3 +251,24 @@ def test_refused_address_one_line_exit_2(tmp_path, spec, address, named):
     _one_line(err)  # and no "Exception ignored in Client.__del__" at exit
     assert err.startswith(f"coopmj: error: --scheduler {address}: ") and named in err, err
     assert not out.exists()
+
+
+@pytest.mark.parametrize("value", ["0", "-1", "nan", "inf", "soon"])
+def test_worker_timeout_must_be_positive_seconds(spec, capsys, value):
+    from coopmj.cli import main
+
+    with pytest.raises(SystemExit) as info:
+        main(["sweep", str(spec), "--scheduler", "tcp://127.0.0.1:1", "--worker-timeout", value])
+    assert info.value.code == 2
+    err = capsys.readouterr().err
+    assert f"argument --worker-timeout: got {value!r}; allowed: a number of seconds > 0" in err
+
+
+def test_worker_timeout_without_scheduler_refused(spec, capsys, tmp_path):
+    from coopmj.cli import main
+
+    out = tmp_path / "out"
+    assert main(["sweep", str(spec), "--out", str(out), "--worker-timeout", "5"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--worker-timeout is for --scheduler" in err
+    assert not out.exists()

@@ -25,7 +25,9 @@ DESCRIPTION = (
     "Run every point of a sweep spec (a base scenario plus axes, see coopmj/sweep/spec.py) in "
     "its own process, store each as it finishes, and write results.csv, results.parquet, "
     "summary.json and summary.png. Points already stored in the output folder are not run "
-    "again, so an interrupted sweep resumes with the same command."
+    "again, so an interrupted sweep resumes with the same command. A stop says in one line "
+    "how many points are stored: Ctrl-C exits 130, SIGTERM 143, a lost Dask scheduler or no "
+    "Dask worker for --worker-timeout seconds 1 (like a failed point); bad input exits 2."
 )
 
 
