@@ -109,7 +109,10 @@ def spec(tmp_path) -> Path:
     return _write_spec(tmp_path, axes=AXES, duration=DURATION)
 
 
-def test_lost_scheduler_one_line_and_same_command_resumes(tmp_path, spec):
+def test_lost_scheduler_one_line_and_same_command_resumes(tmp_path):
+    # Four points, not six: this test runs the sweep twice.
+    spec = _write_spec(tmp_path, axes={**AXES, "seed": [0, 1]}, duration=DURATION)
+    n_points = 4
     port, out = _free_port(), tmp_path / "out"
     address = f"tcp://127.0.0.1:{port}"
     # All three at once: the client and the worker retry until the scheduler answers.
@@ -122,11 +125,11 @@ def test_lost_scheduler_one_line_and_same_command_resumes(tmp_path, spec):
     finally:
         _kill(sweep, scheduler, worker)
     stored = _stored(out)
-    assert 1 <= len(stored) < N_POINTS
+    assert 1 <= len(stored) < n_points
     assert sweep.returncode == 1, err
     _one_line(err)
     assert f"lost the Dask scheduler at {address}" in err
-    assert f"{len(stored)} of {N_POINTS} points stored in {out}, the same command resumes" in err
+    assert f"{len(stored)} of {n_points} points stored in {out}, the same command resumes" in err
 
     # The same command, on a scheduler brought back at the same address, runs the rest only.
     scheduler, worker = _scheduler(port), _worker(port)
@@ -138,7 +141,7 @@ def test_lost_scheduler_one_line_and_same_command_resumes(tmp_path, spec):
     assert sweep.returncode == 0, err
     assert f"{len(stored)} already done" in text
     again = _stored(out)
-    assert len(again) == N_POINTS
+    assert len(again) == n_points
     assert all(again[k] == t for k, t in stored.items())  # not run again
 
 

@@ -140,12 +140,12 @@ class _WorkerWatch:
         if now < self.next_check:
             return
         self.next_check = now + WATCH_S
-        if self.client.status != "running":
-            raise ClusterLost(f"lost the Dask scheduler ({self.client.status})")
+        if self.client.status != "running":  # "connecting" again, or closed
+            raise ClusterLost("lost the Dask scheduler")
         try:
             workers = len(self.client.nthreads())
-        except Exception as exc:  # noqa: BLE001 - any failure to ask means no scheduler
-            raise ClusterLost(f"lost the Dask scheduler ({type(exc).__name__})") from None
+        except Exception:  # noqa: BLE001 - any failure to ask means no scheduler
+            raise ClusterLost("lost the Dask scheduler") from None
         if workers:
             self.empty_since = None
         elif self.empty_since is None:
