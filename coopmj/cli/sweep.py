@@ -4,14 +4,12 @@ from __future__ import annotations
 
 import argparse
 import math
-import signal
 import sys
-import threading
-from collections.abc import Iterator
-from contextlib import contextmanager, suppress
+from contextlib import suppress
 from pathlib import Path
 
 from .errors import CliError
+from .signals import Terminated
 
 __all__ = ["add_parser"]
 
@@ -91,40 +89,14 @@ def _require(*modules: str, extra: str) -> None:
         raise CliError(f"sweep needs {', '.join(missing)}: pip install 'coopmj[{extra}]'")
 
 
-class Terminated(BaseException):
-    """SIGTERM, raised in the main thread like KeyboardInterrupt is for SIGINT (a
-    BaseException for the same reason: no ``except Exception`` on the way may swallow it)."""
-
-
-@contextmanager
-def _sigterm_raises() -> Iterator[None]:
-    def handler(signum, frame):
-        raise Terminated
-
-    if threading.current_thread() is not threading.main_thread():
-        yield  # signal handlers can only be set from the main thread
-        return
-    previous = signal.signal(signal.SIGTERM, handler)
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGTERM, previous)
-
-
 STOPS = {KeyboardInterrupt: ("interrupted", 130), Terminated: ("terminated", 143)}
+# (exact types: Terminated is a KeyboardInterrupt, raised by .signals for SIGTERM)
 """A signal, what the one line calls it and the exit status (128 + the signal number)."""
 
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
-    try:
-        with _sigterm_raises():
-            return _sweep(args)
-    except Terminated:  # before anything was stored (afterwards _sweep says what is)
-        print("coopmj: terminated", file=sys.stderr)
-        return 143
-
-
-def _sweep(args: argparse.Namespace) -> int:
+    # SIGTERM raises Terminated (.signals, installed by main): before anything is stored
+    # main says so in one line; afterwards _run says what is stored.
     from ..sweep.spec import SpecError, load_spec
 
     if args.scheduler and args.workers:
