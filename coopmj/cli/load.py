@@ -35,8 +35,8 @@ def load_setup(path: str, overrides: list[str] | None = None) -> Setup:
     notes: list[str] = []
     try:
         scenario = load_scenario(path, overrides, notes)
+        for note in notes:
+            print(f"coopmj: note: {note}", file=sys.stderr)
+        return build(scenario)  # draws the true parameters: refuses impossible robots
     except ScenarioError as exc:
         raise CliError(f"{path}: {exc}") from None
-    for note in notes:
-        print(f"coopmj: note: {note}", file=sys.stderr)
-    return build(scenario)

@@ -18,6 +18,7 @@ from ..control.config import ControllerCfg
 from ..control.graph import Graph, make_graph
 from ..control.reference import Circle, Figure8, Line, Trajectory
 from ..plants.config import IdealPlantCfg, InitialState, MujocoPlantCfg, PlantCfg
+from .errors import ScenarioError
 from .schema import FormationCfg, Scenario, TrajectoryCfg
 
 if TYPE_CHECKING:
@@ -113,6 +114,12 @@ def build(s: Scenario) -> Setup:
     Setup
         Graph, reference, offsets, controller configuration, the plant's own configuration
         (holding the hidden true parameters) and the initial state.
+
+    Raises
+    ------
+    ScenarioError
+        On the MuJoCo plant, a drawn mass or inertia that does not exceed what the robot's
+        wheels and casters already carry (the chassis takes the rest).
     """
     m = s.robots.count
     rng = np.random.default_rng(s.seed)
@@ -121,6 +128,8 @@ def build(s: Scenario) -> Setup:
         return cfg.nominal * (1 + cfg.spread * rng.uniform(-1, 1, m))
 
     mass, inertia = draw(s.robots.mass), draw(s.robots.inertia)
+    if s.plant == "mujoco":
+        _check_physical(s, mass, inertia)
     graph = make_graph(s.graph.topology, m, s.graph.weight, s.graph.edges)
     trajectory = make_trajectory(s.trajectory)
     offsets = formation_offsets(s.formation, m)
@@ -186,6 +195,26 @@ def plant_cfg(
         horizon=s.duration,
         max_step=float(positive.min()) if positive.size else np.inf,
     )
+
+
+def _check_physical(s: Scenario, mass: np.ndarray, inertia: np.ndarray) -> None:
+    """Every drawn mass and inertia exceeds the wheels' and casters' of the MJCF robot (the
+    scene would refuse it later, after minutes for a large scene)."""
+    from ..plants.scene import parts_mass_and_yaw_inertia
+
+    parts = parts_mass_and_yaw_inertia()
+    for key, drawn, own, unit in zip(
+        ("mass", "inertia"), (mass, inertia), parts, ("kg", "kg m^2"), strict=True
+    ):
+        j = int(np.argmin(drawn))
+        if not drawn[j] > own + 1e-6:
+            spread = getattr(s.robots, key)
+            raise ScenarioError(
+                f"robots.{key}",
+                f"robot {j} draws {drawn[j]:.4g} {unit} (nominal {spread.nominal:g}, spread "
+                f"{spread.spread:g}, seed {s.seed}); allowed with plant: mujoco: above the "
+                f"wheels' and casters' {own:.4g} {unit}",
+            )
 
 
 def _robot_geometry() -> RobotGeometry:

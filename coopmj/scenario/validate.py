@@ -80,25 +80,6 @@ def _name(s: Scenario) -> None:
         )
 
 
-def _physical_robots(s: Scenario) -> None:
-    """MuJoCo robots: every mass and inertia the spread can draw must exceed what the
-    wheels and casters of the MJCF robot already carry (the chassis takes the rest)."""
-    from ..plants.scene import parts_mass_and_yaw_inertia
-
-    mass, inertia = parts_mass_and_yaw_inertia()
-    parts = {"mass": mass, "inertia": inertia}
-    for key, unit in (("mass", "kg"), ("inertia", "kg m^2")):
-        spread = getattr(s.robots, key)
-        low = spread.nominal * (1 - spread.spread)
-        if not low > parts[key] * (1 + 1e-6):
-            raise ScenarioError(
-                f"robots.{key}",
-                f"nominal {spread.nominal:g} with spread {spread.spread:g} draws down to "
-                f"{low:.4g} {unit}; allowed with plant: mujoco: nominal (1 - spread) above "
-                f"the wheels' and casters' {parts[key]:.4g} {unit}",
-            )
-
-
 def _slots(s: Scenario) -> None:
     """Custom formation slots must be distinct: two robots cannot hold one place."""
     offsets = np.asarray(s.formation.offsets, dtype=float)
@@ -198,8 +179,6 @@ def validate(s: Scenario) -> None:
                 "control_dt",
                 f"got {s.control_dt:g}; allowed: a multiple of physics_dt ({s.physics_dt:g})",
             )
-    if s.plant == "mujoco":
-        _physical_robots(s)
     if s.plant == "ideal" and s.sensing.noise.active:
         raise ScenarioError(
             "sensing.noise", "is applied by the MuJoCo plant only; allowed with plant: ideal: zeros"
