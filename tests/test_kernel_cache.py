@@ -25,6 +25,13 @@ import coopmj
 from coopmj import resources
 from coopmj.plants.scene import ROBOT_FILE
 
+KERNEL_MODULES = [
+    "coopmj.control._compiled",
+    "coopmj.plants._compiled",
+    "coopmj.plants._ideal_compiled",
+]
+"""The kernel modules that compile in code from other files, each fenced by its SOURCES."""
+
 # The fused loop's torques at the first control instant (plant construction runs one fused
 # control period), and the compiled law evaluated directly on the same state.
 PROBE = """
@@ -88,7 +95,7 @@ def test_fused_loop_follows_an_edit_of_the_law(tmp_path):
     np.testing.assert_allclose(edited_fused, edited_direct, rtol=1e-9, atol=1e-12)
 
 
-@pytest.mark.parametrize("module", ["coopmj.control._compiled", "coopmj.plants._compiled"])
+@pytest.mark.parametrize("module", KERNEL_MODULES)
 def test_recorded_source_hashes_are_current(module):
     """While a kernel module's SOURCES_SHA256 is stale its kernels run uncached (correct but
     slow): CI fails until it is updated."""
@@ -100,7 +107,7 @@ def test_recorded_source_hashes_are_current(module):
     )
 
 
-@pytest.mark.parametrize("module", ["coopmj.control._compiled", "coopmj.plants._compiled"])
+@pytest.mark.parametrize("module", KERNEL_MODULES)
 def test_the_fence_covers_every_file_the_kernels_import(module):
     """Every coopmj module a kernel module imports from is in its SOURCES (a kernel can only
     call into, or fold constants from, what its module imports)."""

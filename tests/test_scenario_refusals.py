@@ -74,6 +74,13 @@ CASES = [
     ("missing duration", "duration", _DELETE, "duration"),
     ("custom formation without offsets", "formation", {"shape": "custom"}, "formation.offsets"),
     ("mujoco control period not a multiple", "plant", "mujoco", "control_dt"),
+    (
+        "compiled integrator with another method",
+        "integrator",
+        {"method": "RK45", "backend": "compiled"},
+        "integrator.backend",
+    ),
+    ("unknown integrator backend", "integrator", {"backend": "fortran"}, "integrator.backend"),
     ("noise on the ideal plant", "sensing", {"noise": {"position": 0.01}}, "sensing.noise"),
     ("unknown noise key", "sensing", {"noise": {"positon": 0.01}}, "sensing.noise.positon"),
     (

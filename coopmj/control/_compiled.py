@@ -38,7 +38,7 @@ from .command import KNEE
 from .layout import A_HAT_DOT, DELTA, E_NU, ETA, ETA_DOT, FORCE, NU_D, NU_D_DOT, TAU, Z_DOT, Z
 
 REHASH = "python -m coopmj.plants._compiled --rehash"
-"""The command that records the current hashes in both kernel modules."""
+"""The command that records the current hashes in kernel modules (the law's and the plants')."""
 
 
 def sources_sha256(paths: Iterable[Path]) -> str:

@@ -28,11 +28,35 @@ class MessageHistory:
         self._horizon = float(self.delays.max())
         self._times = np.empty(capacity)
         self._values = np.empty((capacity, len(self.delays), width), dtype=complex)
-        self._n = 0
+        self._count = np.zeros(1, dtype=np.int64)  # an array: the compiled twin updates it
         self._senders = np.arange(len(self.delays))
+
+    @property
+    def _n(self) -> int:
+        return int(self._count[0])
+
+    @_n.setter
+    def _n(self, n: int) -> None:
+        self._count[0] = n
 
     def __len__(self) -> int:
         return self._n
+
+    @property
+    def derivative_scale(self) -> float:
+        """h: a stored value x + i h x' carries its derivative x'."""
+        return self._h
+
+    def buffers(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(times, values, fill count (1,)): the storage the compiled twin
+        (:mod:`._compiled_delay`) reads and appends to in place. Valid until the next
+        :meth:`make_room` or :meth:`push` that has to make room."""
+        return self._times, self._values, self._count
+
+    def make_room(self, t: float) -> None:
+        """Make room for a sample at time t if the buffers are full (as :meth:`push` does)."""
+        if self._n == len(self._times):
+            self._compact(t)
 
     def push(self, t: float, values: np.ndarray) -> None:
         """Store the broadcasts made at time t (times must not decrease)."""
@@ -68,14 +92,15 @@ class MessageHistory:
         ``current`` (m, width) are the values at t itself, not yet stored; they close the
         interpolation interval for delays shorter than the last stored step."""
         query = t - self.delays
-        if self._n == 0:
+        n = self._n
+        if n == 0:
             return current.copy()
-        times = self._times[: self._n]
+        times = self._times[:n]
         # Append (t, current) virtually as the newest sample.
         idx = np.searchsorted(times, query, side="right")  # first stored sample after query
-        past = idx < self._n
-        lo = np.clip(idx - 1, 0, self._n - 1)
-        hi = np.minimum(idx, self._n - 1)
+        past = idx < n
+        lo = np.clip(idx - 1, 0, n - 1)
+        hi = np.minimum(idx, n - 1)
         t_lo, t_hi = times[lo], np.where(past, times[hi], t)
         v_lo = self._values[lo, self._senders]
         v_hi = np.where(past[:, None], self._values[hi, self._senders], current)

@@ -28,6 +28,7 @@ and caches its kernels only while it is current; after an edit of either file, r
 from __future__ import annotations
 
 import argparse
+import importlib
 import inspect
 import math
 import sys
@@ -43,7 +44,7 @@ from ..control._compiled import cache_while_current, evaluate_current, record_sh
 
 SOURCES = (Path(layout.__file__), Path(law.__file__))
 """The files other than this one whose contents the kernels compile in."""
-SOURCES_SHA256 = "5f8d8cfe89e1c8fafc2721dad4289d99d6733bced4dfbf444c7533a74362e49a"
+SOURCES_SHA256 = "fe445426c6e77587a09fc290bd4603efce840d4b978792434568463c346e75c2"
 """Their :func:`..control._compiled.sources_sha256` when this file was last updated."""
 
 _JIT = dict(cache=cache_while_current(__name__, SOURCES, SOURCES_SHA256), nogil=True)
@@ -389,9 +390,12 @@ def control_period(
 
 
 def rehash() -> None:
-    """Record the current source hashes in both kernel modules: the law's first, because
-    this module's hash covers the law's file."""
-    for module in (law, sys.modules[__name__]):
+    """Record the current source hashes in the kernel modules: the law's first, because
+    the plants' hashes cover the law's file."""
+    # By name: the ideal plant's kernels are fenced the same way, but this module's kernels
+    # compile in nothing of theirs (an import would put them in this fence's SOURCES).
+    ideal = importlib.import_module(f"{__package__}._ideal_compiled")
+    for module in (law, sys.modules[__name__], ideal):
         changed = record_sha256(Path(str(module.__file__)), module.SOURCES)
         print(f"{module.__file__}: {'updated' if changed else 'current'}")
 

@@ -18,6 +18,7 @@ from ..fields import bound
 __all__ = [
     "IdealPlantCfg",
     "InitialState",
+    "IntegratorBackend",
     "IntegratorCfg",
     "IntegratorMethod",
     "MujocoPlantCfg",
@@ -27,6 +28,10 @@ __all__ = [
 
 IntegratorMethod = Literal["DOP853", "RK45", "Radau", "BDF", "LSODA"]
 """The scipy ODE solvers the ideal plant can use."""
+
+IntegratorBackend = Literal["compiled", "scipy"]
+"""``compiled``: DOP853 in compiled code (:mod:`coopmj.plants.dop853`), scipy's tableau and
+step control; ``scipy``: scipy's own solver object, stepped from Python (the reference)."""
 
 
 @dataclass(kw_only=True)
@@ -51,9 +56,13 @@ class NoiseCfg:
 
 @dataclass(kw_only=True)
 class IntegratorCfg:
-    """The ideal plant's ODE solver (scipy), an explicit adaptive Runge-Kutta method."""
+    """The ideal plant's ODE solver, an adaptive Runge-Kutta method of scipy's."""
 
     method: IntegratorMethod = "DOP853"
+    backend: IntegratorBackend = "compiled"
+    """``compiled``: DOP853 and the closed loop's right-hand side compiled (numba), with
+    scipy's tableau and step control, so it takes the steps scipy's takes (DOP853 only);
+    ``scipy``: scipy's solver stepped from Python, the reference (every method)."""
     rtol: float = bound(1e-9, gt=0.0, lt=1.0)
     atol: float = bound(1e-11, gt=0.0)
 

@@ -4,9 +4,12 @@
     m_j v' = (tau_r + tau_l) / R,   I_j omega' = L (tau_r - tau_l) / R
 
 The controller runs in continuous time, as in the paper: robots, estimates a_hat and the
-laws form one ODE integrated by a scipy adaptive Runge-Kutta solver (DOP853 by default).
-Its step control handles the fast first instants, where the law's gains are largest, and
-then lengthens the step. With communication delays the step is capped at the shortest
+laws form one ODE integrated by an adaptive Runge-Kutta solver, DOP853 by default. Its
+step control handles the fast first instants, where the law's gains are largest, and
+then lengthens the step. By default the solver and the right-hand side run compiled
+(:mod:`.dop853`: scipy's DOP853 tableau and step control, in numba); ``integrator.backend:
+scipy`` steps scipy's own solver from Python on :meth:`IdealPlant._rhs`, the reference
+(and the only way to the other methods). With communication delays the step is capped at the shortest
 positive delay so that every delayed value lies in the stored history (method of steps).
 
 With a projection box (``controller.estimate_bounds``) the solver integrates the projected
@@ -28,6 +31,7 @@ from ..control.adaptive import body_forces
 from ..control.controller import CooperativeController
 from .base import PlantMetrics, SimulationDiverged, Snapshot
 from .config import IdealPlantCfg, InitialState
+from .dop853 import CompiledDop853
 
 __all__ = ["IdealPlant"]
 
@@ -65,20 +69,32 @@ class IdealPlant:
         self._clip = bool(np.any(np.isfinite(box)))
         solver = cfg.integrator
         y0 = np.concatenate([initial.pose.ravel(), initial.nu.ravel(), initial.a_hat.ravel()])
-        self.evaluations = 0
+        self._evaluations = 0
         self.extra_shapes: dict[str, tuple[int, ...]] = {}  # no plant-specific diagnostics
-        self._solver = _SOLVERS[solver.method](
-            self._rhs,
-            0.0,
-            y0,
-            t_bound=cfg.horizon,
-            rtol=solver.rtol,
-            atol=solver.atol,
-            max_step=cfg.max_step,
+        tolerances = dict(
+            t_bound=cfg.horizon, rtol=solver.rtol, atol=solver.atol, max_step=cfg.max_step
         )
+        self._compiled: CompiledDop853 | None = None
+        if solver.backend == "compiled":
+            if solver.method != "DOP853":
+                raise ValueError(
+                    f"integrator.backend: compiled integrates DOP853 only (method is "
+                    f"{solver.method}); allowed: scipy"
+                )
+            self._compiled = CompiledDop853(y0, controller, self._params, **tolerances)
+        else:
+            self._solver = _SOLVERS[solver.method](self._rhs, 0.0, y0, **tolerances)
         self._t, self._y = 0.0, y0
         self._dense = None
         self._commit(0.0, y0)
+
+    @property
+    def evaluations(self) -> int:
+        """Right-hand side evaluations so far (the compiled path builds the dense output
+        only for the steps that hold a requested time, so it counts fewer)."""
+        if self._compiled is not None:
+            return self._compiled.evaluations
+        return self._evaluations
 
     @property
     def time(self) -> float:
@@ -94,7 +110,9 @@ class IdealPlant:
         return y[: 3 * m].reshape(m, 3), y[3 * m : 5 * m].reshape(m, 2), a_hat
 
     def _rhs(self, t: float, y: np.ndarray) -> np.ndarray:
-        self.evaluations += 1
+        """y' of the closed loop: (6) driven by the law's torques, and (19) (the compiled
+        twin is :func:`._ideal_compiled.rhs`)."""
+        self._evaluations += 1
         pose, nu, a_hat = self._split(y)
         out = self.controller.evaluate(t, pose, nu, a_hat)
         theta = pose[:, 2]
@@ -108,6 +126,10 @@ class IdealPlant:
             self.controller.commit(t, self.controller.evaluate(t, pose, nu, a_hat))
 
     def advance(self, t_end: float) -> None:
+        if self._compiled is not None:
+            self._y = self._compiled.advance(t_end)
+            self._t = t_end
+            return
         solver = self._solver
         while solver.t < t_end - 1e-12:
             if solver.status != "running":

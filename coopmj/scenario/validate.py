@@ -138,6 +138,12 @@ def validate(s: Scenario) -> None:
         raise ScenarioError(
             "sensing.noise", "is applied by the MuJoCo plant only; allowed with plant: ideal: zeros"
         )
+    if s.integrator.backend == "compiled" and s.integrator.method != "DOP853":
+        raise ScenarioError(
+            "integrator.backend",
+            f"compiled integrates DOP853 only (method is {s.integrator.method}); "
+            "allowed: scipy, or method: DOP853",
+        )
     if s.plant == "ideal" and s.robots.torque_limit is not None:
         raise ScenarioError(
             "robots.torque_limit",
