@@ -147,10 +147,12 @@ class CooperativeController:
         self.compiled_law: LawConstants | None = None
         """The law's constants as the kernels of :mod:`._compiled` take them (if compiled)."""
         if compiled:
-            from . import _compiled  # numba, imported only when a compiled law is built
+            # numba, imported only when a compiled law is built
+            from . import _compiled, _compiled_delay
 
             p = cfg
             self._kernels = _compiled
+            self._read_history = _compiled_delay.received
             self.compiled_law = _compiled.pack_law(
                 k3=p.k,
                 K=self.K,
@@ -255,7 +257,10 @@ class CooperativeController:
             q3, delta = np.empty(m, complex), np.empty(m, complex)
             z = np.empty((m, 3), complex)
             k.local_terms(pose, nu, ref, law.gains, law.robot, q3, z, delta, s)
-            received = self.history.received(t, s)
+            # The history's compiled twin: the values of history.received without numpy's
+            # per-call cost (the ideal plant's snapshots read the history every sample).
+            h, received = self.history, np.empty((m, 2), complex)
+            self._read_history(*h.buffers(), h.delays, h.derivative_scale, t, s, received)
             k.finish_law(nu, a_hat, ref, *law, q3, z, delta, s, received, out)
         return ControlOutput(out, s)
 
