@@ -1,8 +1,10 @@
 """Closed-loop throughput against bare ``mj_step`` of the same compiled model.
 
 One process, one run: for 5, 20, 100 and 500 robots (ring graph) at the default rates
-(physics 2 ms, control 10 ms, record 20 ms), plus a denser graph and the ideal plant on
-paper_fig3.yaml, it measures simulated seconds per wall second and where the time goes.
+(physics 2 ms, control 10 ms, record 20 ms), plus a denser graph, it measures simulated
+seconds per wall second and where the time goes. The ideal plant is measured apart
+(:func:`ideal_plant`): the compiled integrator against scipy's, on paper_fig3.yaml and
+paper_fig3_delays.yaml.
 Bare stepping replays the torques the closed loop applied, so both do the same physics.
 
 - physics: inside ``mj_step``;
@@ -24,6 +26,7 @@ differed by up to 40 % in speed, which swamped the overhead being measured. Over
 each run's overhead (closed-loop wall / bare wall - 1); the median overhead is close to,
 not exactly, the ratio of the median throughputs.
 Usage:  python benchmarks/throughput.py [--out results.json] [--quick] [--robots 5 20 ...]
+        [--no-ideal | --no-mujoco] [--repeat 7]
 """
 
 from __future__ import annotations
@@ -149,18 +152,95 @@ def shares(setup: Setup) -> dict:
     }
 
 
-def ideal_paper() -> dict:
-    setup = build(load_scenario(scenarios_dir() / "paper_fig3.yaml"))
-    start = time.perf_counter()
+IDEAL_SCENARIOS = ("paper_fig3", "paper_fig3_delays")
+
+
+def _ideal_run(name: str, backend: str, duration: float | None) -> dict:
+    """One run of a shipped ideal-plant scenario on one integrator backend: wall and CPU
+    seconds of the runner's loop (plant construction included), and its final errors."""
+    data = read_mapping(scenarios_dir() / f"{name}.yaml")
+    data.setdefault("integrator", {})["backend"] = backend
+    if duration is not None:
+        data.update(duration=duration)
+        data.pop("expect", None)
+    setup = build(load_scenario(data))
+    wall, cpu = time.perf_counter(), time.process_time()
     result = simulate(setup, progress=False)
-    wall = time.perf_counter() - start
+    m = result.metrics
     return {
-        "scenario": "paper_fig3 (ideal plant)",
-        "sim_s": result.metrics["sim_time_s"],
-        "wall_s": wall,
-        "throughput": result.metrics["sim_time_s"] / wall,
-        "formation_error_final": result.metrics["formation_error_final"],
+        "wall_s": time.perf_counter() - wall,
+        "cpu_s": time.process_time() - cpu,
+        "sim_s": m["sim_time_s"],
+        "rhs_evaluations": m["rhs_evaluations"],
+        "formation_error_final": m["formation_error_final"],
+        "centroid_error_final": m["centroid_error_final"],
     }
+
+
+def ideal_plant(repeat: int, quick: bool) -> list[dict]:
+    """The ideal plant, compiled integrator against the scipy reference, on paper_fig3 and
+    paper_fig3_delays. Per scenario: one scipy run between compiled runs (``repeat`` of
+    them, median taken), so both see the same machine; the speedup is scipy's CPU time over
+    the compiled median's. The delay ratio compares the compiled runs with and without
+    delays (the same scenario otherwise)."""
+    duration = 0.5 if quick else None
+    for name in IDEAL_SCENARIOS:  # compile (or load) the kernels before timing anything
+        _ideal_run(name, "compiled", 0.05)
+    rows = []
+    for name in IDEAL_SCENARIOS:
+        half = max(1, repeat // 2)
+        compiled = [_ideal_run(name, "compiled", duration) for _ in range(half)]
+        scipy = _ideal_run(name, "scipy", duration)
+        compiled += [_ideal_run(name, "compiled", duration) for _ in range(repeat - half)]
+        cpu = float(np.median([r["cpu_s"] for r in compiled]))
+        wall = float(np.median([r["wall_s"] for r in compiled]))
+        last = compiled[-1]
+        rows.append(
+            {
+                "scenario": name,
+                "sim_s": last["sim_s"],
+                "compiled_wall_s": wall,
+                "compiled_cpu_s": cpu,
+                "compiled_cpu_range_s": [
+                    min(r["cpu_s"] for r in compiled),
+                    max(r["cpu_s"] for r in compiled),
+                ],
+                "scipy_wall_s": scipy["wall_s"],
+                "scipy_cpu_s": scipy["cpu_s"],
+                "speedup_cpu": scipy["cpu_s"] / cpu,
+                "compiled_rhs_evaluations": last["rhs_evaluations"],
+                "scipy_rhs_evaluations": scipy["rhs_evaluations"],
+                "compiled_formation_error_final": last["formation_error_final"],
+                "scipy_formation_error_final": scipy["formation_error_final"],
+                "formation_error_final_rel_diff": abs(
+                    last["formation_error_final"] / scipy["formation_error_final"] - 1
+                ),
+                "centroid_error_final_rel_diff": abs(
+                    last["centroid_error_final"] / scipy["centroid_error_final"] - 1
+                ),
+                "repeat": repeat,
+            }
+        )
+    plain, delayed = rows
+    delayed["delay_ratio_cpu"] = delayed["compiled_cpu_s"] / plain["compiled_cpu_s"]
+    delayed["delay_ratio_cpu_scipy"] = delayed["scipy_cpu_s"] / plain["scipy_cpu_s"]
+    return rows
+
+
+def ideal_table(rows: list[dict]) -> list[str]:
+    lines = [
+        "| scenario | simulated [s] | compiled CPU [s] | scipy CPU [s] | speedup | "
+        "RHS evaluations, compiled / scipy | final formation error, relative difference |",
+        "|" + "---|" * 7,
+    ]
+    for r in rows:
+        lines.append(
+            f"| {r['scenario']} | {r['sim_s']:g} | {r['compiled_cpu_s']:.2f} | "
+            f"{r['scipy_cpu_s']:.2f} | {r['speedup_cpu']:.1f}x | "
+            f"{r['compiled_rhs_evaluations']} / {r['scipy_rhs_evaluations']} | "
+            f"{r['formation_error_final_rel_diff']:.1e} |"
+        )
+    return lines
 
 
 def main() -> None:
@@ -174,7 +254,12 @@ def main() -> None:
         default=[5, 20, 100, 500],
         help="robot counts (ring graph); 100 also runs with 10 neighbours each",
     )
-    parser.add_argument("--no-ideal", action="store_true", help="skip the ideal-plant run")
+    parser.add_argument("--no-ideal", action="store_true", help="skip the ideal-plant runs")
+    parser.add_argument(
+        "--no-mujoco",
+        action="store_true",
+        help="skip the MuJoCo runs: only the ideal plant, the MuJoCo rows already in --out kept",
+    )
     parser.add_argument(
         "--repeat",
         type=int,
@@ -183,6 +268,8 @@ def main() -> None:
     )
     args = parser.parse_args()
     cases = [(n, k) for n in args.robots for k in ((1, 10) if n == 100 else (1,))]
+    if args.no_mujoco:
+        cases = []
     rows = []
     # Compile (or load) the numba kernels before timing anything.
     shares(build(load_scenario(mujoco_scenario(5, 0.1))))
@@ -214,7 +301,7 @@ def main() -> None:
             f"overhead {100 * row['overhead']:6.1f} %",
             flush=True,
         )
-    ideal = None if args.no_ideal else ideal_paper()
+    ideal = None if args.no_ideal else ideal_plant(max(1, min(args.repeat, 5)), args.quick)
     header = (
         "| robots | edges | closed loop [sim s / s] | bare mj_step [sim s / s] | overhead | "
         "overhead, range | physics | controller | logging | other | controller per period [us] |"
@@ -230,13 +317,19 @@ def main() -> None:
             f"{100 * r['other_share']:.1f} % | {r['controller_us_per_period']:.1f} |"
         )
     print("\n".join(lines))
+    ideal_lines = ideal_table(ideal) if ideal else []
     if ideal:
+        delayed = ideal[1]
+        print("\n".join(["", "ideal plant, compiled integrator against scipy's:", *ideal_lines]))
         print(
-            f"\nideal plant, paper_fig3.yaml: {ideal['sim_s']:.0f} s simulated in {ideal['wall_s']:.1f} s "
-            f"({ideal['throughput']:.2f} sim s / s), final formation error {ideal['formation_error_final']:.2e} m"
+            f"with delays / without, compiled: {delayed['delay_ratio_cpu']:.2f}x CPU "
+            f"(scipy: {delayed['delay_ratio_cpu_scipy']:.2f}x)"
         )
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
+    if args.no_mujoco and out.exists():  # keep the MuJoCo rows measured before
+        before = json.loads(out.read_text())
+        rows, lines = before.get("mujoco", []), before.get("table", [])
     out.write_text(
         json.dumps(
             {
@@ -248,6 +341,7 @@ def main() -> None:
                 "mujoco": rows,
                 "ideal": ideal,
                 "table": lines,
+                "ideal_table": ideal_lines,
             },
             indent=2,
         )
