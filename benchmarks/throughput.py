@@ -327,17 +327,21 @@ def main() -> None:
         )
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    if args.no_mujoco and out.exists():  # keep the MuJoCo rows measured before
+    machine = {
+        "python": platform.python_version(),
+        "cpu": platform.processor(),
+        "mujoco": mujoco.__version__,
+    }
+    mujoco_machine = machine
+    if args.no_mujoco and out.exists():  # keep the MuJoCo rows measured before, and on what
         before = json.loads(out.read_text())
         rows, lines = before.get("mujoco", []), before.get("table", [])
+        mujoco_machine = before.get("machine", machine)
     out.write_text(
         json.dumps(
             {
-                "machine": {
-                    "python": platform.python_version(),
-                    "cpu": platform.processor(),
-                    "mujoco": mujoco.__version__,
-                },
+                "machine": mujoco_machine,
+                "ideal_machine": machine,
                 "mujoco": rows,
                 "ideal": ideal,
                 "table": lines,
