@@ -174,3 +174,101 @@ def test_step_physics_and_end_period_compose_advance(mj):
     assert a.t == b.t == pytest.approx(0.5)
     np.testing.assert_array_equal(a.pose, b.pose)
     np.testing.assert_array_equal(a.control.values, b.control.values)
+
+
+def _stepped(setup):
+    """The plant taking one mj_step call from Python per period (the reference path)."""
+    from coopmj.plants.mujoco_plant import MujocoPlant
+
+    cfg = dataclasses.replace(setup.plant, compiled_physics=False)
+    return MujocoPlant(cfg, setup.initial, build_controller(setup))
+
+
+def test_compiled_physics_gives_the_same_run_as_stepping_from_python(mj):
+    """Whole blocks of periods with mj_step called from compiled code (the default) and one
+    mj_step call from Python per period run the same closed loop bit for bit: every
+    recorded series, the engine's final state, every metric but the wall time."""
+    mj["robots"]["torque_limit"] = 0.1  # saturation counted on both paths
+    setup = build(load_scenario(mj))
+    blocks, stepped = _plant(setup), _stepped(setup)
+    assert blocks.compiled_physics and not stepped.compiled_physics
+    a = simulate(setup, plant=blocks, progress=False)
+    b = simulate(setup, plant=stepped, progress=False)
+    assert a.diverged is None and b.diverged is None
+    series = zip(a.timeseries.arrays().items(), b.timeseries.arrays().values(), strict=True)
+    for (name, x), y in series:
+        np.testing.assert_array_equal(x, y, err_msg=name)
+    np.testing.assert_array_equal(blocks.data.qpos, stepped.data.qpos)
+    np.testing.assert_array_equal(blocks.data.qvel, stepped.data.qvel)
+    assert blocks.periods == stepped.periods == 300
+    timing = {"wall_time_s", "real_time_factor"}
+    assert {k: v for k, v in a.metrics.items() if k not in timing} == {
+        k: v for k, v in b.metrics.items() if k not in timing
+    }
+    assert 0 < a.metrics["torque_saturation_fraction"] < 1
+
+
+def test_compiled_physics_sees_floor_contacts_as_stepping_does(mj):
+    """A robot rolled onto its side comes to touch the floor off its tread: both paths
+    flag it in the same samples, and only it, and in the run's metric."""
+    setup = build(load_scenario(mj))
+    plants = _plant(setup), _stepped(setup)
+    flags = []
+    for plant in plants:
+        q, geometry = plant.index.qpos_adr[1], plant.index.geometry
+        plant.data.qpos[q + 2] = geometry.half_axle + geometry.wheel_radius - 0.001
+        plant.data.qpos[q + 3 : q + 7] = [np.cos(np.pi / 4), np.sin(np.pi / 4), 0, 0]
+        samples = []
+        for t in np.arange(1, 11) * 0.02:
+            plant.advance(t)
+            samples.append(plant.snapshot().extras["floor_contact"])
+        flags.append(np.array(samples))
+        assert plant.metrics()["chassis_floor_contact"]
+    np.testing.assert_array_equal(flags[0], flags[1])
+    assert flags[0][:, 1].any() and not np.delete(flags[0], 1, axis=1).any()
+    np.testing.assert_array_equal(plants[0].data.qpos, plants[1].data.qpos)
+
+
+def test_without_mujocos_library_the_plant_steps_from_python(mj, monkeypatch):
+    """No MuJoCo library beside the bindings: a warning says so and the run steps from
+    Python, with the same result."""
+    from coopmj.plants import mujoco_c
+
+    def missing():
+        raise mujoco_c.Unavailable("no MuJoCo library (libmujoco.so*) in /nowhere")
+
+    setup = build(load_scenario(mj))
+    monkeypatch.setattr(mujoco_c, "library_path", missing)
+    monkeypatch.setattr(mujoco_c, "_library", missing)
+    with pytest.warns(RuntimeWarning, match="C API is not usable .*libmujoco"):
+        fallback = _plant(setup)
+    monkeypatch.undo()
+    assert fallback.fused and not fallback.compiled_physics
+    reference = _plant(setup)
+    assert reference.compiled_physics
+    fallback.advance(0.3)
+    reference.advance(0.3)
+    np.testing.assert_array_equal(fallback.data.qpos, reference.data.qpos)
+
+
+def test_c_views_follow_mjdata(mj):
+    """The views the compiled loop reads (mujoco_c.data_views) show what the bindings do,
+    after the contacts have changed many times."""
+    import mujoco
+
+    from coopmj.plants import mujoco_c
+
+    plant = _stepped(build(load_scenario(mj)))
+    model, data = plant.model, plant.data
+    views = mujoco_c.data_views(data)
+    arena, _, size, geom, pos = views.layout
+    for _ in range(50):
+        data.ctrl[:] = np.random.default_rng(0).uniform(-0.3, 0.3, model.nu)
+        mujoco.mj_step(model, data, nstep=7)
+        n = data.ncon
+        assert views.ncon[0] == n > 0 and views.arena[0] == arena
+        start = views.contact[0] - arena
+        rows = views.arena_i32[start // 4 : start // 4 + n * size // 4].reshape(n, -1)
+        words = views.arena_f64[start // 8 : start // 8 + n * size // 8].reshape(n, -1)
+        np.testing.assert_array_equal(rows[:, geom // 4 : geom // 4 + 2], data.contact.geom)
+        np.testing.assert_array_equal(words[:, pos // 8 : pos // 8 + 3], data.contact.pos)

@@ -36,6 +36,9 @@ from typing import NamedTuple
 
 import numba
 import numpy as np
+from llvmlite import ir
+from numba import types
+from numba.extending import intrinsic
 
 from ..control import _compiled as law
 from ..control import layout
@@ -386,6 +389,144 @@ def control_period(
         s,
     )
     return hold(out[:, layout.TAU : layout.TAU + 2], limit, robot_adr, ctrl, state)
+
+
+@intrinsic
+def call_c(typingctx, address, first, second):
+    """Call ``void f(void*, void*)`` at ``address`` with two pointers, all three passed as
+    integers: ``mj_step(model, data)`` through MuJoCo's C API from compiled code.
+
+    The addresses are arguments, never constants, because the library and the structs
+    move from process to process while numba's cache keeps a kernel across processes: a
+    kernel compiled with an address folded in would call into nowhere when loaded."""
+    if not all(isinstance(t, types.Integer) for t in (address, first, second)):
+        return None
+
+    def codegen(context, builder, signature, args):
+        ptr = ir.IntType(8).as_pointer()
+        fnty = ir.FunctionType(ir.VoidType(), [ptr, ptr])
+        function = builder.inttoptr(args[0], fnty.as_pointer())
+        builder.call(function, [builder.inttoptr(args[1], ptr), builder.inttoptr(args[2], ptr)])
+        return context.get_dummy_value()
+
+    return types.void(address, first, second), codegen
+
+
+# run_periods' status: every period run, MuJoCo warned or the state or torques are not
+# finite (as control_period's False), the contacts are not where the layout says.
+BLOCK_DONE, BLOCK_DIVERGED, BLOCK_LAYOUT = 0, 1, 2
+
+PER_BLOCK = ("n", "refs", "first")
+""":func:`run_periods`' first arguments, which change every call."""
+
+
+@numba.njit(**_JIT)
+def run_periods(
+    n,
+    refs,
+    first,
+    step,
+    ncon,
+    contact,
+    arena,
+    arena_i32,
+    arena_f64,
+    arena_layout,
+    warnings,
+    qpos,
+    qvel,
+    xaxis,
+    xanchor,
+    ctrl,
+    robot_adr,
+    wheel_y,
+    geom_info,
+    R,
+    tread,
+    floor,
+    slip_threshold,
+    warnings0,
+    limit,
+    dt,
+    state,
+    counters,
+    out,
+    s,
+    gains,
+    flags,
+    bounds,
+    robot,
+    indptr,
+    cols,
+    weights,
+):
+    """``n`` whole control periods, physics included: for each, ``step[3]`` calls of
+    ``mj_step`` through the C API (:func:`call_c`; ``step`` = its address, the MjModel's
+    and the MjData's) under the held torques, then :func:`control_period` at the next
+    instant, whose reference is ``refs[first + i]``. The same work as the plant's
+    ``step_physics`` then ``end_period``, period by period, with nothing between them.
+
+    The contacts are read as :mod:`.mujoco_c` lays them out: ``ncon``, ``contact`` and
+    ``arena`` are views of ``d->ncon``, ``d->contact`` and ``d->arena``, the arena is seen
+    through ``arena_i32`` and ``arena_f64``, and ``arena_layout`` gives its address, size,
+    sizeof(mjContact) and the byte offsets of its ``geom`` and ``pos``. ``d->contact`` is
+    read again after every period, as MuJoCo sets it anew in each collision pass.
+
+    Returns (periods whose physics ran, status ``BLOCK_*``); on a failure the last of
+    them is the one that failed, as when ``end_period`` raises after ``step_physics``."""
+    function, model, data, nstep = step[0], step[1], step[2], step[3]
+    size, geom_at, pos_at = arena_layout[2], arena_layout[3] // 4, arena_layout[4] // 8
+    for i in range(n):
+        for _ in range(nstep):
+            call_c(function, model, data)
+        m = np.int64(ncon[0])
+        start = 0
+        if m > 0:
+            start = contact[0] - arena_layout[0]
+            if (
+                arena[0] != arena_layout[0]
+                or start < 0
+                or start % 8 != 0
+                or start + m * size > arena_layout[1]
+            ):
+                return i + 1, BLOCK_LAYOUT
+        rows = arena_i32[start // 4 : start // 4 + m * (size // 4)].reshape((m, size // 4))
+        words = arena_f64[start // 8 : start // 8 + m * (size // 8)].reshape((m, size // 8))
+        if not control_period(
+            m,
+            rows[:, geom_at : geom_at + 2],
+            words[:, pos_at : pos_at + 3],
+            refs[first + i],
+            warnings,
+            qpos,
+            qvel,
+            xaxis,
+            xanchor,
+            ctrl,
+            robot_adr,
+            wheel_y,
+            geom_info,
+            R,
+            tread,
+            floor,
+            slip_threshold,
+            warnings0,
+            limit,
+            dt,
+            state,
+            counters,
+            out,
+            s,
+            gains,
+            flags,
+            bounds,
+            robot,
+            indptr,
+            cols,
+            weights,
+        ):
+            return i + 1, BLOCK_DIVERGED
+    return n, BLOCK_DONE
 
 
 def rehash() -> None:

@@ -95,6 +95,10 @@ class MujocoPlantCfg:
     fused: bool = True
     """Run each control period as one compiled call when the controller allows it (compiled,
     no delays, no noise); False forces the step-by-step reference path."""
+    compiled_physics: bool = True
+    """With the fused period, run whole blocks of periods (up to the next time the plant
+    is advanced to) in one compiled call that also steps MuJoCo, through its C API; False:
+    one ``mj_step`` call from Python per period (the reference, which gives the same run)."""
 
 
 @dataclass(frozen=True, kw_only=True)

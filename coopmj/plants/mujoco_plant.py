@@ -16,6 +16,7 @@ same steps run one by one from Python; the tests check both paths agree.
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Iterator
 from contextlib import contextmanager
 from typing import Any
@@ -25,7 +26,10 @@ import numpy as np
 
 from ..control.controller import ControlOutput, CooperativeController
 from ..control.layout import A_HAT_DOT, TAU, WIDTH
+from . import mujoco_c
 from ._compiled import (
+    BLOCK_DONE,
+    BLOCK_LAYOUT,
     COUNTERS,
     STATE_COLUMNS,
     STATE_WIDTH,
@@ -35,6 +39,7 @@ from ._compiled import (
     hold,
     integrate_estimates,
     observe,
+    run_periods,
 )
 from .base import PlantMetrics, SimulationDiverged, Snapshot
 from .config import InitialState, MujocoPlantCfg
@@ -181,12 +186,39 @@ class MujocoPlant:
         law = controller.compiled_law
         self._period_args = (*loop, *law) if self.fused and law is not None else ()
         self._references, self._reference_k0 = np.empty((0, 8)), 0
+        # run_periods' arguments after the per-block ones (_compiled.PER_BLOCK), when whole
+        # blocks of periods, physics included, run in one compiled call.
+        self._block_args = self._bind_blocks() if self.fused and cfg.compiled_physics else ()
+        self.compiled_physics = bool(self._block_args)
 
         # The first instant: read, evaluate, hold (out is still zero: nothing to integrate,
         # and no torque was held before: no saturation to count). A failure is reported by
         # the first advance(), so that the runner records the start and says why it stopped.
         self._failed_at_start = not self._end_period()
         self._counters[2:4] = 0.0  # the settled start's slip is not part of the run
+
+    def _bind_blocks(self) -> tuple:
+        """run_periods' constant arguments, or () with a warning if MuJoCo's C API cannot
+        be used here (the run then takes one mj_step call from Python per period)."""
+        try:
+            step = np.array(
+                [
+                    mujoco_c.mj_step_address(),
+                    self.model._address,
+                    self.data._address,
+                    self._substeps,
+                ],
+                dtype=np.int64,
+            )
+            views = mujoco_c.data_views(self.data)
+        except mujoco_c.Unavailable as exc:
+            warnings.warn(
+                f"MuJoCo's C API is not usable ({exc}): stepping from Python instead",
+                RuntimeWarning,
+                stacklevel=3,
+            )
+            return ()
+        return (step, *views, *self._period_args)
 
     @property
     def time(self) -> float:
@@ -277,9 +309,26 @@ class MujocoPlant:
         if self._failed_at_start:
             self._unstable("non-finite initial state or torque")
         k_end = math.ceil((t_end - 1e-9) / self._dt)
+        if not self.compiled_physics:
+            while self._k < k_end:
+                self.step_physics()
+                self.end_period()
+            return
         while self._k < k_end:
-            self.step_physics()
-            self.end_period()
+            # The periods up to k_end whose references lie in the current block: the same
+            # blocks as period by period, hence the same reference values.
+            self._reference(self._k + 1)
+            first = self._k + 1 - self._reference_k0
+            n = min(k_end - self._k, len(self._references) - first)
+            ran, status = run_periods(n, self._references, first, *self._block_args)
+            self._k += ran
+            if status == BLOCK_LAYOUT:
+                raise RuntimeError(
+                    f"MuJoCo's contacts left the arena at t = {self.time:.4g} s "
+                    "(a layout the C API path did not expect); run with compiled_physics off"
+                )
+            if status != BLOCK_DONE:
+                self._unstable("non-finite state or torque")
 
     def _unstable(self, reason: str) -> None:
         warned = np.flatnonzero(self._warnings > self._warnings0)
