@@ -5,6 +5,15 @@ One process, one run: for 5, 20, 100 and 500 robots (ring graph) at the default 
 paper_fig3.yaml, it measures simulated seconds per wall second and where the time goes.
 Bare stepping replays the torques the closed loop applied, so both do the same physics.
 
+The closed loop runs as the runner runs it: whole blocks of control periods, physics
+included, in one compiled call per recorded sample (``plants._compiled.run_periods``, which
+calls ``mj_step`` through MuJoCo's C API). The reference path, one ``mj_step`` call from
+Python per period (``compiled_physics: False``), is timed the same way beside it (its own
+bare replay interleaved) unless ``--no-reference``.
+
+Where the time goes is timed on the reference path's pieces, since a compiled block cannot
+be split by timers:
+
 - physics: inside ``mj_step``;
 - controller: the one compiled call per control period between physics calls
   (``plants._compiled.control_period``: state read-out, contact and warning checks, laws
@@ -29,6 +38,7 @@ Usage:  python benchmarks/throughput.py [--out results.json] [--quick] [--robots
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import platform
 import time
@@ -37,6 +47,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from coopmj.plants.config import MujocoPlantCfg
 from coopmj.plants.mujoco_plant import MujocoPlant
 from coopmj.resources import scenarios_dir
 from coopmj.scenario import Setup, build, load_scenario
@@ -46,9 +57,13 @@ from coopmj.sim.recorder import Recorder
 from coopmj.sim.runner import record_times, simulate
 
 
-def _plant(setup: Setup) -> MujocoPlant:
+def _plant(setup: Setup, compiled_physics: bool = True) -> MujocoPlant:
+    if not compiled_physics:
+        assert isinstance(setup.plant, MujocoPlantCfg)
+        cfg = dataclasses.replace(setup.plant, compiled_physics=False)
+        return MujocoPlant(cfg, setup.initial, build_controller(setup))
     plant = make_plant(setup, build_controller(setup))
-    assert isinstance(plant, MujocoPlant)
+    assert isinstance(plant, MujocoPlant) and plant.compiled_physics
     return plant
 
 
@@ -77,9 +92,12 @@ def mujoco_scenario(n: int, duration: float, neighbours: int = 1) -> dict:
     return data
 
 
-def interleaved(setup: Setup, controls: list, chunk: float = 0.5) -> tuple[float, float]:
-    """Wall seconds of the closed loop and of bare ``mj_step``, measured in one run, taking
-    turns every ``chunk`` simulated seconds so that both see the same machine.
+def interleaved(
+    setup: Setup, controls: list, chunk: float = 0.5, compiled_physics: bool = True
+) -> tuple[float, float]:
+    """Wall seconds of the closed loop (``compiled_physics``: as the runner runs it; False:
+    the reference path) and of bare ``mj_step``, measured in one run, taking turns every
+    ``chunk`` simulated seconds so that both see the same machine.
 
     The bare side replays the control vectors the closed loop applied (``controls``, from
     :func:`shares`) on a second copy of the same compiled model and initial state, so the
@@ -87,7 +105,7 @@ def interleaved(setup: Setup, controls: list, chunk: float = 0.5) -> tuple[float
     turns run from the runner's ``on_sample`` hook, are timed apart and taken out of the
     closed loop's wall time; the closed loop comes back to a colder cache after each, so if
     anything its share is overstated."""
-    plant, bare = _plant(setup), _plant(setup)
+    plant, bare = _plant(setup, compiled_physics), _plant(setup)
     model, data = bare.model, bare.data
     per_chunk = max(1, round(chunk / setup.scenario.control_dt))
     replayed, bare_wall = 0, 0.0
@@ -117,7 +135,7 @@ def shares(setup: Setup) -> dict:
     """Where the time goes, from a run stepped through the plant's public pieces with each
     timed (the timers slow the loop, so its wall time is not the throughput); also the
     applied controls, for the bare replay."""
-    plant = _plant(setup)
+    plant = _plant(setup, compiled_physics=False)
     times = record_times(setup)
     recorder = Recorder.for_run(setup, plant, len(times))
     physics = control = logging = 0.0
@@ -176,6 +194,11 @@ def main() -> None:
     )
     parser.add_argument("--no-ideal", action="store_true", help="skip the ideal-plant run")
     parser.add_argument(
+        "--no-reference",
+        action="store_true",
+        help="skip timing the reference path (one mj_step call from Python per period)",
+    )
+    parser.add_argument(
         "--repeat",
         type=int,
         default=7,
@@ -194,6 +217,18 @@ def main() -> None:
         sim = float(record_times(setup)[-1])
         walls, bares = np.array([interleaved(setup, controls) for _ in range(args.repeat)]).T
         ratios = bares / walls  # closed-loop throughput over bare, per run
+        reference = {}
+        if not args.no_reference:
+            pairs = [
+                interleaved(setup, controls, compiled_physics=False) for _ in range(args.repeat)
+            ]
+            ref_walls, ref_bares = np.array(pairs).T
+            ref_over = ref_walls / ref_bares - 1
+            reference = {
+                "reference_throughput": sim / np.median(ref_walls),
+                "reference_overhead": float(np.median(ref_over)),
+                "reference_overhead_range": [float(np.min(ref_over)), float(np.max(ref_over))],
+            }
         row = {
             "robots": n,
             "edges": len(setup.graph.edges),
@@ -205,27 +240,35 @@ def main() -> None:
             "ratio_to_bare": float(np.median(ratios)),
             "overhead": float(np.median(1 / ratios - 1)),
             "overhead_range": [float(np.min(1 / ratios - 1)), float(np.max(1 / ratios - 1))],
+            **reference,
             "repeat": args.repeat,
         }
         rows.append(row)
         print(
             f"{n:>5} robots {row['edges']:>5} edges: {row['throughput']:8.2f} sim s/s, "
             f"bare {row['bare_throughput']:8.2f}, "
-            f"overhead {100 * row['overhead']:6.1f} %",
+            f"overhead {100 * row['overhead']:6.1f} %"
+            + (
+                f" (reference path {100 * reference['reference_overhead']:.1f} %)"
+                if reference
+                else ""
+            ),
             flush=True,
         )
     ideal = None if args.no_ideal else ideal_paper()
     header = (
         "| robots | edges | closed loop [sim s / s] | bare mj_step [sim s / s] | overhead | "
-        "overhead, range | physics | controller | logging | other | controller per period [us] |"
+        "overhead, range | overhead, reference path | physics | controller | logging | other | "
+        "controller per period [us] |"
     )
-    lines = [header, "|" + "---|" * 11]
+    lines = [header, "|" + "---|" * 12]
     for r in rows:
         lines.append(
             f"| {r['robots']} | {r['edges']} | {r['throughput']:.2f} | {r['bare_throughput']:.2f} | "
             f"{100 * r['overhead']:.1f} % | {100 * r['overhead_range'][0]:.1f} to "
             f"{100 * r['overhead_range'][1]:.1f} % | "
-            f"{100 * r['physics_share']:.1f} % | "
+            + (f"{100 * r['reference_overhead']:.1f} % | " if "reference_overhead" in r else "- | ")
+            + f"{100 * r['physics_share']:.1f} % | "
             f"{100 * r['controller_share']:.1f} % | {100 * r['logging_share']:.1f} % | "
             f"{100 * r['other_share']:.1f} % | {r['controller_us_per_period']:.1f} |"
         )
