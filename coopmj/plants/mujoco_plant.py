@@ -11,6 +11,11 @@ Between two physics calls the loop makes one compiled call
 (:func:`._compiled.control_period`) when it can: the controller compiled, every broadcast
 received at once, no sensor noise. Otherwise (delays, noise, the numpy controller) the
 same steps run one by one from Python; the tests check both paths agree.
+
+With that call, whole blocks of periods up to the time the plant is advanced to run in one
+compiled call that also steps MuJoCo, through its C API (:func:`._compiled.run_periods`,
+:mod:`.mujoco_c`; ``cfg.compiled_physics``, see docs/performance.md): the same run, bit for
+bit, as calling ``mj_step`` from Python period by period, without the Python in between.
 """
 
 from __future__ import annotations
@@ -76,8 +81,9 @@ class MujocoPlant:
     ----------
     cfg
         The plant's configuration: true parameters, time steps, torque limit, sensor noise,
-        and whether to take the single compiled call per control period (``cfg.fused``)
-        whenever the controller allows it.
+        whether to take the single compiled call per control period (``cfg.fused``)
+        whenever the controller allows it, and whether to run whole blocks of them with
+        the physics from compiled code (``cfg.compiled_physics``).
     initial
         The closed loop's state at t = 0.
     controller
