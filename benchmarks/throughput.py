@@ -6,8 +6,8 @@ paper_fig3.yaml, it measures simulated seconds per wall second and where the tim
 Bare stepping replays the torques the closed loop applied, so both do the same physics.
 
 The closed loop runs as the runner runs it: whole blocks of control periods, physics
-included, in one compiled call per recorded sample (``plants._compiled.run_periods``, which
-calls ``mj_step`` through MuJoCo's C API). The reference path, one ``mj_step`` call from
+included and samples taken, in one compiled call per block of 256 control instants
+(``plants._compiled.run_periods``, which calls ``mj_step`` through MuJoCo's C API). The reference path, one ``mj_step`` call from
 Python per period (``compiled_physics: False``), is timed the same way beside it (its own
 bare replay interleaved) unless ``--no-reference``.
 
@@ -26,7 +26,8 @@ Throughput comes from uninstrumented runs of the runner's own loop
 (:func:`coopmj.sim.runner.simulate` on a plant handed to it); the shares from one more run of
 the same (deterministic) scenario, stepped period by period through the plant's public
 pieces (``step_physics``, ``end_period``, ``snapshot``) with each timed by ``perf_counter``. In each timed run
-the closed loop and the bare replay take turns every 0.5 s simulated (:func:`interleaved`),
+the closed loop and the bare replay take turns every 0.5 s simulated, or every block on the
+compiled path (:func:`interleaved`),
 so that both see the same machine: on a shared 2-core host, separate runs minutes apart
 differed by up to 40 % in speed, which swamped the overhead being measured. Over
 ``--repeat`` runs (7) the table gives the median throughputs and the median, and range, of
@@ -102,8 +103,8 @@ def interleaved(
     The bare side replays the control vectors the closed loop applied (``controls``, from
     :func:`shares`) on a second copy of the same compiled model and initial state, so the
     physics does the same work (same motion, same contacts) without the controller. Its
-    turns run from the runner's ``on_sample`` hook, are timed apart and taken out of the
-    closed loop's wall time; the closed loop comes back to a colder cache after each, so if
+    turns run between the runner's blocks of samples (or from its ``on_sample`` hook, on
+    the reference path), are timed apart and taken out of the closed loop's wall time; the closed loop comes back to a colder cache after each, so if
     anything its share is overstated."""
     plant, bare = _plant(setup, compiled_physics), _plant(setup)
     model, data = bare.model, bare.data
@@ -119,12 +120,26 @@ def interleaved(
         bare_wall += time.perf_counter() - start
         replayed = upto
 
-    def take_turns(snap) -> None:
+    def take_turns() -> None:
         if plant.periods >= replayed + per_chunk:
             replay(plant.periods)
 
-    start = time.perf_counter()
-    simulate(setup, plant=plant, progress=False, on_sample=take_turns)
+    if compiled_physics:
+        # The runner takes the samples in blocks (plant.samples, one per block of
+        # references): the bare turns run between blocks, from a wrapper of that method.
+        blocks = plant.samples
+
+        def samples_with_turns(times):
+            for block in blocks(times):
+                yield block
+                take_turns()
+
+        setattr(plant, "samples", samples_with_turns)  # noqa: B010 (a method replaced)
+        start = time.perf_counter()
+        simulate(setup, plant=plant, progress=False)
+    else:  # the hook keeps the runner on its snapshot-per-sample loop
+        start = time.perf_counter()
+        simulate(setup, plant=plant, progress=False, on_sample=lambda snap: take_turns())
     wall = time.perf_counter() - start - bare_wall
     replay(len(controls))  # the last turn, after the closed loop's clock stopped
     assert plant.periods == len(controls), "the replay must cover the whole run"

@@ -185,15 +185,17 @@ def _stepped(setup):
 
 
 def test_compiled_physics_gives_the_same_run_as_stepping_from_python(mj):
-    """Whole blocks of periods with mj_step called from compiled code (the default) and one
-    mj_step call from Python per period run the same closed loop bit for bit: every
-    recorded series, the engine's final state, every metric but the wall time."""
+    """Whole blocks of periods with mj_step called from compiled code and the samples taken
+    there (the default) and one mj_step call from Python per period with a snapshot per
+    sample (an on_sample hook keeps the runner on that path) run the same closed loop bit
+    for bit: every recorded series, the engine's final state, every metric but the wall
+    time."""
     mj["robots"]["torque_limit"] = 0.1  # saturation counted on both paths
     setup = build(load_scenario(mj))
     blocks, stepped = _plant(setup), _stepped(setup)
     assert blocks.compiled_physics and not stepped.compiled_physics
     a = simulate(setup, plant=blocks, progress=False)
-    b = simulate(setup, plant=stepped, progress=False)
+    b = simulate(setup, plant=stepped, progress=False, on_sample=lambda snap: None)
     assert a.diverged is None and b.diverged is None
     series = zip(a.timeseries.arrays().items(), b.timeseries.arrays().values(), strict=True)
     for (name, x), y in series:
@@ -272,3 +274,31 @@ def test_c_views_follow_mjdata(mj):
         words = views.arena_f64[start // 8 : start // 8 + n * size // 8].reshape(n, -1)
         np.testing.assert_array_equal(rows[:, geom // 4 : geom // 4 + 2], data.contact.geom)
         np.testing.assert_array_equal(words[:, pos // 8 : pos // 8 + 3], data.contact.pos)
+
+
+def test_compiled_samples_stop_where_stepping_stops(mj):
+    """A physics step 25 times too long from t = 0.5 s blows the physics up some periods
+    later, inside a block: the samples taken in compiled code are those drive() yields
+    period by period, up to the same failure with the same message."""
+    from coopmj.plants.mujoco_plant import mujoco_warnings
+    from coopmj.sim.loop import drive
+
+    setup = build(load_scenario(mj))
+    blocks, stepped = _plant(setup), _stepped(setup)
+    times = np.arange(101) * 0.02
+    for plant in (blocks, stepped):
+        plant.advance(0.5)
+        plant.model.opt.timestep = 0.05
+    got, want = [], []
+    with mujoco_warnings(), pytest.raises(SimulationDiverged) as a:
+        for block in blocks.samples(times):
+            got.extend(zip(block.t, block.pose, block.control.values, strict=True))
+    with mujoco_warnings(), pytest.raises(SimulationDiverged) as b:
+        for snap in drive(stepped, times):
+            want.append((snap.t, snap.pose, snap.control.values))
+    assert str(a.value) == str(b.value) and "mjWARN_BADQACC" in str(a.value)
+    assert len(got) == len(want) > 26  # some taken in the block after t = 0.5 s
+    for x, y in zip(got, want, strict=True):
+        assert x[0] == y[0]
+        np.testing.assert_array_equal(x[1], y[1])
+        np.testing.assert_array_equal(x[2], y[2])

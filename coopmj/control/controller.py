@@ -41,7 +41,7 @@ _H = 1e-30  # complex-step size: no subtractive cancellation, so it can be tiny
 def _column(name: str, doc: str) -> property:
     a, b = COLUMNS[name]
     index = a if b == a + 1 else slice(a, b)
-    return property(lambda self: self.values[:, index], doc=doc)
+    return property(lambda self: self.values[..., index], doc=doc)  # also stacked samples
 
 
 class ControlOutput:

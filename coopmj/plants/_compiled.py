@@ -416,7 +416,7 @@ def call_c(typingctx, address, first, second):
 # finite (as control_period's False), the contacts are not where the layout says.
 BLOCK_DONE, BLOCK_DIVERGED, BLOCK_LAYOUT = 0, 1, 2
 
-PER_BLOCK = ("n", "refs", "first")
+PER_BLOCK = ("n", "refs", "first", "marks", "taken_state", "taken_out", "taken_s")
 """:func:`run_periods`' first arguments, which change every call."""
 
 
@@ -425,6 +425,10 @@ def run_periods(
     n,
     refs,
     first,
+    marks,
+    taken_state,
+    taken_out,
+    taken_s,
     step,
     ncon,
     contact,
@@ -472,10 +476,17 @@ def run_periods(
     sizeof(mjContact) and the byte offsets of its ``geom`` and ``pos``. ``d->contact`` is
     read again after every period, as MuJoCo sets it anew in each collision pass.
 
-    Returns (periods whose physics ran, status ``BLOCK_*``); on a failure the last of
-    them is the one that failed, as when ``end_period`` raises after ``step_physics``."""
+    Samples are taken in the loop too, as the plant's ``snapshot`` takes them: after
+    period ``marks[j]`` (counted from 1, non-decreasing) ``state``, ``out`` and ``s`` are
+    copied into row j of ``taken_state``, ``taken_out`` and ``taken_s``, and the contact
+    column is cleared (contacts are reported per sample).
+
+    Returns (periods whose physics ran, status ``BLOCK_*``, samples taken); on a failure
+    the last period run is the one that failed, as when ``end_period`` raises after
+    ``step_physics``, and no sample is taken after it."""
     function, model, data, nstep = step[0], step[1], step[2], step[3]
     size, geom_at, pos_at = arena_layout[2], arena_layout[3] // 4, arena_layout[4] // 8
+    taken = 0
     for i in range(n):
         for _ in range(nstep):
             call_c(function, model, data)
@@ -489,7 +500,7 @@ def run_periods(
                 or start % 8 != 0
                 or start + m * size > arena_layout[1]
             ):
-                return i + 1, BLOCK_LAYOUT
+                return i + 1, BLOCK_LAYOUT, taken
         rows = arena_i32[start // 4 : start // 4 + m * (size // 4)].reshape((m, size // 4))
         words = arena_f64[start // 8 : start // 8 + m * (size // 8)].reshape((m, size // 8))
         if not control_period(
@@ -525,8 +536,14 @@ def run_periods(
             cols,
             weights,
         ):
-            return i + 1, BLOCK_DIVERGED
-    return n, BLOCK_DONE
+            return i + 1, BLOCK_DIVERGED, taken
+        while taken < marks.shape[0] and marks[taken] == i + 1:
+            taken_state[taken] = state
+            taken_out[taken] = out
+            taken_s[taken] = s
+            state[:, CONTACT] = 0.0
+            taken += 1
+    return n, BLOCK_DONE, taken
 
 
 def rehash() -> None:

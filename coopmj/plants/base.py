@@ -15,7 +15,7 @@ import numpy as np
 
 from ..control.controller import ControlOutput
 
-__all__ = ["Plant", "PlantMetrics", "SimulationDiverged", "Snapshot"]
+__all__ = ["Plant", "PlantMetrics", "Samples", "SimulationDiverged", "Snapshot"]
 
 
 class SimulationDiverged(RuntimeError):
@@ -36,6 +36,25 @@ class Snapshot:
     tau: np.ndarray  # (m, 2) torques applied to the wheels from t on: the law's, after any limit
     params_true: np.ndarray  # (m, 2) (m, I) as the reduced model (6) sees them
     extras: dict[str, np.ndarray] = field(default_factory=dict)  # plant-specific diagnostics
+
+
+@dataclass(slots=True)
+class Samples:
+    """Consecutive snapshots stacked, for a plant that takes them in compiled code: the
+    fields of :class:`Snapshot` with a leading sample axis (``t`` is (n,)), except
+    ``params_true``, the same (m, 2) for all."""
+
+    t: np.ndarray
+    pose: np.ndarray
+    nu: np.ndarray
+    a_hat: np.ndarray
+    control: ControlOutput  # values (n, m, WIDTH), broadcast (n, m, 2)
+    tau: np.ndarray
+    params_true: np.ndarray
+    extras: dict[str, np.ndarray] = field(default_factory=dict)
+
+    def __len__(self) -> int:
+        return len(self.t)
 
 
 class PlantMetrics(TypedDict, total=False):

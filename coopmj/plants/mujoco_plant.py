@@ -46,7 +46,7 @@ from ._compiled import (
     observe,
     run_periods,
 )
-from .base import PlantMetrics, SimulationDiverged, Snapshot
+from .base import PlantMetrics, Samples, SimulationDiverged, Snapshot
 from .config import InitialState, MujocoPlantCfg
 from .scene import compose_scene, effective_parameters, read_states, robot_spec, settle
 
@@ -196,6 +196,13 @@ class MujocoPlant:
         # blocks of periods, physics included, run in one compiled call.
         self._block_args = self._bind_blocks() if self.fused and cfg.compiled_physics else ()
         self.compiled_physics = bool(self._block_args)
+        # advance() takes no samples: empty marks and sample buffers.
+        self._no_samples = (
+            np.zeros(0, dtype=np.int64),
+            np.zeros((0, m, STATE_WIDTH)),
+            np.zeros((0, m, WIDTH)),
+            np.zeros((0, m, 2), complex),
+        )
 
         # The first instant: read, evaluate, hold (out is still zero: nothing to integrate,
         # and no torque was held before: no saturation to count). A failure is reported by
@@ -321,20 +328,93 @@ class MujocoPlant:
                 self.end_period()
             return
         while self._k < k_end:
-            # The periods up to k_end whose references lie in the current block: the same
-            # blocks as period by period, hence the same reference values.
-            self._reference(self._k + 1)
-            first = self._k + 1 - self._reference_k0
-            n = min(k_end - self._k, len(self._references) - first)
-            ran, status = run_periods(n, self._references, first, *self._block_args)
-            self._k += ran
-            if status == BLOCK_LAYOUT:
-                raise RuntimeError(
-                    f"MuJoCo's contacts left the arena at t = {self.time:.4g} s "
-                    "(a layout the C API path did not expect); run with compiled_physics off"
-                )
-            if status != BLOCK_DONE:
+            if not self._run_block(k_end, *self._no_samples)[1]:
                 self._unstable("non-finite state or torque")
+
+    def _run_block(self, k_end: int, marks, taken_state, taken_out, taken_s) -> tuple[int, bool]:
+        """One call of run_periods: periods up to k_end, or to the end of the current block
+        of references (the same blocks as period by period, hence the same reference
+        values), taking the samples ``marks`` asks for. Returns how many it took, and
+        False if the last period failed as :meth:`end_period` fails."""
+        self._reference(self._k + 1)
+        first = self._k + 1 - self._reference_k0
+        n = min(k_end - self._k, len(self._references) - first)
+        ran, status, taken = run_periods(
+            n, self._references, first, marks, taken_state, taken_out, taken_s, *self._block_args
+        )
+        self._k += ran
+        if status == BLOCK_LAYOUT:
+            raise RuntimeError(
+                f"MuJoCo's contacts left the arena at t = {self.time:.4g} s "
+                "(a layout the C API path did not expect); run with compiled_physics off"
+            )
+        return taken, status == BLOCK_DONE
+
+    def samples(self, times: np.ndarray) -> Iterator[Samples]:
+        """Snapshots at ``times`` (increasing), as :func:`..sim.loop.drive` would yield them
+        (a time not after the plant's own: snapshotted without advancing), but taken
+        inside the compiled loop and handed out in stacked blocks (at most one per block
+        of references), for a consumer that does not look at the plant between samples.
+        Without :attr:`compiled_physics`, one snapshot per block. Raises
+        :class:`SimulationDiverged` after yielding the samples taken before it."""
+        ks = np.ceil((np.asarray(times, dtype=float) - 1e-9) / self._dt).astype(np.int64)
+        i, m = 0, self._state.shape[0]
+        while i < len(ks):
+            if ks[i] <= self._k or not self.compiled_physics:
+                if ks[i] > self._k:
+                    self.advance(float(times[i]))
+                yield self._stack(self.snapshot())
+                i += 1
+                continue
+            if self._failed_at_start:
+                self._unstable("non-finite initial state or torque")
+            # The samples that fall in the current block of references.
+            self._reference(self._k + 1)
+            last = self._reference_k0 + len(self._references) - 1
+            j = i + int(np.searchsorted(ks[i:], last, side="right"))
+            n = max(j - i, 1)
+            taken_state = np.empty((n, m, STATE_WIDTH))
+            taken_out = np.empty((n, m, WIDTH))
+            taken_s = np.empty((n, m, 2), complex)
+            at = ks[i:j]
+            buffers = (at - self._k, taken_state, taken_out, taken_s)
+            taken, ok = self._run_block(int(at[-1]) if j > i else last, *buffers)
+            if taken:
+                yield self._samples(at * self._dt, *buffers[1:], taken)
+            if not ok:
+                self._unstable("non-finite state or torque")
+            i += taken
+
+    def _samples(self, t, state, out, s, n: int) -> Samples:
+        """The first n samples of a block's buffers, as views (each block has its own)."""
+        t, state = t[:n], state[:n]
+        pose, nu, a_hat, tau, slip, saturated, contact = (
+            state[(slice(None), *v)] for v in self._views
+        )
+        return Samples(
+            t,
+            pose,
+            nu,
+            a_hat,
+            ControlOutput(out[:n], s[:n]),
+            tau,
+            self._params,
+            {"wheel_slip": slip, "saturated": saturated, "floor_contact": contact},
+        )
+
+    @staticmethod
+    def _stack(snap: Snapshot) -> Samples:
+        """One snapshot as a block of one sample."""
+        return Samples(
+            np.array([snap.t]),
+            snap.pose[None],
+            snap.nu[None],
+            snap.a_hat[None],
+            ControlOutput(snap.control.values[None], snap.control.broadcast[None]),
+            snap.tau[None],
+            snap.params_true,
+            {k: v[None] for k, v in snap.extras.items()},
+        )
 
     def _unstable(self, reason: str) -> None:
         warned = np.flatnonzero(self._warnings > self._warnings0)

@@ -13,7 +13,7 @@ import numpy as np
 
 from ..control.adaptive import lyapunov_dynamic
 from ..control.kinematic import lyapunov_kinematic
-from ..plants.base import Plant, Snapshot
+from ..plants.base import Plant, Samples, Snapshot
 from ..scenario.build import Setup
 from .convergence import estimate_error, excitation
 from .errors import centroid_error, formation_error, heading_spread
@@ -96,6 +96,23 @@ class Recorder:
         for name in self._extras:
             d[name][k] = snap.extras[name]
         self.n += 1
+
+    def add_samples(self, samples: Samples) -> None:
+        """Record consecutive snapshots at once (a few array copies for the lot)."""
+        k, d = self.n, self._data
+        rows = slice(k, k + len(samples))
+        out = samples.control
+        d["time"][rows] = samples.t
+        d["pose"][rows], d["velocity"][rows], d["torque"][rows] = (
+            samples.pose,
+            samples.nu,
+            samples.tau,
+        )
+        d["z"][rows], d["e_nu"][rows], d["estimates"][rows] = out.z, out.e_nu, samples.a_hat
+        d["params_true"][rows], d["nu_d_dot"][rows] = samples.params_true, out.nu_d_dot
+        for name in self._extras:
+            d[name][rows] = samples.extras[name]
+        self.n += len(samples)
 
     def timeseries(self) -> Timeseries:
         """The samples recorded so far, with their derived series: views of the recorder's

@@ -62,6 +62,8 @@ def simulate(
     on_sample
         Called with each recorded snapshot (``run --video`` and the benchmark hook in
         here); it costs nothing else per sample (errors: :func:`.recorder.sample_errors`).
+        Without it, a plant that can take its samples in compiled code (``samples``, the
+        MuJoCo plant's) hands them over in blocks: nothing looks at it between samples.
 
     Returns
     -------
@@ -83,16 +85,23 @@ def simulate(
         desc=setup.scenario.name,
         leave=False,
     )
+    samples = getattr(plant, "samples", None) if on_sample is None else None
     try:
-        # Snapshots are finite: drive() raises SimulationDiverged otherwise.
-        for k, snap in enumerate(drive(plant, times)):
-            t = snap.t
-            recorder.add(snap)
-            if on_sample is not None:
-                on_sample(snap)
-            if k % 50 == 0 or k == len(times) - 1:
-                bar.n = float(t)
+        # Snapshots are finite: drive() and samples() raise SimulationDiverged otherwise.
+        if samples is not None:
+            for block in samples(times):
+                recorder.add_samples(block)
+                bar.n = float(block.t[-1])
                 bar.refresh()
+        else:
+            for k, snap in enumerate(drive(plant, times)):
+                t = snap.t
+                recorder.add(snap)
+                if on_sample is not None:
+                    on_sample(snap)
+                if k % 50 == 0 or k == len(times) - 1:
+                    bar.n = float(t)
+                    bar.refresh()
     except SimulationDiverged as exc:
         diverged = str(exc)
     finally:
