@@ -62,8 +62,9 @@ def simulate(
     on_sample
         Called with each recorded snapshot (``run --video`` and the benchmark hook in
         here); it costs nothing else per sample (errors: :func:`.recorder.sample_errors`).
-        Without it, a plant that can take its samples in compiled code (``samples``, the
-        MuJoCo plant's) hands them over in blocks: nothing looks at it between samples.
+        Without it, a plant that takes its samples in compiled code (the MuJoCo plant's
+        ``samples`` with ``compiled_physics``) hands them over in blocks: nothing looks at
+        it between samples.
 
     Returns
     -------
@@ -85,7 +86,8 @@ def simulate(
         desc=setup.scenario.name,
         leave=False,
     )
-    samples = getattr(plant, "samples", None) if on_sample is None else None
+    batched = on_sample is None and getattr(plant, "compiled_physics", False)
+    samples = getattr(plant, "samples", None) if batched else None
     try:
         # Snapshots are finite: drive() and samples() raise SimulationDiverged otherwise.
         if samples is not None:
