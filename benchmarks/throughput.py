@@ -7,6 +7,15 @@ seconds per wall second and where the time goes. The ideal plant is measured apa
 paper_fig3_delays.yaml.
 Bare stepping replays the torques the closed loop applied, so both do the same physics.
 
+The closed loop runs as the runner runs it: whole blocks of control periods, physics
+included and samples taken, in one compiled call per block of 256 control instants
+(``plants._compiled.run_periods``, which calls ``mj_step`` through MuJoCo's C API). The reference path, one ``mj_step`` call from
+Python per period (``compiled_physics: False``), is timed the same way beside it (its own
+bare replay interleaved) unless ``--no-reference``.
+
+Where the time goes is timed on the reference path's pieces, since a compiled block cannot
+be split by timers:
+
 - physics: inside ``mj_step``;
 - controller: the one compiled call per control period between physics calls
   (``plants._compiled.control_period``: state read-out, contact and warning checks, laws
@@ -19,7 +28,8 @@ Throughput comes from uninstrumented runs of the runner's own loop
 (:func:`coopmj.sim.runner.simulate` on a plant handed to it); the shares from one more run of
 the same (deterministic) scenario, stepped period by period through the plant's public
 pieces (``step_physics``, ``end_period``, ``snapshot``) with each timed by ``perf_counter``. In each timed run
-the closed loop and the bare replay take turns every 0.5 s simulated (:func:`interleaved`),
+the closed loop and the bare replay take turns every 0.5 s simulated, or every block on the
+compiled path (:func:`interleaved`),
 so that both see the same machine: on a shared 2-core host, separate runs minutes apart
 differed by up to 40 % in speed, which swamped the overhead being measured. Over
 ``--repeat`` runs (7) the table gives the median throughputs and the median, and range, of
@@ -32,6 +42,7 @@ Usage:  python benchmarks/throughput.py [--out results.json] [--quick] [--robots
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import platform
 import time
@@ -40,6 +51,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from coopmj.plants.config import MujocoPlantCfg
 from coopmj.plants.mujoco_plant import MujocoPlant
 from coopmj.resources import scenarios_dir
 from coopmj.scenario import Setup, build, load_scenario
@@ -49,9 +61,13 @@ from coopmj.sim.recorder import Recorder
 from coopmj.sim.runner import record_times, simulate
 
 
-def _plant(setup: Setup) -> MujocoPlant:
+def _plant(setup: Setup, compiled_physics: bool = True) -> MujocoPlant:
+    if not compiled_physics:
+        assert isinstance(setup.plant, MujocoPlantCfg)
+        cfg = dataclasses.replace(setup.plant, compiled_physics=False)
+        return MujocoPlant(cfg, setup.initial, build_controller(setup))
     plant = make_plant(setup, build_controller(setup))
-    assert isinstance(plant, MujocoPlant)
+    assert isinstance(plant, MujocoPlant) and plant.compiled_physics
     return plant
 
 
@@ -80,17 +96,20 @@ def mujoco_scenario(n: int, duration: float, neighbours: int = 1) -> dict:
     return data
 
 
-def interleaved(setup: Setup, controls: list, chunk: float = 0.5) -> tuple[float, float]:
-    """Wall seconds of the closed loop and of bare ``mj_step``, measured in one run, taking
-    turns every ``chunk`` simulated seconds so that both see the same machine.
+def interleaved(
+    setup: Setup, controls: list, chunk: float = 0.5, compiled_physics: bool = True
+) -> tuple[float, float]:
+    """Wall seconds of the closed loop (``compiled_physics``: as the runner runs it; False:
+    the reference path) and of bare ``mj_step``, measured in one run, taking turns every
+    ``chunk`` simulated seconds so that both see the same machine.
 
     The bare side replays the control vectors the closed loop applied (``controls``, from
     :func:`shares`) on a second copy of the same compiled model and initial state, so the
     physics does the same work (same motion, same contacts) without the controller. Its
-    turns run from the runner's ``on_sample`` hook, are timed apart and taken out of the
-    closed loop's wall time; the closed loop comes back to a colder cache after each, so if
+    turns run between the runner's blocks of samples (or from its ``on_sample`` hook, on
+    the reference path), are timed apart and taken out of the closed loop's wall time; the closed loop comes back to a colder cache after each, so if
     anything its share is overstated."""
-    plant, bare = _plant(setup), _plant(setup)
+    plant, bare = _plant(setup, compiled_physics), _plant(setup)
     model, data = bare.model, bare.data
     per_chunk = max(1, round(chunk / setup.scenario.control_dt))
     replayed, bare_wall = 0, 0.0
@@ -104,12 +123,26 @@ def interleaved(setup: Setup, controls: list, chunk: float = 0.5) -> tuple[float
         bare_wall += time.perf_counter() - start
         replayed = upto
 
-    def take_turns(snap) -> None:
+    def take_turns() -> None:
         if plant.periods >= replayed + per_chunk:
             replay(plant.periods)
 
-    start = time.perf_counter()
-    simulate(setup, plant=plant, progress=False, on_sample=take_turns)
+    if compiled_physics:
+        # The runner takes the samples in blocks (plant.samples, one per block of
+        # references): the bare turns run between blocks, from a wrapper of that method.
+        blocks = plant.samples
+
+        def samples_with_turns(times):
+            for block in blocks(times):
+                yield block
+                take_turns()
+
+        setattr(plant, "samples", samples_with_turns)  # noqa: B010 (a method replaced)
+        start = time.perf_counter()
+        simulate(setup, plant=plant, progress=False)
+    else:  # the hook keeps the runner on its snapshot-per-sample loop
+        start = time.perf_counter()
+        simulate(setup, plant=plant, progress=False, on_sample=lambda snap: take_turns())
     wall = time.perf_counter() - start - bare_wall
     replay(len(controls))  # the last turn, after the closed loop's clock stopped
     assert plant.periods == len(controls), "the replay must cover the whole run"
@@ -120,7 +153,7 @@ def shares(setup: Setup) -> dict:
     """Where the time goes, from a run stepped through the plant's public pieces with each
     timed (the timers slow the loop, so its wall time is not the throughput); also the
     applied controls, for the bare replay."""
-    plant = _plant(setup)
+    plant = _plant(setup, compiled_physics=False)
     times = record_times(setup)
     recorder = Recorder.for_run(setup, plant, len(times))
     physics = control = logging = 0.0
@@ -261,6 +294,11 @@ def main() -> None:
         help="skip the MuJoCo runs: only the ideal plant, the MuJoCo rows already in --out kept",
     )
     parser.add_argument(
+        "--no-reference",
+        action="store_true",
+        help="skip timing the reference path (one mj_step call from Python per period)",
+    )
+    parser.add_argument(
         "--repeat",
         type=int,
         default=7,
@@ -281,6 +319,18 @@ def main() -> None:
         sim = float(record_times(setup)[-1])
         walls, bares = np.array([interleaved(setup, controls) for _ in range(args.repeat)]).T
         ratios = bares / walls  # closed-loop throughput over bare, per run
+        reference = {}
+        if not args.no_reference:
+            pairs = [
+                interleaved(setup, controls, compiled_physics=False) for _ in range(args.repeat)
+            ]
+            ref_walls, ref_bares = np.array(pairs).T
+            ref_over = ref_walls / ref_bares - 1
+            reference = {
+                "reference_throughput": sim / np.median(ref_walls),
+                "reference_overhead": float(np.median(ref_over)),
+                "reference_overhead_range": [float(np.min(ref_over)), float(np.max(ref_over))],
+            }
         row = {
             "robots": n,
             "edges": len(setup.graph.edges),
@@ -292,27 +342,35 @@ def main() -> None:
             "ratio_to_bare": float(np.median(ratios)),
             "overhead": float(np.median(1 / ratios - 1)),
             "overhead_range": [float(np.min(1 / ratios - 1)), float(np.max(1 / ratios - 1))],
+            **reference,
             "repeat": args.repeat,
         }
         rows.append(row)
         print(
             f"{n:>5} robots {row['edges']:>5} edges: {row['throughput']:8.2f} sim s/s, "
             f"bare {row['bare_throughput']:8.2f}, "
-            f"overhead {100 * row['overhead']:6.1f} %",
+            f"overhead {100 * row['overhead']:6.1f} %"
+            + (
+                f" (reference path {100 * reference['reference_overhead']:.1f} %)"
+                if reference
+                else ""
+            ),
             flush=True,
         )
     ideal = None if args.no_ideal else ideal_plant(max(1, min(args.repeat, 5)), args.quick)
     header = (
         "| robots | edges | closed loop [sim s / s] | bare mj_step [sim s / s] | overhead | "
-        "overhead, range | physics | controller | logging | other | controller per period [us] |"
+        "overhead, range | overhead, reference path | physics | controller | logging | other | "
+        "controller per period [us] |"
     )
-    lines = [header, "|" + "---|" * 11]
+    lines = [header, "|" + "---|" * 12]
     for r in rows:
         lines.append(
             f"| {r['robots']} | {r['edges']} | {r['throughput']:.2f} | {r['bare_throughput']:.2f} | "
             f"{100 * r['overhead']:.1f} % | {100 * r['overhead_range'][0]:.1f} to "
             f"{100 * r['overhead_range'][1]:.1f} % | "
-            f"{100 * r['physics_share']:.1f} % | "
+            + (f"{100 * r['reference_overhead']:.1f} % | " if "reference_overhead" in r else "- | ")
+            + f"{100 * r['physics_share']:.1f} % | "
             f"{100 * r['controller_share']:.1f} % | {100 * r['logging_share']:.1f} % | "
             f"{100 * r['other_share']:.1f} % | {r['controller_us_per_period']:.1f} |"
         )

@@ -11,11 +11,17 @@ Between two physics calls the loop makes one compiled call
 (:func:`._compiled.control_period`) when it can: the controller compiled, every broadcast
 received at once, no sensor noise. Otherwise (delays, noise, the numpy controller) the
 same steps run one by one from Python; the tests check both paths agree.
+
+With that call, whole blocks of periods up to the time the plant is advanced to run in one
+compiled call that also steps MuJoCo, through its C API (:func:`._compiled.run_periods`,
+:mod:`.mujoco_c`; ``cfg.compiled_physics``, see docs/performance.md): the same run, bit for
+bit, as calling ``mj_step`` from Python period by period, without the Python in between.
 """
 
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Iterator
 from contextlib import contextmanager
 from typing import Any
@@ -25,7 +31,10 @@ import numpy as np
 
 from ..control.controller import ControlOutput, CooperativeController
 from ..control.layout import A_HAT_DOT, TAU, WIDTH
+from . import mujoco_c
 from ._compiled import (
+    BLOCK_DONE,
+    BLOCK_LAYOUT,
     COUNTERS,
     STATE_COLUMNS,
     STATE_WIDTH,
@@ -35,8 +44,9 @@ from ._compiled import (
     hold,
     integrate_estimates,
     observe,
+    run_periods,
 )
-from .base import PlantMetrics, SimulationDiverged, Snapshot
+from .base import PlantMetrics, Samples, SimulationDiverged, Snapshot
 from .config import InitialState, MujocoPlantCfg
 from .scene import compose_scene, effective_parameters, read_states, robot_spec, settle
 
@@ -71,8 +81,9 @@ class MujocoPlant:
     ----------
     cfg
         The plant's configuration: true parameters, time steps, torque limit, sensor noise,
-        and whether to take the single compiled call per control period (``cfg.fused``)
-        whenever the controller allows it.
+        whether to take the single compiled call per control period (``cfg.fused``)
+        whenever the controller allows it, and whether to run whole blocks of them with
+        the physics from compiled code (``cfg.compiled_physics``).
     initial
         The closed loop's state at t = 0.
     controller
@@ -181,12 +192,46 @@ class MujocoPlant:
         law = controller.compiled_law
         self._period_args = (*loop, *law) if self.fused and law is not None else ()
         self._references, self._reference_k0 = np.empty((0, 8)), 0
+        # run_periods' arguments after the per-block ones (_compiled.PER_BLOCK), when whole
+        # blocks of periods, physics included, run in one compiled call.
+        self._block_args = self._bind_blocks() if self.fused and cfg.compiled_physics else ()
+        self.compiled_physics = bool(self._block_args)
+        # advance() takes no samples: empty marks and sample buffers.
+        self._no_samples = (
+            np.zeros(0, dtype=np.int64),
+            np.zeros((0, m, STATE_WIDTH)),
+            np.zeros((0, m, WIDTH)),
+            np.zeros((0, m, 2), complex),
+        )
 
         # The first instant: read, evaluate, hold (out is still zero: nothing to integrate,
         # and no torque was held before: no saturation to count). A failure is reported by
         # the first advance(), so that the runner records the start and says why it stopped.
         self._failed_at_start = not self._end_period()
         self._counters[2:4] = 0.0  # the settled start's slip is not part of the run
+
+    def _bind_blocks(self) -> tuple:
+        """run_periods' constant arguments, or () with a warning if MuJoCo's C API cannot
+        be used here (the run then takes one mj_step call from Python per period)."""
+        try:
+            step = np.array(
+                [
+                    mujoco_c.mj_step_address(),
+                    self.model._address,
+                    self.data._address,
+                    self._substeps,
+                ],
+                dtype=np.int64,
+            )
+            views = mujoco_c.data_views(self.data)
+        except mujoco_c.Unavailable as exc:
+            warnings.warn(
+                f"MuJoCo's C API is not usable ({exc}): stepping from Python instead",
+                RuntimeWarning,
+                stacklevel=3,
+            )
+            return ()
+        return (step, *views, *self._period_args)
 
     @property
     def time(self) -> float:
@@ -277,9 +322,99 @@ class MujocoPlant:
         if self._failed_at_start:
             self._unstable("non-finite initial state or torque")
         k_end = math.ceil((t_end - 1e-9) / self._dt)
+        if not self.compiled_physics:
+            while self._k < k_end:
+                self.step_physics()
+                self.end_period()
+            return
         while self._k < k_end:
-            self.step_physics()
-            self.end_period()
+            if not self._run_block(k_end, *self._no_samples)[1]:
+                self._unstable("non-finite state or torque")
+
+    def _run_block(self, k_end: int, marks, taken_state, taken_out, taken_s) -> tuple[int, bool]:
+        """One call of run_periods: periods up to k_end, or to the end of the current block
+        of references (the same blocks as period by period, hence the same reference
+        values), taking the samples ``marks`` asks for. Returns how many it took, and
+        False if the last period failed as :meth:`end_period` fails."""
+        self._reference(self._k + 1)
+        first = self._k + 1 - self._reference_k0
+        n = min(k_end - self._k, len(self._references) - first)
+        ran, status, taken = run_periods(
+            n, self._references, first, marks, taken_state, taken_out, taken_s, *self._block_args
+        )
+        self._k += ran
+        if status == BLOCK_LAYOUT:
+            raise RuntimeError(
+                f"MuJoCo's contacts left the arena at t = {self.time:.4g} s "
+                "(a layout the C API path did not expect); run with compiled_physics off"
+            )
+        return taken, status == BLOCK_DONE
+
+    def samples(self, times: np.ndarray) -> Iterator[Samples]:
+        """Snapshots at ``times`` (increasing), as :func:`..sim.loop.drive` would yield them
+        (a time not after the plant's own: snapshotted without advancing), but taken
+        inside the compiled loop and handed out in stacked blocks (at most one per block
+        of references), for a consumer that does not look at the plant between samples.
+        Without :attr:`compiled_physics`, one snapshot per block. Raises
+        :class:`SimulationDiverged` after yielding the samples taken before it."""
+        ks = np.ceil((np.asarray(times, dtype=float) - 1e-9) / self._dt).astype(np.int64)
+        i, m = 0, self._state.shape[0]
+        while i < len(ks):
+            if ks[i] <= self._k or not self.compiled_physics:
+                if ks[i] > self._k:
+                    self.advance(float(times[i]))
+                yield self._stack(self.snapshot())
+                i += 1
+                continue
+            if self._failed_at_start:
+                self._unstable("non-finite initial state or torque")
+            # The samples that fall in the current block of references.
+            self._reference(self._k + 1)
+            last = self._reference_k0 + len(self._references) - 1
+            j = i + int(np.searchsorted(ks[i:], last, side="right"))
+            n = max(j - i, 1)
+            taken_state = np.empty((n, m, STATE_WIDTH))
+            taken_out = np.empty((n, m, WIDTH))
+            taken_s = np.empty((n, m, 2), complex)
+            at = ks[i:j]
+            buffers = (at - self._k, taken_state, taken_out, taken_s)
+            taken, ok = self._run_block(int(at[-1]) if j > i else last, *buffers)
+            if taken:
+                yield self._samples(at * self._dt, *buffers[1:], taken)
+            if not ok:
+                self._unstable("non-finite state or torque")
+            i += taken
+
+    def _samples(self, t, state, out, s, n: int) -> Samples:
+        """The first n samples of a block's buffers, as views (each block has its own)."""
+        t, state = t[:n], state[:n]
+        pose, nu, a_hat, tau, slip, saturated, contact = (
+            state[(slice(None), *v)] for v in self._views
+        )
+        return Samples(
+            t,
+            pose,
+            nu,
+            a_hat,
+            ControlOutput(out[:n], s[:n]),
+            tau,
+            self._params,
+            {"wheel_slip": slip, "saturated": saturated, "floor_contact": contact},
+        )
+
+    @staticmethod
+    def _stack(snap: Snapshot) -> Samples:
+        """One snapshot as a block of one sample."""
+        return Samples(
+            np.array([snap.t]),
+            snap.pose[None],
+            snap.nu[None],
+            snap.a_hat[None],
+            ControlOutput(snap.control.values[None], snap.control.broadcast[None]),
+            snap.tau[None],
+            snap.params_true,
+            {k: v[None] for k, v in snap.extras.items()},
+        )
 
     def _unstable(self, reason: str) -> None:
         warned = np.flatnonzero(self._warnings > self._warnings0)

@@ -65,9 +65,13 @@ def simulate(
     on_sample
         Called with each recorded snapshot (``run --video`` and the benchmark hook in
         here); it costs nothing else per sample (errors: :func:`.recorder.sample_errors`).
+        Without it, a plant that takes its samples in compiled code (the MuJoCo plant's
+        ``samples`` with ``compiled_physics``) hands them over in blocks: nothing looks at
+        it between samples.
     keep_on_interrupt
         On ``KeyboardInterrupt`` (Ctrl-C, or SIGTERM as the CLI maps it) stop and return
-        what was recorded, with :attr:`RunResult.interrupted` set, instead of raising.
+        what was recorded, with :attr:`RunResult.interrupted` set, instead of raising (an
+        interrupt lands between blocks of samples: what was recorded is whole samples).
 
     Returns
     -------
@@ -89,16 +93,24 @@ def simulate(
         desc=setup.scenario.name,
         leave=False,
     )
+    batched = on_sample is None and getattr(plant, "compiled_physics", False)
+    samples = getattr(plant, "samples", None) if batched else None
     try:
-        # Snapshots are finite: drive() raises SimulationDiverged otherwise.
-        for k, snap in enumerate(drive(plant, times)):
-            t = snap.t
-            recorder.add(snap)
-            if on_sample is not None:
-                on_sample(snap)
-            if k % 50 == 0 or k == len(times) - 1:
-                bar.n = float(t)
+        # Snapshots are finite: drive() and samples() raise SimulationDiverged otherwise.
+        if samples is not None:
+            for block in samples(times):
+                recorder.add_samples(block)
+                bar.n = float(block.t[-1])
                 bar.refresh()
+        else:
+            for k, snap in enumerate(drive(plant, times)):
+                t = snap.t
+                recorder.add(snap)
+                if on_sample is not None:
+                    on_sample(snap)
+                if k % 50 == 0 or k == len(times) - 1:
+                    bar.n = float(t)
+                    bar.refresh()
     except SimulationDiverged as exc:
         diverged = str(exc)
     except KeyboardInterrupt as exc:
