@@ -300,7 +300,8 @@ def test_summary_is_printed_before_the_files_are_written(tmp_path, capsys, monke
 @pytest.mark.parametrize("sig,status", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
 def test_signal_during_run_exits_with_one_line_and_keeps_the_record(tmp_path, sig, status):
     path = tmp_path / "s.yaml"
-    path.write_text(_text(duration=600.0, record_dt=0.1))
+    # Far longer than the test waits (the compiled ideal plant runs ~100x real time here).
+    path.write_text(_text(duration=1.0e5, record_dt=1.0))
     out = tmp_path / "r"
     proc = subprocess.Popen(
         [sys.executable, "-m", "coopmj.cli", "run", str(path), "--out", str(out), "--no-figures"],
@@ -324,7 +325,7 @@ def test_signal_during_run_exits_with_one_line_and_keeps_the_record(tmp_path, si
     assert f"interrupted ({signal.Signals(sig).name}) at t = " in lines[0]
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["interrupted"] is True and metrics["completed"] is False
-    assert 0 < metrics["sim_time_s"] < 600
+    assert 0 < metrics["sim_time_s"] < 1.0e5
     with np.load(out / "timeseries.npz") as z:
         assert len(z["time"]) > 1
     assert sorted(p.name for p in tmp_path.iterdir()) == ["r", "s.yaml"]
