@@ -85,9 +85,9 @@ def _sweep(spec: Path, out: Path, *args: str) -> subprocess.Popen:
 
 
 def _stored(out: Path) -> dict[str, float]:
-    return {
-        p.stem: json.loads(p.read_text())["finished_at"] for p in (out / "points").glob("*.json")
-    }
+    """Points stored done (a row with an error is retried, so it does not count)."""
+    rows = {p.stem: json.loads(p.read_text()) for p in (out / "points").glob("*.json")}
+    return {k: r["finished_at"] for k, r in rows.items() if not r.get("error")}
 
 
 def _wait_stored(proc: subprocess.Popen, out: Path, n: int, within: float = 40.0) -> None:

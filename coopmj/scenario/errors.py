@@ -21,8 +21,16 @@ _REPR.maxlevel, _REPR.maxlist, _REPR.maxtuple, _REPR.maxdict = 2, 4, 4, 4
 _REPR.maxstring = _REPR.maxother = 40
 
 
+SHOWN_CHARS = 120
+"""Longest quotation of a value in a refusal."""
+
+
 def shown(value: Any) -> str:
     """``value`` as a refusal message quotes it: a short repr, truncated with ``...``, at
     a cost bounded whatever the value (a nested list that aliases expand to 10^9 items is
-    never printed whole)."""
-    return _REPR.repr(value)
+    never printed whole) and at most :data:`SHOWN_CHARS` long."""
+    text = _REPR.repr(value)
+    if len(text) > SHOWN_CHARS:
+        half = (SHOWN_CHARS - 3) // 2
+        text = f"{text[:half]}...{text[-half:]}"
+    return text

@@ -165,6 +165,8 @@ def _row(future, point: Point, client) -> dict:
             raise ClusterLost("lost the Dask scheduler") from None
         return failed_row(point, "cancelled on the cluster")
     except Exception as exc:  # noqa: BLE001 - run_point never raises: this is the cluster
+        if client.status != "running":  # any failure once the scheduler is gone is the loss
+            raise ClusterLost("lost the Dask scheduler") from None
         if type(exc).__name__ == "KilledWorker":
             return failed_row(point, "KilledWorker: each worker that ran it died")
         lines = str(exc).strip().splitlines()
