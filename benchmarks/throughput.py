@@ -218,7 +218,7 @@ def ideal_plant(repeat: int, quick: bool) -> list[dict]:
     delays (the same scenario otherwise)."""
     duration = 0.5 if quick else None
     for name in IDEAL_SCENARIOS:  # compile (or load) the kernels before timing anything
-        _ideal_run(name, "compiled", 0.05)
+        _ideal_run(name, "compiled", 0.2)  # longer than the longest delay (0.1 s)
     rows = []
     for name in IDEAL_SCENARIOS:
         half = max(1, repeat // 2)
@@ -391,24 +391,19 @@ def main() -> None:
         "mujoco": mujoco.__version__,
     }
     mujoco_machine = machine
-    if args.no_mujoco and out.exists():  # keep the MuJoCo rows measured before, and on what
-        before = json.loads(out.read_text())
-        rows, lines = before.get("mujoco", []), before.get("table", [])
-        mujoco_machine = before.get("machine", machine)
-    out.write_text(
-        json.dumps(
-            {
-                "machine": mujoco_machine,
-                "ideal_machine": machine,
-                "mujoco": rows,
-                "ideal": ideal,
-                "table": lines,
-                "ideal_table": ideal_lines,
-            },
-            indent=2,
-        )
-        + "\n"
+    data = json.loads(out.read_text()) if out.exists() else {}  # other benchmarks' keys kept
+    if args.no_mujoco:  # keep the MuJoCo rows measured before, and on what
+        rows, lines = data.get("mujoco", []), data.get("table", [])
+        mujoco_machine = data.get("machine", machine)
+    data.update(
+        machine=mujoco_machine,
+        ideal_machine=machine,
+        mujoco=rows,
+        ideal=ideal,
+        table=lines,
+        ideal_table=ideal_lines,
     )
+    out.write_text(json.dumps(data, indent=2) + "\n")
     print(f"wrote {out}")
 
 

@@ -1,0 +1,140 @@
+"""What a whole ``coopmj run`` costs beside its simulation loop: the command breakdown.
+
+Runs ``coopmj run scenarios/mujoco_circle.yaml`` as a user does, each time in a fresh
+process, and reads the loop's own wall time from the run's ``metrics.json``:
+
+- cold: the first run with an empty numba cache (``NUMBA_CACHE_DIR`` pointed at a new
+  folder), which compiles the kernels;
+- warm: the same command again (median of ``--repeat``), with figures and with
+  ``--no-figures``;
+- in one more warm process, the parts timed in order: imports, scenario load and checks,
+  plant build (kernel cache load included), loop, files without figures, figures.
+
+Results go into ``benchmarks/results.json`` under ``command`` (other keys are kept), with a
+markdown table under ``command_table``. Times are host-dependent; the ratios (warm run over
+loop, cold over warm) are what the targets are about.
+
+Usage:  python benchmarks/command.py [--out benchmarks/results.json] [--repeat 3]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+SCENARIO = "scenarios/mujoco_circle.yaml"
+
+_PARTS = """
+import json, sys, time
+t0 = time.perf_counter()
+from coopmj.cli.load import load_setup
+from coopmj.cli.run import warn_feasibility
+from coopmj.sim.loop import build_controller, make_plant
+from coopmj.sim.output import RunDirectory
+from coopmj.sim.runner import simulate
+t1 = time.perf_counter()
+setup = load_setup(sys.argv[1])
+warn_feasibility(setup)
+t2 = time.perf_counter()
+plant = make_plant(setup, build_controller(setup))
+t3 = time.perf_counter()
+result = simulate(setup, plant=plant, progress=False)
+t4 = time.perf_counter()
+RunDirectory(sys.argv[2] + "/a").write(setup, result, figures=False)
+t5 = time.perf_counter()
+RunDirectory(sys.argv[2] + "/b").write(setup, result, figures=True)
+t6 = time.perf_counter()
+print(json.dumps({"imports": t1 - t0, "load and checks": t2 - t1, "plant build": t3 - t2,
+                  "loop": t4 - t3, "files": t5 - t4, "files with figures": t6 - t5}))
+"""
+
+
+def _run(args: list[str], env: dict[str, str], out: Path) -> tuple[float, float]:
+    """Wall time of one ``coopmj run`` and its loop's wall time (metrics.json)."""
+    start = time.perf_counter()
+    subprocess.run(
+        [sys.executable, "-m", "coopmj.cli", "run", SCENARIO, "--quiet", "--out", str(out), *args],
+        check=False,  # expect's verdict is not what is timed
+        env=env,
+        stdout=subprocess.DEVNULL,
+    )
+    wall = time.perf_counter() - start
+    return wall, json.loads((out / "metrics.json").read_text())["wall_time_s"]
+
+
+def measure(repeat: int) -> dict:
+    with tempfile.TemporaryDirectory() as folder:
+        tmp = Path(folder)
+        env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp / "numba")}
+        cold, cold_loop = _run(["--no-figures"], env, tmp / "cold")
+        warm = [_run(["--no-figures"], env, tmp / f"w{k}") for k in range(repeat)]
+        figs = [_run([], env, tmp / f"f{k}") for k in range(repeat)]
+        parts = json.loads(
+            subprocess.run(
+                [sys.executable, "-c", _PARTS, SCENARIO, str(tmp)],
+                check=True,
+                env=env,
+                capture_output=True,
+                text=True,
+            ).stdout
+        )
+    warm_wall, warm_loop = (float(np.median(x)) for x in zip(*warm, strict=True))
+    figs_wall, figs_loop = (float(np.median(x)) for x in zip(*figs, strict=True))
+    return {
+        "scenario": SCENARIO,
+        "repeat": repeat,
+        "cold_no_figures_s": cold,
+        "cold_loop_s": cold_loop,
+        "warm_no_figures_s": warm_wall,
+        "warm_no_figures_loop_s": warm_loop,
+        "warm_s": figs_wall,
+        "warm_loop_s": figs_loop,
+        "warm_over_loop_no_figures": warm_wall / warm_loop,
+        "warm_over_loop": figs_wall / figs_loop,
+        "cold_over_warm": cold / warm_wall,
+        "parts_s": parts,
+    }
+
+
+def table(c: dict) -> list[str]:
+    lines = [
+        "| part of a warm `coopmj run` | wall [s] |",
+        "|---|---|",
+        *(f"| {k} | {v:.2f} |" for k, v in c["parts_s"].items()),
+        "",
+        "| whole command | wall [s] | over its loop |",
+        "|---|---|---|",
+        f"| warm, `--no-figures` | {c['warm_no_figures_s']:.2f} | "
+        f"{c['warm_over_loop_no_figures']:.2f}x |",
+        f"| warm, with figures | {c['warm_s']:.2f} | {c['warm_over_loop']:.2f}x |",
+        f"| cold (empty numba cache), `--no-figures` | {c['cold_no_figures_s']:.2f} | "
+        f"{c['cold_no_figures_s'] / c['cold_loop_s']:.2f}x ({c['cold_over_warm']:.2f}x the warm run) |",
+    ]
+    return lines
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--out", default="benchmarks/results.json")
+    parser.add_argument("--repeat", type=int, default=3)
+    args = parser.parse_args()
+    result = measure(args.repeat)
+    lines = table(result)
+    print("\n".join(lines))
+    out = Path(args.out)
+    data = json.loads(out.read_text()) if out.exists() else {}
+    data.update(command=result, command_table=lines)
+    out.write_text(json.dumps(data, indent=2) + "\n")
+    print(f"wrote {out}")
+
+
+if __name__ == "__main__":
+    main()
