@@ -151,9 +151,9 @@ def test_lost_scheduler_one_line_and_same_command_resumes(tmp_path):
 
 
 @pytest.mark.xfail(
-    reason="known defect, not yet found: in 2 of 4 runs of this file (each after the "
-    "lost-scheduler test) the sweep did not stop within 180 s after its only worker was "
-    "killed mid-point; alone it passes (14 s). The no-worker-at-all case below is reliable.",
+    reason="known defect, not yet found: in 3 of 5 runs that followed the "
+    "lost-scheduler test, the sweep did not stop within 180 s after its only worker was "
+    "killed mid-point; alone it passed 2 of 2 (14 s). The no-worker-at-all case is reliable.",
     strict=False,
 )
 def test_no_worker_left_gives_up_after_the_timeout(tmp_path, spec):
