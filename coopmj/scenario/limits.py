@@ -21,6 +21,7 @@ __all__ = [
     "SERIES_FLOATS_PER_ROBOT",
     "check_limits",
     "edge_count",
+    "record_period",
     "series_bytes",
 ]
 
@@ -51,10 +52,19 @@ def edge_count(s: Scenario) -> int:
     }[s.graph.topology]
 
 
+def record_period(s: Scenario) -> float:
+    """The recording period asked for: ``record_dt``, default max(control_dt, 0.02) s (the
+    runner puts the MuJoCo plant's samples on control instants, :func:`.runner.record_times`)."""
+    return s.record_dt or max(s.control_dt, 0.02)
+
+
 def series_bytes(s: Scenario) -> int:
     """Memory of the run's time series at :data:`SERIES_FLOATS_PER_ROBOT` per robot."""
-    samples = math.floor(s.duration / (s.record_dt or max(s.control_dt, 0.02))) + 1
-    return samples * (s.robots.count * SERIES_FLOATS_PER_ROBOT + 8) * 8
+    return (math.floor(s.duration / record_period(s)) + 1) * _bytes_per_sample(s)
+
+
+def _bytes_per_sample(s: Scenario) -> int:
+    return (s.robots.count * SERIES_FLOATS_PER_ROBOT + 8) * 8
 
 
 def check_limits(s: Scenario) -> None:
@@ -83,7 +93,7 @@ def check_limits(s: Scenario) -> None:
             )
     need = series_bytes(s)
     if need > MAX_SERIES_BYTES:
-        per_sample = need / (math.floor(s.duration / (s.record_dt or max(s.control_dt, 0.02))) + 1)
+        per_sample = _bytes_per_sample(s)
         raise ScenarioError(
             "record_dt",
             f"the time series would take {need / 2**30:.3g} GiB; allowed: at most "

@@ -16,6 +16,7 @@ from tqdm import tqdm
 
 from ..plants.base import Plant, SimulationDiverged, Snapshot
 from ..scenario.build import Setup
+from ..scenario.limits import record_period
 from .loop import build_controller, drive, make_plant
 from .metrics import RunMetrics, compute_metrics
 from .recorder import Recorder
@@ -26,7 +27,7 @@ __all__ = ["RunResult", "record_times", "simulate"]
 
 def record_times(setup: Setup) -> np.ndarray:
     s = setup.scenario
-    dt = s.record_dt or max(s.control_dt, 0.02)
+    dt = record_period(s)
     if s.plant == "mujoco":  # samples fall on control instants
         dt = s.control_dt * max(1, round(dt / s.control_dt))
     n = int(math.floor(s.duration / dt + 1e-9))
