@@ -150,12 +150,6 @@ def test_lost_scheduler_one_line_and_same_command_resumes(tmp_path):
     assert all(again[k] == t for k, t in stored.items())  # not run again
 
 
-@pytest.mark.xfail(
-    reason="known defect, not yet found: in 3 of 5 runs that followed the "
-    "lost-scheduler test, the sweep did not stop within 180 s after its only worker was "
-    "killed mid-point; alone it passed 2 of 2 (14 s). The no-worker-at-all case is reliable.",
-    strict=False,
-)
 def test_no_worker_left_gives_up_after_the_timeout(tmp_path, spec):
     port, out = _free_port(), tmp_path / "out"
     scheduler, worker = _scheduler(port), _worker(port)
@@ -286,3 +280,33 @@ def test_worker_timeout_without_scheduler_refused(spec, capsys, tmp_path):
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "--worker-timeout is for --scheduler" in err
     assert not out.exists()
+
+
+class _LostResult:
+    """A Dask future reported finished whose row died with its worker: Dask put the point
+    back to wait for a worker, so fetching it waits for as long as it is allowed to."""
+
+    def result(self, timeout=None):
+        assert timeout is not None, "an unbounded wait for a row that may never come"
+        time.sleep(timeout)
+        raise TimeoutError
+
+
+class _NoWorkers:
+    status = "running"
+
+    def nthreads(self) -> dict:
+        return {}
+
+
+def test_row_lost_with_its_worker_gives_up_after_the_timeout(monkeypatch):
+    # The race behind the killed-worker hang, made certain: the first point finished, its
+    # worker died before the row was fetched, and no worker is left to run it again.
+    from coopmj.sweep import cluster
+
+    monkeypatch.setattr(cluster, "WATCH_S", 0.05)
+    watch = cluster._WorkerWatch(_NoWorkers(), timeout=0.2)
+    started = time.monotonic()
+    with pytest.raises(cluster.ClusterLost, match="no Dask worker for 0.2 s"):
+        cluster._row(_LostResult(), None, _NoWorkers(), watch)
+    assert time.monotonic() - started >= 0.2

@@ -11,7 +11,11 @@ What can go wrong on a cluster, and what the sweep does about it:
   connected for ``worker_timeout`` seconds;
 - one worker dies running a point: Dask retries the point elsewhere, and after its
   ``allowed-failures`` gives up on it (``KilledWorker``): that point becomes a row with
-  ``error`` set, like any failed point, and is retried when the sweep is run again.
+  ``error`` set, like any failed point, and is retried when the sweep is run again;
+- a worker dies after finishing a point but before its row reached us: the row lived only
+  on that worker, so Dask puts the point back to wait for a worker to recompute it. The row
+  is therefore awaited in short slices with the worker watch between them (:func:`_result`),
+  never in one unbounded wait.
 
 Dask's own log records (reconnection attempts, their tracebacks) go to a file of the output
 folder while the sweep runs (:func:`dask_log_to`), not to the terminal, so that a lost
@@ -154,10 +158,27 @@ class _WorkerWatch:
             raise ClusterLost(f"no Dask worker for {self.timeout:g} s")
 
 
-def _row(future, point: Point, client) -> dict:
+def _result(future, watch: _WorkerWatch) -> dict:
+    """``future.result()``, waited for ``WATCH_S`` at a time with ``watch`` checked between.
+
+    A future reported finished can still wait: its result is kept on the worker until
+    fetched, and if that worker dies first Dask schedules the point again and the fetch waits
+    for a worker to run it, forever if none comes (seen in 4 of 6 runs of the killed-worker
+    test, the sweep blocked in ``Future.result``).
+    """
+    while True:
+        try:
+            return future.result(timeout=WATCH_S)
+        except TimeoutError:  # the fetch only; run_point never raises, and returns a row
+            watch.check()
+
+
+def _row(future, point: Point, client, watch: _WorkerWatch) -> dict:
     """The finished point's row; a point Dask gave up on becomes a row with ``error``."""
     try:
-        return future.result()
+        return _result(future, watch)
+    except ClusterLost:
+        raise
     except CancelledError as exc:
         # Dask cancels every pending point when it loses the scheduler (reason
         # "scheduler-connection-lost"); a point cancelled otherwise is a failed point.
@@ -192,7 +213,7 @@ def run_dask(
             while not finished.is_empty():
                 if finished.has_ready():
                     future = next(finished)
-                    yield _row(future, futures[future], client)
+                    yield _row(future, futures[future], client, watch)
                 else:
                     watch.check()
                     time.sleep(POLL_S)
