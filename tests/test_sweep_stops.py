@@ -282,14 +282,25 @@ def test_worker_timeout_without_scheduler_refused(spec, capsys, tmp_path):
     assert not out.exists()
 
 
-class _LostResult:
-    """A Dask future reported finished whose row died with its worker: Dask put the point
-    back to wait for a worker, so fetching it waits for as long as it is allowed to."""
+class _LostRow:
+    """What ``as_completed`` holds after a point finished and its worker died before the
+    row was fetched: the first row arrived, the second never will (Dask waits for a worker
+    to run it again), and asking the future for it would block."""
+
+    def __init__(self, row: dict):
+        self.queue = [(self, row)]
 
     def result(self, timeout=None):
-        assert timeout is not None, "an unbounded wait for a row that may never come"
-        time.sleep(timeout)
-        raise TimeoutError
+        raise AssertionError("the row is taken from as_completed, never waited for")
+
+    def is_empty(self) -> bool:
+        return False
+
+    def has_ready(self) -> bool:
+        return bool(self.queue)
+
+    def __next__(self):
+        return self.queue.pop()
 
 
 class _NoWorkers:
@@ -300,13 +311,16 @@ class _NoWorkers:
 
 
 def test_row_lost_with_its_worker_gives_up_after_the_timeout(monkeypatch):
-    # The race behind the killed-worker hang, made certain: the first point finished, its
-    # worker died before the row was fetched, and no worker is left to run it again.
+    # The race behind the killed-worker hang, made certain.
     from coopmj.sweep import cluster
 
     monkeypatch.setattr(cluster, "WATCH_S", 0.05)
+    row = {"point": 0, "error": None}
+    finished = _LostRow(row)
     watch = cluster._WorkerWatch(_NoWorkers(), timeout=0.2)
+    rows = cluster._rows(finished, {finished: None}, _NoWorkers(), watch)
+    assert next(rows) is row
     started = time.monotonic()
     with pytest.raises(cluster.ClusterLost, match="no Dask worker for 0.2 s"):
-        cluster._row(_LostResult(), None, _NoWorkers(), watch)
+        next(rows)
     assert time.monotonic() - started >= 0.2

@@ -13,9 +13,12 @@ What can go wrong on a cluster, and what the sweep does about it:
   ``allowed-failures`` gives up on it (``KilledWorker``): that point becomes a row with
   ``error`` set, like any failed point, and is retried when the sweep is run again;
 - a worker dies after finishing a point but before its row reached us: the row lived only
-  on that worker, so Dask puts the point back to wait for a worker to recompute it. The row
-  is therefore awaited in short slices with the worker watch between them (:func:`_result`),
-  never in one unbounded wait.
+  on that worker, so Dask puts the point back to wait for a worker to recompute it. A
+  blocking ``Future.result()`` would then wait forever (it did, in 4 of 6 runs of the
+  killed-worker test); a timed one leaves Dask's inner gather tasks orphaned, which print
+  "Task exception was never retrieved" at exit. Rows are therefore fetched by Dask's own
+  loop (``as_completed(with_results=True)``) and the main thread only takes what has
+  arrived, with the worker watch between (:func:`_rows`).
 
 Dask's own log records (reconnection attempts, their tracebacks) go to a file of the output
 folder while the sweep runs (:func:`dask_log_to`), not to the terminal, so that a lost
@@ -158,40 +161,40 @@ class _WorkerWatch:
             raise ClusterLost(f"no Dask worker for {self.timeout:g} s")
 
 
-def _result(future, watch: _WorkerWatch) -> dict:
-    """``future.result()``, waited for ``WATCH_S`` at a time with ``watch`` checked between.
-
-    A future reported finished can still wait: its result is kept on the worker until
-    fetched, and if that worker dies first Dask schedules the point again and the fetch waits
-    for a worker to run it, forever if none comes (seen in 4 of 6 runs of the killed-worker
-    test, the sweep blocked in ``Future.result``).
-    """
-    while True:
-        try:
-            return future.result(timeout=WATCH_S)
-        except TimeoutError:  # the fetch only; run_point never raises, and returns a row
-            watch.check()
-
-
-def _row(future, point: Point, client, watch: _WorkerWatch) -> dict:
-    """The finished point's row; a point Dask gave up on becomes a row with ``error``."""
-    try:
-        return _result(future, watch)
-    except ClusterLost:
-        raise
-    except CancelledError as exc:
+def _row(result, point: Point, client) -> dict:
+    """The row of a point that left Dask's queue, from what ``as_completed`` fetched for it:
+    the row itself, an ``(type, exception, traceback)`` triple for a point that raised on
+    the cluster, or the ``CancelledError`` of a cancelled one. A point Dask gave up on
+    becomes a row with ``error``."""
+    if isinstance(result, dict):
+        return result
+    exc = result[1] if isinstance(result, tuple) else result
+    if isinstance(exc, CancelledError):
         # Dask cancels every pending point when it loses the scheduler (reason
         # "scheduler-connection-lost"); a point cancelled otherwise is a failed point.
         if client.status != "running" or getattr(exc, "reason", "") == LOST:
-            raise ClusterLost("lost the Dask scheduler") from None
+            raise ClusterLost("lost the Dask scheduler")
         return failed_row(point, "cancelled on the cluster")
-    except Exception as exc:  # noqa: BLE001 - run_point never raises: this is the cluster
-        if client.status != "running":  # any failure once the scheduler is gone is the loss
-            raise ClusterLost("lost the Dask scheduler") from None
-        if type(exc).__name__ == "KilledWorker":
-            return failed_row(point, "KilledWorker: each worker that ran it died")
-        lines = str(exc).strip().splitlines()
-        return failed_row(point, f"{type(exc).__name__}: {lines[0] if lines else ''}")
+    # run_point never raises: what is left is the cluster's own failure.
+    if client.status != "running":  # any failure once the scheduler is gone is the loss
+        raise ClusterLost("lost the Dask scheduler")
+    if type(exc).__name__ == "KilledWorker":
+        return failed_row(point, "KilledWorker: each worker that ran it died")
+    lines = str(exc).strip().splitlines()
+    return failed_row(point, f"{type(exc).__name__}: {lines[0] if lines else ''}")
+
+
+def _rows(finished, futures: dict, client, watch: _WorkerWatch) -> Iterator[dict]:
+    """Rows as ``finished`` (an ``as_completed`` with results) hands them over; between them
+    the worker watch, which raises :class:`ClusterLost`. Nothing here waits on Dask: a row
+    is taken only once Dask's own loop has fetched it."""
+    while not finished.is_empty():
+        if finished.has_ready():
+            future, result = next(finished)
+            yield _row(result, futures[future], client)
+        else:
+            watch.check()
+            time.sleep(POLL_S)
 
 
 def run_dask(
@@ -207,16 +210,13 @@ def run_dask(
         futures = {
             client.submit(run_point, p, key=f"coopmj-point-{p.key}", pure=False): p for p in points
         }
-        finished = as_completed(list(futures), loop=client.loop)  # this client's loop
-        watch = _WorkerWatch(client, worker_timeout)
+        # Rows fetched by Dask's loop (this client's), not by Future.result() here: see the
+        # module's notes on a worker that dies holding a finished point's row.
+        finished = as_completed(
+            list(futures), loop=client.loop, with_results=True, raise_errors=False
+        )
         try:
-            while not finished.is_empty():
-                if finished.has_ready():
-                    future = next(finished)
-                    yield _row(future, futures[future], client, watch)
-                else:
-                    watch.check()
-                    time.sleep(POLL_S)
+            yield from _rows(finished, futures, client, _WorkerWatch(client, worker_timeout))
         finally:
             pending = [f for f in futures if not f.done()]  # only when stopped early
             if pending and client.status == "running":
