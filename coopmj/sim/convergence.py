@@ -11,6 +11,8 @@ and could they have?".
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 __all__ = [
@@ -18,6 +20,7 @@ __all__ = [
     "estimate_error",
     "estimate_error_unweighted",
     "excitation",
+    "settling_time",
 ]
 
 EXCITATION_WINDOW = 10.0
@@ -77,3 +80,24 @@ def excitation(
     w = ((start - time[k]) / (time[k + 1] - time[k]))[:, None, None]
     at_start = cumulative[k] + w * (cumulative[k + 1] - cumulative[k])
     return (cumulative - at_start).min(axis=-1)
+
+
+def settling_time(
+    time_s: np.ndarray, error: np.ndarray, threshold: float | None, complete: bool = True
+) -> float:
+    """The first recorded time after which ``error`` stays below ``threshold`` to the end of
+    the run: ``t_k`` with ``error[j] < threshold`` for all ``j >= k`` (the time the error
+    last enters the bound, at the resolution of the recorded samples; strictly below, as
+    ``expect`` checks it). NaN if the last sample is not below it, if there is no
+    threshold, or if the run did not complete (what it would have done later is unknown).
+
+    ``run``'s ``settling_time_s`` (the formation error, eq. (22), against
+    ``expect.formation_error_below``) and the sweep's convergence times are this.
+    """
+    if threshold is None or not complete or len(error) == 0:
+        return math.nan
+    above = np.flatnonzero(~(np.asarray(error) < threshold))  # NaN counts as above
+    if len(above) == 0:
+        return float(time_s[0])
+    last = above[-1]
+    return math.nan if last == len(error) - 1 else float(time_s[last + 1])

@@ -6,13 +6,14 @@
 
 from __future__ import annotations
 
+import math
 from typing import Literal, TypedDict
 
 import numpy as np
 
 from ..plants.base import Plant, PlantMetrics
 from ..scenario.build import Setup
-from .convergence import estimate_error_unweighted
+from .convergence import estimate_error_unweighted, settling_time
 from .timeseries import Timeseries
 
 __all__ = [
@@ -25,6 +26,7 @@ __all__ = [
     "completed",
     "compute_metrics",
     "evaluate_expect",
+    "formation_settling_time",
 ]
 
 CheckedError = Literal["formation_error", "centroid_error", "heading_error"]
@@ -95,6 +97,9 @@ class RunMetrics(PlantMetrics):
     torque_peak: float
     expect: ExpectResult | None
     expect_passed: bool | None
+    # first time after which the formation error stays below expect.formation_error_below
+    # (:func:`.convergence.settling_time`); None without that bound, or if it never settles
+    settling_time_s: float | None
     sim_time_s: float
     wall_time_s: float
     real_time_factor: float
@@ -131,6 +136,18 @@ def evaluate_expect(setup: Setup, ts: Timeseries, diverged: str | None) -> Expec
         passed.append(bool(complete and worst < bound))
         checks[key] = {"max_after": worst, "below": bound, "passed": passed[-1]}
     return {"after": e.after, "checks": checks, "passed": bool(complete and all(passed))}
+
+
+def formation_settling_time(setup: Setup, ts: Timeseries, diverged: str | None) -> float | None:
+    """When the formation error, eq. (22), last enters ``expect.formation_error_below`` and
+    stays below it to the end (:func:`.convergence.settling_time`). None if the scenario sets
+    no such bound, the error is not below it at the end, or the run did not complete."""
+    e = setup.scenario.expect
+    bound = None if e is None else e.formation_error_below
+    if bound is None:
+        return None
+    t = settling_time(ts.time, ts.formation_error, bound, completed(setup, ts, diverged))
+    return None if math.isnan(t) else t
 
 
 def _final(series: np.ndarray) -> float:
@@ -183,6 +200,7 @@ def compute_metrics(
         "torque_peak": float(np.max(np.abs(ts.torque))) if len(t) else float("nan"),
         "expect": expect,
         "expect_passed": None if expect is None else expect["passed"],
+        "settling_time_s": formation_settling_time(setup, ts, diverged),
         "sim_time_s": sim_time,
         "wall_time_s": wall_time,
         "real_time_factor": sim_time / wall_time if wall_time > 0 else float("inf"),

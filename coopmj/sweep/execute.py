@@ -24,6 +24,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+# A point's convergence time is run's settling_time_s, with the sweep's thresholds.
+from ..sim.convergence import settling_time as convergence_time
 from .spec import Point
 
 if TYPE_CHECKING:
@@ -48,21 +50,6 @@ COLUMN = {
     "formation_error_below": "convergence_time",
     "centroid_error_below": "centroid_convergence_time",
 }
-
-
-def convergence_time(
-    time_s: np.ndarray, error: np.ndarray, threshold: float | None, complete: bool = True
-) -> float:
-    """The first recorded time after which ``error`` stays below ``threshold`` to the end of
-    the run: ``t_k`` with ``error[j] < threshold`` for all ``j >= k``. NaN if the last sample
-    is not below it, if there is no threshold, or if the run did not complete."""
-    if threshold is None or not complete or len(error) == 0:
-        return math.nan
-    above = np.flatnonzero(~(np.asarray(error) < threshold))  # NaN counts as above
-    if len(above) == 0:
-        return float(time_s[0])
-    last = above[-1]
-    return math.nan if last == len(error) - 1 else float(time_s[last + 1])
 
 
 def _stats(values: list) -> dict[str, float]:
