@@ -1,4 +1,5 @@
-"""The run directory: metrics.json, timeseries.npz, figures and the resolved scenario.
+"""The run directory: metrics.json, timeseries.npz (described in timeseries.json), figures
+and the resolved scenario.
 
 A run directory appears complete or not at all. :class:`RunDirectory` checks the place
 before the run starts (so a read-only or occupied ``--out`` is refused before minutes of
@@ -21,6 +22,7 @@ from ..scenario.build import Setup
 from ..scenario.loader import to_mapping
 from .json_safe import json_safe
 from .runner import RunResult
+from .series_doc import DESCRIPTION_FILE, run_description
 
 __all__ = ["OutputError", "RunDirectory", "write_run"]
 
@@ -124,6 +126,8 @@ class RunDirectory:
 def _write_files(out: Path, setup: Setup, result: RunResult, figures: bool) -> None:
     (out / "scenario.yaml").write_text(yaml.safe_dump(to_mapping(setup.scenario), sort_keys=False))
     result.timeseries.save(out / "timeseries.npz")
+    description = run_description(result.timeseries)  # what each array is, beside it
+    (out / DESCRIPTION_FILE).write_text(json.dumps(description, indent=2) + "\n")
     (out / "metrics.json").write_text(json.dumps(json_safe(result.metrics), indent=2) + "\n")
     if figures:
         from .figures import write_figures  # matplotlib: only when figures are drawn
@@ -139,8 +143,8 @@ def write_run(
     Parameters
     ----------
     out
-        The directory: ``scenario.yaml`` (every default filled in), ``timeseries.npz``,
-        ``metrics.json`` and the figures. Missing or empty, or replaced with ``force``.
+        The directory: ``scenario.yaml`` (every default filled in), ``timeseries.npz``
+        with its description ``timeseries.json``, ``metrics.json`` and the figures. Missing or empty, or replaced with ``force``.
     setup
         The built scenario that was run.
     result

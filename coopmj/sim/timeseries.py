@@ -23,12 +23,35 @@ import numpy as np
 
 from .convergence import EXCITATION_WINDOW, estimate_error, excitation
 
-__all__ = ["Timeseries"]
+__all__ = ["DIMENSIONS", "Timeseries", "Unit"]
+
+DIMENSIONS = {"n": "samples (len(time))", "m": "robots"}
+"""The symbolic dimensions of the shapes below."""
 
 
-def _series(shape: tuple[str | int, ...], doc: str, *, optional: bool = False) -> Any:
-    """A field of :class:`Timeseries`: its shape, in ``n`` and ``m``, checked on creation."""
-    meta = {"shape": shape, "doc": doc}
+Unit = str | tuple[str, ...]
+"""A series' unit: one for all its values, or one per component (its last axis)."""
+
+
+def _series(
+    shape: tuple[str | int, ...],
+    doc: str,
+    *,
+    unit: Unit,
+    components: tuple[str, ...] | None = None,
+    kind: str = "recorded",
+    optional: bool = False,
+) -> Any:
+    """A field of :class:`Timeseries`: its shape in ``n`` and ``m`` (checked on creation),
+    what it means, its unit, the names of its last axis' components and its ``kind``
+    (``recorded``, ``diagnostic`` or ``derived``, the three blocks of :class:`Timeseries`). These are the one
+    description of ``timeseries.npz``: :mod:`.series_doc` writes them as
+    ``timeseries.json`` beside every npz and as docs/timeseries.md."""
+    if components is not None and len(components) != shape[-1]:
+        raise ValueError(f"{len(components)} component names for a last axis of {shape[-1]}")
+    if isinstance(unit, tuple) and (components is None or len(unit) != len(components)):
+        raise ValueError("a unit per component needs the components' names, as many")
+    meta = {"shape": shape, "doc": doc, "unit": unit, "components": components, "kind": kind}
     return field(default=None, metadata=meta) if optional else field(metadata=meta)
 
 
@@ -40,6 +63,12 @@ def _shape_text(shape: tuple[str | int, ...]) -> str:
     return f"({', '.join(map(str, shape))}{',' if len(shape) == 1 else ''})"
 
 
+_XY_THETA = ("x", "y", "theta")
+_V_OMEGA = ("v", "omega")
+_WHEELS = ("right", "left")  # the columns of Bbar, docs/math.md section 1
+_PARAMS = ("mass", "inertia")
+
+
 @dataclass(frozen=True, slots=True, kw_only=True)
 class Timeseries:
     """A run's samples; per robot arrays are (n, m, ...). Construction checks every shape
@@ -47,52 +76,129 @@ class Timeseries:
     fields that disagree."""
 
     # -- recorded: what the plant reports at each sample
-    time: np.ndarray = _series(("n",), "sample times [s]")
-    pose: np.ndarray = _series(("n", "m", 3), "(x [m], y [m], theta [rad]), continuous heading")
-    velocity: np.ndarray = _series(("n", "m", 2), "body velocities (v [m/s], omega [rad/s])")
-    torque: np.ndarray = _series(("n", "m", 2), "wheel torques [N m], held from t on")
-    z: np.ndarray = _series(
-        ("n", "m", 3), "tracking errors z = q - q_d - phi (9)-(10), chained (7)"
+    time: np.ndarray = _series(("n",), "sample times", unit="s")
+    pose: np.ndarray = _series(
+        ("n", "m", 3),
+        "robot poses; theta is continuous (not wrapped to (-pi, pi])",
+        unit=("m", "m", "rad"),
+        components=_XY_THETA,
     )
-    e_nu: np.ndarray = _series(("n", "m", 2), "velocity errors nu - nu_d (v [m/s], omega [rad/s])")
-    estimates: np.ndarray = _series(("n", "m", 2), "the controller's (m_hat [kg], I_hat [kg m^2])")
+    velocity: np.ndarray = _series(
+        ("n", "m", 2),
+        "body velocities: forward speed and yaw rate",
+        unit=("m/s", "rad/s"),
+        components=_V_OMEGA,
+    )
+    torque: np.ndarray = _series(
+        ("n", "m", 2),
+        "wheel torques applied from this sample's time on (held over the control step)",
+        unit="N m",
+        components=_WHEELS,
+    )
+    z: np.ndarray = _series(
+        ("n", "m", 3),
+        "tracking errors z = q - q_d - phi of (9)-(10) in the chained coordinates (7): "
+        "z1 heading, z2 and z3 position (docs/math.md sections 2-3)",
+        unit=("rad", "m", "m"),
+        components=("z1", "z2", "z3"),
+    )
+    e_nu: np.ndarray = _series(
+        ("n", "m", 2),
+        "velocity errors nu - nu_d of the adaptive law (18)",
+        unit=("m/s", "rad/s"),
+        components=_V_OMEGA,
+    )
+    estimates: np.ndarray = _series(
+        ("n", "m", 2),
+        "the controller's estimates a_hat = (m_hat, I_hat) of (19)",
+        unit=("kg", "kg m^2"),
+        components=_PARAMS,
+    )
     params_true: np.ndarray = _series(
-        ("n", "m", 2), "effective (m [kg], I [kg m^2]) as the reduced model (6) sees them"
+        ("n", "m", 2),
+        "effective (m, I) as the reduced model (6) sees them (MuJoCo: with the wheels' "
+        "spin inertia)",
+        unit=("kg", "kg m^2"),
+        components=_PARAMS,
     )
     nu_d_dot: np.ndarray | None = _series(
         ("n", "m", 2),
-        "nu_d' (v_d' [m/s^2], omega_d' [rad/s^2]), the regressor Y = diag(nu_d') of (18)-(19); "
-        "None in runs recorded before it was",
+        "nu_d', the regressor Y = diag(nu_d') of (18)-(19); absent in runs recorded before it was",
+        unit=("m/s^2", "rad/s^2"),
+        components=_V_OMEGA,
         optional=True,
     )
     # -- the MuJoCo plant's diagnostics (None on the ideal plant)
     wheel_slip: np.ndarray | None = _series(
-        ("n", "m", 2), "wheel slip speed (left, right) [m/s]", optional=True
+        ("n", "m", 2),
+        "longitudinal wheel slip speed |v_centre - R omega_wheel| (MuJoCo plant only)",
+        unit="m/s",
+        components=_WHEELS,
+        kind="diagnostic",
+        optional=True,
     )
     saturated: np.ndarray | None = _series(
-        ("n", "m", 2), "1 where a wheel's torque was clipped to the limit, else 0", optional=True
+        ("n", "m", 2),
+        "1 where a wheel's torque was clipped to the limit, else 0 (MuJoCo plant only)",
+        unit="1",
+        components=_WHEELS,
+        kind="diagnostic",
+        optional=True,
     )
     floor_contact: np.ndarray | None = _series(
-        ("n", "m"), "1 where a chassis or wheel hub touched the floor, else 0", optional=True
+        ("n", "m"),
+        "1 where a chassis or wheel hub touched the floor, else 0 (MuJoCo plant only)",
+        unit="1",
+        kind="diagnostic",
+        optional=True,
     )
     # -- derived from the recorded series
-    reference: np.ndarray = _series(("n", 3), "reference pose (x_d [m], y_d [m], theta_d [rad])")
-    lyapunov: np.ndarray = _series(("n",), "V of Theorem 1, summed over robots")
-    lyapunov_kinematic: np.ndarray = _series(("n",), "1/2 sum |z|^2 of Lemma 3")
-    formation_error: np.ndarray = _series(("n",), "formation error, eq. (22) [m]")
-    centroid_error: np.ndarray = _series(("n",), "centroid error, eq. (24) [m]")
+    reference: np.ndarray = _series(
+        ("n", 3),
+        "reference pose (x_d, y_d, theta_d)",
+        unit=("m", "m", "rad"),
+        components=_XY_THETA,
+        kind="derived",
+    )
+    lyapunov: np.ndarray = _series(
+        ("n",),
+        "V = 1/2 (|z|^2 + e_nu^T Mbar e_nu + a_tilde^T Gamma^-1 a_tilde) of Theorem 1, "
+        "summed over robots; its terms have different units",
+        unit="mixed",
+        kind="derived",
+    )
+    lyapunov_kinematic: np.ndarray = _series(
+        ("n",),
+        "1/2 sum |z|^2 of Lemma 3, summed over robots",
+        unit="mixed (rad^2, m^2)",
+        kind="derived",
+    )
+    formation_error: np.ndarray = _series(
+        ("n",), "formation error, eq. (22)", unit="m", kind="derived"
+    )
+    centroid_error: np.ndarray = _series(
+        ("n",), "centroid error, eq. (24)", unit="m", kind="derived"
+    )
     heading_error: np.ndarray = _series(
         ("n",),
-        "spread of the headings between robots, max |theta_l - theta_j|, eq. (23) [rad]; "
+        "spread of the headings between robots, max |theta_l - theta_j|, eq. (23); "
         "NOT the error theta - theta_d against the reference",
+        unit="rad",
+        kind="derived",
     )
     estimate_error: np.ndarray = _series(
-        ("n", "m"), "relative estimate error ||(a_hat - a) / a|| against params_true [-]"
+        ("n", "m"),
+        "relative estimate error ||(a_hat - a) / a|| (componentwise) against params_true",
+        unit="1",
+        kind="derived",
     )
     excitation: np.ndarray | None = _series(
         ("n", "m"),
         f"lambda_min of the integral of Y^T Y over the last {EXCITATION_WINDOW:g} s, "
-        "Y = diag(nu_d') (persistent excitation) [SI: m^2/s^3, rad^2/s^3]; None without nu_d_dot",
+        "Y = diag(nu_d') (persistent excitation): the smaller of the mass' channel "
+        "(m^2/s^3) and the inertia's (rad^2/s^3), unscaled; absent without nu_d_dot",
+        unit="m^2/s^3 | rad^2/s^3",
+        kind="derived",
         optional=True,
     )
 
