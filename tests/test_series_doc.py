@@ -21,7 +21,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def test_the_docs_page_is_the_generated_one():
-    page = (ROOT / "docs" / "timeseries.md").read_text()
+    page = (ROOT / "docs/timeseries.md").read_text()
     assert page == markdown(), "regenerate: python -m coopmj.sim.series_doc > docs/timeseries.md"
 
 

@@ -1,4 +1,5 @@
-"""``coopmj validate``, ``run`` and ``compare``, and the summary ``run`` prints."""
+"""``coopmj validate`` and ``run``, and the summary ``run`` prints (``compare``:
+:mod:`.compare`)."""
 
 from __future__ import annotations
 
@@ -198,44 +199,8 @@ def _mujoco_messages(setup: Setup) -> Iterator[list[str]]:
         yield messages
 
 
-def _cmd_compare(args) -> int:
-    from ..sim.runner import simulate
-
-    jobs = [(f, []) for f in args.files] + [
-        (f, [kv for kv in v.split(";") if kv]) for v in args.variant for f in args.files
-    ]
-    setups = [(o, load_setup(f, o)) for f, o in jobs]  # refuse bad input before running any
-    columns = [
-        "scenario",
-        "variant",
-        "formation error, last 10 % max [m]",
-        "centroid error, last 10 % max [m]",
-        "formation error, final [m]",
-        "control steps at torque limit",
-        "peak wheel slip [m/s]",
-        "expect",
-    ]
-    print("| " + " | ".join(columns) + " |")
-    print("|" + "---|" * len(columns), flush=True)
-    for overrides, setup in setups:
-        m = simulate(setup, progress=None).metrics
-        sat, slip = m.get("torque_saturation_fraction"), m.get("wheel_slip_peak")
-        cells = [
-            setup.scenario.name,
-            "; ".join(overrides) or "-",
-            f"{m['formation_error_tail_max']:.3g}",
-            f"{m['centroid_error_tail_max']:.3g}",
-            f"{m['formation_error_final']:.3g}",
-            "-" if sat is None else f"{100 * sat:.2g} %",
-            "-" if slip is None else f"{slip:.3g}",
-            {None: "-", True: "pass", False: "fail"}[m["expect_passed"]],
-        ]
-        print("| " + " | ".join(cells) + " |", flush=True)
-    return 0
-
-
 def add_parsers(sub: argparse._SubParsersAction) -> None:
-    """Register ``validate``, ``run`` and ``compare`` on the ``coopmj`` subparsers."""
+    """Register ``validate`` and ``run`` on the ``coopmj`` subparsers."""
     v = sub.add_parser("validate", help="check a scenario file and exit")
     v.add_argument("file")
     v.set_defaults(func=_cmd_validate)
@@ -260,13 +225,3 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
         help="override a scenario value, e.g. --set controller.adapt=false (repeatable)",
     )
     r.set_defaults(func=_cmd_run)
-    c = sub.add_parser("compare", help="run scenarios (and variants of them) and print a table")
-    c.add_argument("files", nargs="+")
-    c.add_argument(
-        "--variant",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE[;KEY=VALUE]",
-        help="also run each file with these overrides (repeatable)",
-    )
-    c.set_defaults(func=_cmd_compare)

@@ -14,6 +14,7 @@ import json
 import os
 import shutil
 import tempfile
+from collections.abc import Callable
 from pathlib import Path
 
 import yaml
@@ -89,11 +90,28 @@ class RunDirectory:
         OutputError
             A file could not be written (the message names it); nothing is left behind.
         """
+        return self.write_files(lambda staging: _write_files(staging, setup, result, figures))
+
+    @property
+    def staging(self) -> Path:
+        """The hidden directory the files are written into until :meth:`write_files` moves
+        it into place (``compare --out`` fills it row by row before that)."""
         if self._staging is None:
             raise RuntimeError("this run directory was already written or discarded")
-        staging = self._staging
+        return self._staging
+
+    def write_files(self, fill: Callable[[Path], object]) -> Path:
+        """Call ``fill(staging)`` to write the (remaining) files, then move the staging
+        directory to :attr:`path`; on any error or interrupt nothing reaches it.
+
+        Raises
+        ------
+        OutputError
+            A file could not be written (the message names it); nothing is left behind.
+        """
+        staging = self.staging
         try:
-            _write_files(staging, setup, result, figures)
+            fill(staging)
             self._move_into_place(staging)
         except OSError as exc:
             self.discard()
