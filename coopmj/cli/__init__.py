@@ -1,11 +1,12 @@
-"""coopmj: validate, run, compare, render, view and sweep cooperative-control scenarios."""
+"""coopmj: validate, run, compare, render, view and sweep cooperative-control scenarios, and
+export their runs."""
 
 from __future__ import annotations
 
 import argparse
 import sys
 
-from . import compare, render, run, signals, sweep, view
+from . import compare, export, render, run, signals, sweep, view
 from .errors import CliError
 
 __all__ = ["CliError", "main"]
@@ -16,6 +17,7 @@ def _parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", required=True)
     run.add_parsers(sub)
     compare.add_parser(sub)
+    export.add_parser(sub)
     render.add_parser(sub)
     view.add_parser(sub)
     sweep.add_parser(sub)

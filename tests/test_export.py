@@ -1,0 +1,98 @@
+"""``coopmj export RUN_DIR --format csv|mat``: every array of ``timeseries.npz`` comes back
+from the CSV tables and the .mat file exactly, and bad input is refused in one line."""
+
+from __future__ import annotations
+
+import csv
+
+import numpy as np
+import pytest
+from scipy.io import loadmat
+
+from coopmj.cli import main
+from coopmj.scenario import build, load_scenario
+from coopmj.sim.output import write_run
+from coopmj.sim.runner import simulate
+from coopmj.sim.timeseries import Timeseries
+
+
+@pytest.fixture(params=["ideal", "mujoco"])
+def run_dir(request, tmp_path):
+    scenario = request.getfixturevalue("mj" if request.param == "mujoco" else "small")
+    scenario["duration"] = 0.3
+    setup = build(load_scenario(scenario))
+    return write_run(tmp_path / "run", setup, simulate(setup, progress=False), figures=False)
+
+
+def _read(path):
+    with open(path, newline="") as f:
+        header = next(csv.reader(f))
+    return header, np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+
+
+def test_csv_tables_hold_every_array_bit_for_bit(run_dir, capsys):
+    assert main(["export", str(run_dir), "--format", "csv"]) == 0
+    assert capsys.readouterr().out.strip() == f"wrote {run_dir / 'csv'}"
+    ts = Timeseries.load(run_dir / "timeseries.npz")
+    n, m = len(ts), ts.pose.shape[1]
+    s_head, samples = _read(run_dir / "csv" / "samples.csv")
+    r_head, robots = _read(run_dir / "csv" / "robots.csv")
+    assert samples.shape == (n, len(s_head)) and robots.shape == (n * m, len(r_head))
+    np.testing.assert_array_equal(robots[:, r_head.index("robot")], np.tile(np.arange(m), n))
+    with open(run_dir / "csv" / "columns.csv", newline="") as f:
+        columns = list(csv.DictReader(f))
+    described = {(c["file"], c["column"]) for c in columns}
+    assert described == {("samples.csv", c) for c in s_head} | {("robots.csv", c) for c in r_head}
+    for name, a in ts.arrays().items():
+        mine = [c for c in columns if c["array"] == name]
+        assert mine and all(c["unit"] and c["meaning"] for c in mine), name
+        for file, head, table, rows in (
+            ("samples.csv", s_head, samples, n),
+            ("robots.csv", r_head, robots, n * m),
+        ):
+            cols = [head.index(c["column"]) for c in mine if c["file"] == file]
+            if cols and not (name == "time" and file == "robots.csv"):
+                np.testing.assert_array_equal(table[:, cols], a.reshape(rows, -1), err_msg=name)
+    np.testing.assert_array_equal(robots[:, r_head.index("time")], np.repeat(ts.time, m))
+    np.testing.assert_array_equal(robots[:, r_head.index("torque_left")], ts.torque[..., 1].ravel())
+
+
+def test_mat_file_holds_every_array(run_dir, tmp_path, capsys):
+    out = tmp_path / "run.mat"
+    assert main(["export", str(run_dir), "--format", "mat", "--out", str(out)]) == 0
+    mat = loadmat(out)
+    ts = Timeseries.load(run_dir / "timeseries.npz")
+    for name, a in ts.arrays().items():
+        want = a[:, None] if a.ndim == 1 else a  # (n,) as a column
+        np.testing.assert_array_equal(mat[name], want, err_msg=name)
+    assert str(mat["units"]["torque"][0, 0][0]) == "N m"
+    assert out.stat().st_mode & 0o044  # readable as any written file, not mkstemp's 0600
+    capsys.readouterr()
+    assert main(["export", str(run_dir), "--format", "mat", "--out", str(out)]) == 2
+    assert "exists" in capsys.readouterr().err
+    assert main(["export", str(run_dir), "--format", "mat", "--out", str(out), "--force"]) == 0
+
+
+def test_bad_input_is_refused_in_one_line(small, tmp_path, capsys):
+    small["duration"] = 0.1
+    setup = build(load_scenario(small))
+    run = write_run(tmp_path / "run", setup, simulate(setup, progress=False), figures=False)
+    (tmp_path / "empty").mkdir()
+    (tmp_path / "broken").mkdir()
+    (tmp_path / "broken" / "timeseries.npz").write_bytes(b"not a zip")
+    (run / "csv").mkdir()
+    (run / "csv" / "x").write_text("keep")
+    cases = [
+        (["export", str(tmp_path / "missing"), "--format", "csv"], "does not exist"),
+        (["export", str(tmp_path / "empty"), "--format", "mat"], "holds no timeseries.npz"),
+        (["export", str(tmp_path / "broken"), "--format", "csv"], "not a readable npz"),
+        (["export", str(run), "--format", "csv"], "not empty"),
+        (["export", str(run), "--format", "mat", "--out", str(tmp_path / "no/x.mat")], "folder"),
+        (["export", str(run), "--format", "mat", "--out", str(tmp_path)], "is a directory"),
+    ]
+    for argv, message in cases:
+        assert main(argv) == 2, argv
+        err = capsys.readouterr().err.strip()
+        assert err.startswith("coopmj: error: ") and message in err and "\n" not in err, err
+    assert (run / "csv" / "x").read_text() == "keep"
+    assert [p.name for p in tmp_path.rglob(".*")] == []  # no partial files left
