@@ -7,6 +7,7 @@ import re
 
 import pytest
 
+from coopmj import api
 from coopmj.control.controller import CooperativeController
 from coopmj.plants.ideal import IdealPlant
 from coopmj.plants.mujoco_plant import MujocoPlant
@@ -18,6 +19,9 @@ from coopmj.sim.runner import simulate
 from coopmj.sweep.spec import load_spec
 
 ENTRY_POINTS = [
+    api.load,
+    api.simulate,
+    api.Run.save,
     load_scenario,
     build,
     build_controller,
