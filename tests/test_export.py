@@ -4,6 +4,7 @@ from the CSV tables and the .mat file exactly, and bad input is refused in one l
 from __future__ import annotations
 
 import csv
+import os
 
 import numpy as np
 import pytest
@@ -96,3 +97,25 @@ def test_bad_input_is_refused_in_one_line(small, tmp_path, capsys):
         assert err.startswith("coopmj: error: ") and message in err and "\n" not in err, err
     assert (run / "csv" / "x").read_text() == "keep"
     assert [p.name for p in tmp_path.rglob(".*")] == []  # no partial files left
+
+
+def test_outputs_get_the_umask_mode_not_the_staging_one(small, tmp_path):
+    # Run directories and exports are staged in mkdtemp/mkstemp areas, private to the user
+    # (0700 / 0600); what lands must carry the mode any new file would (umask 022 here).
+    small["duration"] = 0.05
+    setup = build(load_scenario(small))
+    old = os.umask(0o022)
+    try:
+        run_dir = write_run(tmp_path / "run", setup, simulate(setup, progress=False), figures=False)
+        assert main(["export", str(run_dir), "--format", "csv"]) == 0
+        assert main(["export", str(run_dir), "--format", "mat"]) == 0
+    finally:
+        os.umask(old)
+    for path in (run_dir, run_dir / "csv"):
+        assert path.stat().st_mode & 0o777 == 0o755, path
+    for path in (
+        run_dir / "metrics.json",
+        run_dir / "csv" / "samples.csv",
+        run_dir / "timeseries.mat",
+    ):
+        assert path.stat().st_mode & 0o777 == 0o644, path

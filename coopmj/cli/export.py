@@ -151,6 +151,8 @@ def _cmd_export(args) -> int:
 
 def _replace_file(out: Path, force: bool, write) -> None:
     """Write ``out`` through a temporary sibling renamed into place (whole or absent)."""
+    from ..sim.output import give_usual_mode
+
     if out.is_dir() or out.is_symlink():
         raise CliError(f"--out {out} is a directory or a link; allowed: a file name")
     if out.exists() and not force:
@@ -164,9 +166,7 @@ def _replace_file(out: Path, force: bool, write) -> None:
     os.close(fd)
     try:
         write(Path(tmp))
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)  # mkstemp's 0600 is for the partial file only
+        give_usual_mode(Path(tmp))
         os.replace(tmp, out)
     except OSError as exc:
         raise CliError(f"--out cannot write {out}: {exc.strerror}") from None

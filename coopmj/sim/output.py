@@ -132,6 +132,7 @@ class RunDirectory:
         # rename() is atomic on one file system, and staging is a sibling of path. A
         # directory that is there (empty, or forced) is first moved aside, so that at
         # every instant path is either the old run or the new one.
+        give_usual_mode(staging)
         old = None
         if self.path.exists():
             old = Path(tempfile.mkdtemp(prefix=f".{self.path.name}.old-", dir=staging.parent))
@@ -139,6 +140,15 @@ class RunDirectory:
         os.rename(staging, self.path)
         if old is not None:
             shutil.rmtree(old, ignore_errors=True)
+
+
+def give_usual_mode(path: Path) -> None:
+    """The permissions a new file or directory would have had under the user's umask:
+    mkdtemp and mkstemp make their staging areas private (0700 / 0600), which the finished
+    run directory or export must not keep."""
+    umask = os.umask(0)
+    os.umask(umask)  # reading the umask means setting it; put it straight back
+    os.chmod(path, (0o777 if path.is_dir() else 0o666) & ~umask)
 
 
 def _write_files(out: Path, setup: Setup, result: RunResult, figures: bool) -> None:
