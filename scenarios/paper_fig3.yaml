@@ -8,8 +8,9 @@
 # with the reference heading and speed. This example is very stiff (the chained coordinates
 # are centred on the origin 40 m away, so the law's gains grow with that lever arm). With
 # 0.3 m the ideal plant's DOP853 integrator is accurate: tightening rtol from 1e-9 to 1e-10
-# changes the final errors by under 0.01 %. From 0.5 m on, different solvers and
-# tolerances no longer agree within 10 % (commanded speeds reach hundreds of m/s).
+# changes the final errors by under 0.01 %. Larger offsets change the outcome, not the
+# numerics: at 0.5 m five solvers agree within 0.07 % on a slower convergence (14 mm at
+# 20 s), at 0.7 m they agree on a run that leaves the basin of attraction (7.6 m at 20 s).
 name: paper-fig3
 seed: 0
 plant: ideal
