@@ -104,6 +104,10 @@ class MujocoPlantCfg:
     fused: bool = True
     """Run each control period as one compiled call when the controller allows it (compiled,
     no delays, no noise); False forces the step-by-step reference path."""
+    pushes: tuple = ()
+    """External pushes (:class:`.events.Push`), by control period; beyond the paper."""
+    payloads: tuple = ()
+    """Mass and inertia changes mid-run (:class:`.events.Payload`); beyond the paper."""
     compiled_physics: bool = True
     """With the fused period, run whole blocks of periods (up to the next time the plant
     is advanced to) in one compiled call that also steps MuJoCo, through its C API; False:

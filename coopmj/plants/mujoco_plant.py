@@ -48,6 +48,7 @@ from ._compiled import (
 )
 from .base import PlantMetrics, Samples, SimulationDiverged, Snapshot
 from .config import InitialState, MujocoPlantCfg
+from .events import EventSchedule
 from .scene import compose_scene, effective_parameters, read_states, robot_spec, settle
 
 __all__ = ["MujocoPlant", "SLIP_THRESHOLD", "mujoco_warnings"]
@@ -122,6 +123,9 @@ class MujocoPlant:
         self._noise = cfg.noise
         self._rng = np.random.default_rng([cfg.noise_seed, 1])
         self._k = 0  # control steps taken; time = k * control_dt, no drift
+        # Pushes and payload changes take effect at period boundaries: blocks stop there.
+        self._events = EventSchedule(cfg.pushes, cfg.payloads, self.index.chassis_body)
+        self._next_event = self._events.next_period()
 
         # Everything the loop updates lives in three buffers the kernels write in place.
         self._state = np.zeros((m, STATE_WIDTH))
@@ -304,10 +308,20 @@ class MujocoPlant:
         """Physics steps per control period."""
         return self._substeps
 
+    def _apply_events(self) -> None:
+        """Pushes and payload changes due at the period about to run (see :mod:`.events`);
+        a payload change also moves the truth recorded beside the estimates."""
+        if self._k < self._next_event:
+            return
+        if self._events.apply(self._k, self.model, self.data):
+            self._params = np.column_stack(effective_parameters(self.model, self.index))
+        self._next_event = self._events.next_period()
+
     def step_physics(self) -> None:
         """The physics of one control period (MuJoCo steps under the held torques); with
         :meth:`end_period`, what :meth:`advance` does once per period (for tools that time
         the two apart, such as the benchmark)."""
+        self._apply_events()
         mujoco.mj_step(self.model, self.data, nstep=self._substeps)
         self._k += 1
 
@@ -336,9 +350,10 @@ class MujocoPlant:
         of references (the same blocks as period by period, hence the same reference
         values), taking the samples ``marks`` asks for. Returns how many it took, and
         False if the last period failed as :meth:`end_period` fails."""
+        self._apply_events()
         self._reference(self._k + 1)
         first = self._k + 1 - self._reference_k0
-        n = min(k_end - self._k, len(self._references) - first)
+        n = int(min(k_end - self._k, len(self._references) - first, self._next_event - self._k))
         ran, status, taken = run_periods(
             n, self._references, first, marks, taken_state, taken_out, taken_s, *self._block_args
         )

@@ -186,6 +186,7 @@ def plant_cfg(
             noise=s.sensing.noise,
             # A stream of its own: noise never shifts the draws of the true parameters.
             noise_seed=s.seed,
+            **_events(s),
         )
     positive = delays[delays > 0]
     return IdealPlantCfg(
@@ -195,6 +196,20 @@ def plant_cfg(
         horizon=s.duration,
         max_step=float(positive.min()) if positive.size else np.inf,
     )
+
+
+def _events(s: Scenario) -> dict:
+    """The scenario's pushes and payload changes in control periods (MuJoCo plant)."""
+    from ..plants.events import Payload, Push, period_of
+
+    dt = s.control_dt
+    pushes = []
+    for d in s.disturbances:
+        start = period_of(d.at, dt)
+        stop = max(start + 1, period_of(d.at + d.duration, dt))
+        pushes.append(Push(d.robot, start, stop, (d.force[0], d.force[1]), d.torque))
+    payloads = tuple(Payload(p.robot, period_of(p.at, dt), p.mass, p.inertia) for p in s.payload)
+    return {"pushes": tuple(pushes), "payloads": payloads}
 
 
 def _check_physical(s: Scenario, mass: np.ndarray, inertia: np.ndarray) -> None:
@@ -215,6 +230,19 @@ def _check_physical(s: Scenario, mass: np.ndarray, inertia: np.ndarray) -> None:
                 f"{spread.spread:g}, seed {s.seed}); allowed with plant: mujoco: above the "
                 f"wheels' and casters' {own:.4g} {unit}",
             )
+    # Payload changes add up; each robot must stay above its parts' mass at every instant.
+    for key, drawn, own, unit in zip(
+        ("mass", "inertia"), (mass, inertia), parts, ("kg", "kg m^2"), strict=True
+    ):
+        total = drawn.copy()
+        for k, p in sorted(enumerate(s.payload), key=lambda kp: kp[1].at):
+            total[p.robot] += getattr(p, key)
+            if not total[p.robot] > own + 1e-6:
+                raise ScenarioError(
+                    f"payload[{k}].{key}",
+                    f"leaves robot {p.robot} {total[p.robot]:.4g} {unit} at t = {p.at:g} s; "
+                    f"allowed: a total above the wheels' and casters' {own:.4g} {unit}",
+                )
 
 
 def _robot_geometry() -> RobotGeometry:

@@ -50,6 +50,7 @@ FormationShape = Literal["polygon", "line", "wedge", "custom"]
 
 __all__ = [
     "ControllerCfg",
+    "DisturbanceCfg",
     "EstimateBoundsCfg",
     "EstimatesCfg",
     "ExpectCfg",
@@ -60,6 +61,7 @@ __all__ = [
     "IntegratorCfg",
     "NoiseCfg",
     "PLANT_DEFAULTS",
+    "PayloadCfg",
     "PlantKind",
     "RobotsCfg",
     "Scenario",
@@ -150,6 +152,39 @@ class SensingCfg:
 
 
 @dataclass(kw_only=True)
+class DisturbanceCfg:
+    """An external push on one robot (MuJoCo plant), beyond the paper: a constant force and
+    yaw torque at the chassis' centre of mass (the axle midpoint) over ``[at, at +
+    duration)``, through MuJoCo's ``xfrc_applied``. Pushes that overlap add up."""
+
+    robot: int = bound(ge=0)
+    at: float = bound(ge=0.0)
+    """Start [s]; applied from the first control period that starts at or after it."""
+    duration: float = bound(gt=0.0)
+    """How long the push lasts [s] (whole control periods, at least one)."""
+    force: list[float] = field(default_factory=lambda: [0.0, 0.0])
+    """[fx, fy] in the world frame [N]."""
+    torque: float = 0.0
+    """Yaw torque tz [N m]."""
+
+
+@dataclass(kw_only=True)
+class PayloadCfg:
+    """A mass change of one robot mid-run (MuJoCo plant), beyond the paper: ``mass`` kg
+    (negative: dropped) and ``inertia`` kg m^2 of yaw inertia added at the chassis' centre
+    of mass, in the compiled model itself, which MuJoCo's own ``mj_setConst`` then
+    re-derives from. The controller is not told: its estimates must follow."""
+
+    robot: int = bound(ge=0)
+    at: float = bound(ge=0.0)
+    """When [s]; from the first control period that starts at or after it."""
+    mass: float = 0.0
+    """Added mass dm [kg]."""
+    inertia: float = 0.0
+    """Added yaw inertia dI [kg m^2] about the axle midpoint."""
+
+
+@dataclass(kw_only=True)
 class ExpectCfg:
     """Pass criteria: max over t >= ``after`` of each error stays below its bound."""
 
@@ -181,4 +216,8 @@ class Scenario:
     controller: ControllerCfg = field(default_factory=ControllerCfg)
     sensing: SensingCfg = field(default_factory=SensingCfg)
     integrator: IntegratorCfg = field(default_factory=IntegratorCfg)
+    disturbances: list[DisturbanceCfg] = field(default_factory=list)
+    """Pushes on the robots (MuJoCo plant), beyond the paper."""
+    payload: list[PayloadCfg] = field(default_factory=list)
+    """Mass and inertia changes mid-run (MuJoCo plant), beyond the paper."""
     expect: ExpectCfg | None = None

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import re
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -12,7 +13,7 @@ from ..control.reference import AssumptionError, Trajectory, check_assumption2, 
 from .build import make_trajectory
 from .errors import ScenarioError, shown
 from .limits import check_limits
-from .schema import Scenario
+from .schema import DisturbanceCfg, PayloadCfg, Scenario
 
 __all__ = ["validate"]
 
@@ -91,6 +92,34 @@ def _slots(s: Scenario) -> None:
             f"formation.offsets[{max(i, j)}]",
             f"coincides with formation.offsets[{min(i, j)}]; allowed: distinct slots",
         )
+
+
+def _events(s: Scenario) -> None:
+    """Pushes and payload changes: MuJoCo only, a robot that exists, within the run."""
+    m = s.robots.count
+    listed: tuple[tuple[str, Sequence[DisturbanceCfg | PayloadCfg]], ...] = (
+        ("disturbances", s.disturbances),
+        ("payload", s.payload),
+    )
+    for key, events in listed:
+        if events and s.plant != "mujoco":
+            raise ScenarioError(
+                key, "act on the MuJoCo plant only; allowed with plant: ideal: [] (none)"
+            )
+        for k, e in enumerate(events):
+            if e.robot >= m:
+                raise ScenarioError(
+                    f"{key}[{k}].robot", f"got {e.robot}; allowed: integers 0..{m - 1}"
+                )
+            if e.at >= s.duration:
+                raise ScenarioError(
+                    f"{key}[{k}].at", f"got {e.at:g}; allowed: < duration ({s.duration:g})"
+                )
+    for k, d in enumerate(s.disturbances):
+        if len(d.force) != 2:
+            raise ScenarioError(
+                f"disturbances[{k}].force", f"got {shown(d.force)}; allowed: [fx, fy] in N"
+            )
 
 
 def validate(s: Scenario) -> None:
@@ -183,6 +212,7 @@ def validate(s: Scenario) -> None:
         raise ScenarioError(
             "sensing.noise", "is applied by the MuJoCo plant only; allowed with plant: ideal: zeros"
         )
+    _events(s)
     if s.integrator.backend == "compiled" and s.integrator.method != "DOP853":
         raise ScenarioError(
             "integrator.backend",
