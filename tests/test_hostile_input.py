@@ -360,3 +360,17 @@ def test_write_run_api_refuses_an_occupied_directory(tmp_path):
     with pytest.raises(output.OutputError, match="not empty"):
         output.RunDirectory(tmp_path)
     assert Path(tmp_path / "x").exists()
+
+
+@pytest.mark.parametrize("key", ["\x1e", "a\u2028b", "x\ny", "\x85", "k" * 5000])
+def test_unknown_key_with_line_breaks_or_huge_is_one_line(tmp_path, capsys, key):
+    # str.splitlines (and terminals) break at more than \n: a key from the file is shown
+    # escaped, and a huge one cut, so the refusal stays one line of bounded length.
+    data = copy.deepcopy(SMALL)
+    data["controller"] = {key: None}
+    path = tmp_path / "s.yaml"
+    path.write_text(yaml.safe_dump(data, allow_unicode=False))
+    assert main(["validate", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert len(err.splitlines()) == 1 and "unknown key in controller" in err, err
+    assert len(err) < 500

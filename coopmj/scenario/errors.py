@@ -12,8 +12,20 @@ class ScenarioError(ValueError):
     """A scenario is refused. ``path`` is the dotted key path, e.g. ``robots.mass.spread``."""
 
     def __init__(self, path: str, message: str):
+        path = _printable(path)
         super().__init__(f"{path}: {message}" if path else message)
         self.path = path
+
+
+def _printable(path: str) -> str:
+    """A key path as one printable line: keys come from the file, and a control character
+    in one (str.splitlines breaks at \x1c-\x1e, \x85, \u2028 too) would split the refusal;
+    each is shown escaped, and a huge key is cut as :func:`shown` cuts values."""
+    if not path.isprintable():
+        path = "".join(c if c.isprintable() else repr(c)[1:-1] for c in path)
+    if len(path) > 2 * SHOWN_CHARS:
+        path = f"{path[: SHOWN_CHARS - 2]}...{path[-SHOWN_CHARS + 1 :]}"
+    return path
 
 
 _REPR = reprlib.Repr()  # (keyword arguments only from Python 3.12 on)
