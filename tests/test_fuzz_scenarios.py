@@ -170,10 +170,13 @@ def test_the_command_line_refuses_in_one_line(capsys, data):
 
 
 def test_the_fuzzer_does_reach_refusals_and_acceptances():
-    """The mutations are neither all fatal nor all harmless: both outcomes occur often."""
+    """The mutations are neither all fatal nor all harmless: both outcomes occur. Most
+    mutations are fatal (about 5 % are accepted), and which examples hypothesis draws
+    depends on more than the seed (4 of 100 accepted in one run, over 5 in another), so
+    the count is taken over as many examples as the fuzz tests themselves draw."""
     outcomes = []
 
-    @settings(FUZZ, max_examples=100)
+    @settings(FUZZ, max_examples=250)
     @given(mutated())
     def probe(data):
         try:
