@@ -10,8 +10,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from coopmj.figures.inputs import FigureInputs
+from coopmj.figures.write import write_figures
 from coopmj.scenario import build, load_scenario
-from coopmj.sim.figures import write_figures
 from coopmj.sim.output import write_run
 from coopmj.sim.runner import simulate
 from coopmj.sim.timeseries import Timeseries
@@ -79,7 +80,9 @@ def test_an_older_file_loads_with_its_convergence_series_derived(run_dir, tmp_pa
     loaded = Timeseries.load(tmp_path / "old.npz")
     np.testing.assert_array_equal(loaded.estimate_error, recorded.estimate_error)
     assert loaded.nu_d_dot is None and loaded.excitation is None
-    assert "estimate_error.png" in write_figures(loaded, np.zeros((0, 2), int), tmp_path, "old")
+    m = loaded.pose.shape[1]
+    inputs = FigureInputs("old", offsets=np.zeros((m, 2)), edges=np.zeros((0, 2), int))
+    assert "estimate_error.png" in write_figures(loaded, inputs, tmp_path)
     # with nu_d_dot but without the excitation (written in between): derived too
     np.savez(tmp_path / "mid.npz", **{k: recorded.arrays()[k] for k in KEYS + ["nu_d_dot"]})
     mid = Timeseries.load(tmp_path / "mid.npz")

@@ -64,7 +64,9 @@ class RunDirectory:
         except OSError as exc:
             raise OutputError(f"cannot write in {parent}: {exc.strerror}") from None
 
-    def write(self, setup: Setup, result: RunResult, *, figures: bool = True) -> Path:
+    def write(
+        self, setup: Setup, result: RunResult, *, figures: bool = True, figure_format: str = "png"
+    ) -> Path:
         """Write every file into the staging directory, then move it to :attr:`path`.
 
         Parameters
@@ -75,7 +77,9 @@ class RunDirectory:
             What :func:`coopmj.sim.runner.simulate` returned (also for a run that stopped
             early: what it recorded).
         figures
-            Also draw the PNG figures (matplotlib is imported only then).
+            Also draw the figures (matplotlib is imported only then).
+        figure_format
+            Their file format, one of :data:`coopmj.figures.formats.FORMATS`.
 
         Returns
         -------
@@ -91,7 +95,7 @@ class RunDirectory:
             raise RuntimeError("this run directory was already written or discarded")
         staging = self._staging
         try:
-            _write_files(staging, setup, result, figures)
+            _write_files(staging, setup, result, figures, figure_format)
             self._move_into_place(staging)
         except OSError as exc:
             self.discard()
@@ -121,18 +125,27 @@ class RunDirectory:
             shutil.rmtree(old, ignore_errors=True)
 
 
-def _write_files(out: Path, setup: Setup, result: RunResult, figures: bool) -> None:
+def _write_files(
+    out: Path, setup: Setup, result: RunResult, figures: bool, figure_format: str
+) -> None:
     (out / "scenario.yaml").write_text(yaml.safe_dump(to_mapping(setup.scenario), sort_keys=False))
     result.timeseries.save(out / "timeseries.npz")
     (out / "metrics.json").write_text(json.dumps(json_safe(result.metrics), indent=2) + "\n")
     if figures:
-        from .figures import write_figures  # matplotlib: only when figures are drawn
+        from ..figures.write import FigureInputs, write_figures  # matplotlib: only then
 
-        write_figures(result.timeseries, setup.graph.edges, out, setup.scenario.name)
+        inputs = FigureInputs.of(setup, result.metrics)
+        write_figures(result.timeseries, inputs, out, figure_format)
 
 
 def write_run(
-    out: Path, setup: Setup, result: RunResult, *, figures: bool = True, force: bool = False
+    out: Path,
+    setup: Setup,
+    result: RunResult,
+    *,
+    figures: bool = True,
+    force: bool = False,
+    figure_format: str = "png",
 ) -> Path:
     """Write a run directory, atomically (:class:`RunDirectory`).
 
@@ -146,13 +159,17 @@ def write_run(
     result
         What :func:`coopmj.sim.runner.simulate` returned (also for a run that diverged).
     figures
-        Also draw the PNG figures.
+        Also draw the figures.
     force
         Replace a non-empty directory at ``out``.
+    figure_format
+        The figures' file format: png, pdf or svg.
 
     Returns
     -------
     Path
         ``out``.
     """
-    return RunDirectory(out, force=force).write(setup, result, figures=figures)
+    return RunDirectory(out, force=force).write(
+        setup, result, figures=figures, figure_format=figure_format
+    )

@@ -67,7 +67,7 @@ class Timeseries:
     )
     # -- the MuJoCo plant's diagnostics (None on the ideal plant)
     wheel_slip: np.ndarray | None = _series(
-        ("n", "m", 2), "wheel slip speed (left, right) [m/s]", optional=True
+        ("n", "m", 2), "wheel slip speed (right, left) [m/s]", optional=True
     )
     saturated: np.ndarray | None = _series(
         ("n", "m", 2), "1 where a wheel's torque was clipped to the limit, else 0", optional=True

@@ -1,0 +1,93 @@
+"""``paths``: the robots' paths with the formation at several times (the paper's Fig. 3),
+and beside it the transient, each robot's offset from its slot.
+
+A run of several laps draws every lap over the first, so the left panel shows where the
+robots went, not how they got into formation; the right panel does, at its own scale:
+p_j - (p_d + phi_j), the position part of the formation goal (22) with the world-frame
+offsets phi_j, which starts at the initial placement error and tends to the origin.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+
+from ..sim.timeseries import Timeseries
+from .inputs import FigureInputs
+from .style import NEUTRAL, finish_axis, new_figure, robot_colours, robot_key
+
+__all__ = ["SNAPSHOTS", "draw"]
+
+SNAPSHOTS = 6
+"""Times at which the formation is drawn on the paths, evenly spaced from start to end."""
+
+START, END = "o", "s"  # marker of a robot's first and last recorded position
+
+
+def draw(ts: Timeseries, inputs: FigureInputs) -> Figure:
+    m = ts.pose.shape[1]
+    colours = robot_colours(m)
+    fig, axes = new_figure(1, 2, (12.5, 6))
+    world, slot = axes[0]
+    _world(world, ts, inputs, colours)
+    _transient(slot, ts, inputs, colours)
+    robot_key(fig, axes, m, colours)
+    fig.legend(handles=_marker_key(), loc="outside right lower", fontsize=8)
+    fig.suptitle(f"{inputs.name}: paths and formation (left), offset from the slot (right)")
+    return fig
+
+
+def _ends(ax: Axes, xy: np.ndarray, colours: np.ndarray) -> None:
+    """Start and end markers of (n, m, 2) positions."""
+    for k, marker, size in ((0, START, 36), (-1, END, 30)):
+        ax.scatter(xy[k, :, 0], xy[k, :, 1], s=size, marker=marker, c=colours,
+                   edgecolors="k", linewidths=0.6, zorder=4)  # fmt: skip
+
+
+def _world(ax: Axes, ts: Timeseries, inputs: FigureInputs, colours: np.ndarray) -> None:
+    t, pose, ref = ts.time, ts.pose, ts.reference
+    ax.plot(ref[:, 0], ref[:, 1], color=NEUTRAL, lw=1, ls="--")
+    for j in range(pose.shape[1]):
+        ax.plot(pose[:, j, 0], pose[:, j, 1], color=colours[j], lw=0.7, alpha=0.8)
+    centroid = pose[:, :, :2].mean(axis=1)
+    ax.plot(centroid[:, 0], centroid[:, 1], color="k", lw=1.2)
+    for frac in np.linspace(0, 1, SNAPSHOTS):
+        k = min(len(t) - 1, int(round(frac * (len(t) - 1))))
+        xy = pose[k, :, :2]
+        for i, j in inputs.edges:
+            ax.plot(xy[[i, j], 0], xy[[i, j], 1], color=NEUTRAL, lw=0.8, zorder=2)
+        ax.scatter(xy[:, 0], xy[:, 1], s=10, c=colours, zorder=3)
+        ax.annotate(f"t = {t[k]:.3g} s", xy.mean(axis=0), fontsize=7, ha="center", va="center")
+    _ends(ax, pose[:, :, :2], colours)
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_title("paths; graph edges at evenly spaced times", fontsize=10)
+    finish_axis(ax, "x [m]", "y [m]")
+
+
+def _transient(ax: Axes, ts: Timeseries, inputs: FigureInputs, colours: np.ndarray) -> None:
+    offset = ts.pose[:, :, :2] - ts.reference[:, None, :2] - inputs.offsets[None]
+    for j in range(offset.shape[1]):
+        ax.plot(offset[:, j, 0], offset[:, j, 1], color=colours[j], lw=0.9)
+    _ends(ax, offset, colours)
+    ax.scatter([0], [0], marker="+", s=120, color="k", zorder=5)
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_title(
+        f"offset from the slot, p_j - (p_d + phi_j), t = 0 to {ts.time[-1]:.3g} s", fontsize=10
+    )
+    finish_axis(ax, "x offset [m]", "y offset [m]")
+
+
+def _marker_key() -> list[Line2D]:
+    def marker(m: str, label: str, **kw) -> Line2D:
+        return Line2D([], [], ls="none", marker=m, color="w", mec="k", label=label, **kw)
+
+    return [
+        marker(START, "start", ms=7),
+        marker(END, "end", ms=6),
+        Line2D([], [], ls="none", marker="+", color="k", ms=10, label="slot (right)"),
+        Line2D([], [], color=NEUTRAL, ls="--", label="reference p_d"),
+        Line2D([], [], color="k", lw=1.2, label="centroid"),
+        Line2D([], [], color=NEUTRAL, lw=0.8, label="graph edge"),
+    ]
