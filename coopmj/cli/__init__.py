@@ -1,11 +1,11 @@
-"""coopmj: validate, run, compare, render, view and sweep cooperative-control scenarios."""
+"""coopmj: validate, run, compare, plot, render, view and sweep cooperative-control scenarios."""
 
 from __future__ import annotations
 
 import argparse
 import sys
 
-from . import render, run, signals, sweep, view
+from . import plot, render, run, signals, sweep, view
 from .errors import CliError
 
 __all__ = ["CliError", "main"]
@@ -15,6 +15,7 @@ def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="coopmj", description=__doc__)
     sub = p.add_subparsers(dest="command", required=True)
     run.add_parsers(sub)
+    plot.add_parser(sub)
     render.add_parser(sub)
     view.add_parser(sub)
     sweep.add_parser(sub)

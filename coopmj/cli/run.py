@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING
 from . import signals
 from .errors import CliError
 from .load import load_setup
+from .render import add_video_options, prepare_video, video_options
 
 if TYPE_CHECKING:
     from collections.abc import Mapping
@@ -129,22 +130,24 @@ def _run_dir(args, name: str) -> RunDirectory:
 
 
 def _cmd_run(args) -> int:
+    from ..figures.formats import format_error
     from ..sim.output import OutputError
     from ..sim.runner import simulate
 
+    if (refusal := format_error(args.format)) is not None:
+        raise CliError(refusal)
+    video = video_options(args, missing=None if args.video else "--video")
     setup = load_setup(args.file, args.set)
     warn_feasibility(setup)
     hook, finish = None, None
     if args.video:
-        from .render import prepare_video
-
         prepare_video(Path(args.video), flag="--video")
     out = _run_dir(args, setup.scenario.name)
     try:
         if args.video:
             from ..viz.render import video_hook
 
-            hook, finish = video_hook(setup, Path(args.video))
+            hook, finish = video_hook(setup, Path(args.video), **video)
         with _mujoco_messages(setup) as messages:
             result = simulate(
                 setup,
@@ -158,7 +161,7 @@ def _cmd_run(args) -> int:
             print(f"coopmj: warning: MuJoCo: {text.strip()}", file=sys.stderr)
         if not args.quiet:
             print(summary(result.metrics), flush=True)  # before the files: it is what was asked
-        out.write(setup, result, figures=not args.no_figures)
+        out.write(setup, result, figures=not args.no_figures, figure_format=args.format)
     except OutputError as exc:
         raise CliError(f"--out {exc}") from None
     except KeyboardInterrupt:
@@ -248,9 +251,13 @@ def add_parsers(sub: argparse._SubParsersAction) -> None:
     )
     r.add_argument("--force", action="store_true", help="replace a non-empty --out directory")
     r.add_argument(
-        "--no-figures", action="store_true", help="skip the PNG figures (metrics and series only)"
+        "--no-figures", action="store_true", help="skip the figures (metrics and series only)"
+    )
+    r.add_argument(
+        "--format", default="png", help="the figures' file format: png (default), pdf or svg"
     )
     r.add_argument("--video", help="also render a video (MP4, or GIF by extension)")
+    add_video_options(r, of="the --video")
     r.add_argument("--quiet", action="store_true", help="no progress bar or summary")
     r.add_argument(
         "--set",

@@ -98,5 +98,5 @@ def _timeline(ax: Axes, t, events: dict[str, np.ndarray], m: int, inputs: Figure
     handles = [Patch(color=EVENTS[k][1], label=EVENTS[k][0]) for k in events]
     ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8,
               borderaxespad=0)  # fmt: skip
-    finish_axis(ax, None, "robot")
+    finish_axis(ax, None, "robot index")
     ax.grid(False)

@@ -47,10 +47,16 @@ __all__ = [
     "RenderResult",
     "frame_times",
     "render",
+    "stamp_clock",
     "video_hook",
 ]
 
 CAMERAS = ("follow", "top")
+SAMPLES = 8
+"""Multisampling of the off-screen frames (antialiasing); the GL lowers it to the most it
+offers (4 on Mesa's llvmpipe, the CPU renderer)."""
+LABEL_MARGIN = 10
+"""Pixels between the clock and the image's top and left edges."""
 _G = mujoco.mjtGeom
 _IDENTITY = np.eye(3).ravel()
 
@@ -60,6 +66,34 @@ def frame_times(duration: float, fps: float, speed: float = 1.0) -> np.ndarray:
     ``speed`` simulated seconds per second of video."""
     step = speed / fps
     return np.arange(int(math.floor(duration / step + 1e-9)) + 1) * step
+
+
+def stamp_clock(frame: np.ndarray, text: str) -> np.ndarray:
+    """``frame`` (h, w, 3) uint8 with ``text`` written in its top-left corner,
+    :data:`LABEL_MARGIN` pixels from both edges, white on a dark outline so that it reads on
+    the floor and on the sky alike. Drawn on the image (Pillow, antialiased), not as a
+    MuJoCo label: those are placed by a 3-d point, overlap the edge by a few pixels
+    depending on the frame's size, and are not antialiased."""
+    from PIL import Image, ImageDraw, ImageFont
+
+    h = frame.shape[0]
+    size = max(10, round(h / 24))  # 20 px at 480 rows
+    try:
+        font: Any = ImageFont.load_default(size=size)
+    except (TypeError, OSError):  # a Pillow without FreeType: its fixed bitmap font
+        font = ImageFont.load_default()
+    image = Image.fromarray(frame)
+    draw = ImageDraw.Draw(image)
+    left, top, _, _ = draw.textbbox((0, 0), text, font=font, stroke_width=2)
+    draw.text(
+        (LABEL_MARGIN - left, LABEL_MARGIN - top),
+        text,
+        font=font,
+        fill=(255, 255, 255),
+        stroke_width=2,
+        stroke_fill=(0, 0, 0),
+    )
+    return np.asarray(image)
 
 
 def _add(scene, gtype, size, pos, rgba, label: str = ""):
@@ -90,7 +124,8 @@ def _connect(scene, gtype, width, p0, p1, rgba):
 
 
 class FrameRenderer:
-    """Frames of one display scene (``PoseScene``) with the overlays, from a camera."""
+    """Frames of one display scene (``PoseScene``) with the overlays, from a camera,
+    antialiased by ``samples``-fold multisampling (0: none)."""
 
     def __init__(
         self,
@@ -99,6 +134,7 @@ class FrameRenderer:
         width: int = 640,
         height: int = 480,
         camera: str = "follow",
+        samples: int = SAMPLES,
     ):
         if camera not in CAMERAS:
             raise ValueError(f"camera must be one of {', '.join(CAMERAS)}, not {camera!r}")
@@ -106,6 +142,7 @@ class FrameRenderer:
         glob = model.vis.global_
         # The GL framebuffer is sized from the model when the renderer is made.
         glob.offwidth, glob.offheight = max(glob.offwidth, width), max(glob.offheight, height)
+        model.vis.quality.offsamples = samples  # display only: physics never reads it
         self.setup, self.view, self.camera_name = setup, view, camera
         m = setup.size
         self._trails = Trails(m, trail_seconds(setup))
@@ -120,7 +157,7 @@ class FrameRenderer:
             + 64
         )
         self._renderer = mujoco.Renderer(model, height=height, width=width, max_geom=max_geom)
-        self._aspect, self._height = width / height, height
+        self._aspect = width / height
         self._camera = self._make_camera(model, self._aspect)
 
     def _make_camera(self, model, aspect: float) -> mujoco.MjvCamera:
@@ -153,7 +190,7 @@ class FrameRenderer:
         r.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = 0
         r.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = 0
         self._decorate(r.scene, ov, 0.012 * cam.distance)
-        return r.render()
+        return stamp_clock(r.render(), f"t = {ov.t:.1f} s")
 
     def _decorate(self, scene, ov, s: float) -> None:
         """Overlays sized by ``s``, a length that looks the same at any camera distance."""
@@ -176,16 +213,6 @@ class FrameRenderer:
             )
         x, y, th = ov.reference
         _add(scene, _G.mjGEOM_SPHERE, [0.6 * s, 0, 0], [x, y, 0.15], [1, 1, 1, 0.9])
-        # MuJoCo draws text only as a geom's label: pin an invisible one to the view's
-        # top-left corner so the clock never covers the robots.
-        _add(
-            scene,
-            _G.mjGEOM_SPHERE,
-            [1e-3, 0, 0],
-            self._corner(scene),
-            [0, 0, 0, 0],
-            label=f"t = {ov.t:.1f} s",
-        )
         tip = [x + 5 * s * math.cos(th), y + 5 * s * math.sin(th), 0.15]
         _connect(scene, _G.mjGEOM_ARROW, 0.25 * s, [x, y, 0.15], tip, [1, 1, 1, 0.9])
         for a, b in ov.edges:
@@ -203,17 +230,6 @@ class FrameRenderer:
                     [*pts[j, i], 0.01],
                     [*col[j, :3], alpha],
                 )
-
-    def _corner(self, scene) -> np.ndarray:
-        """A point near the top-left corner of the image, at the look-at distance."""
-        cam = scene.camera[0]  # the left eye's GL camera, set by update_scene
-        forward, up = np.asarray(cam.forward), np.asarray(cam.up)
-        right = np.cross(forward, up)
-        d = self._camera.distance
-        half_h = d * math.tan(math.radians(self.view.model.vis.global_.fovy) / 2)
-        half_w = half_h * self._aspect
-        below = 1 - 44 / self._height  # MuJoCo's label font is ~20 px tall at any size
-        return np.asarray(cam.pos) + d * forward + below * half_h * up - 0.95 * half_w * right
 
     def close(self) -> None:
         # Explicitly: osmesa's __del__ at interpreter exit prints a ctypes error.
