@@ -205,3 +205,69 @@ def test_run_video_with_unknown_type_is_refused_before_running(small, tmp_path, 
     err = capsys.readouterr().err.strip()
     assert code == 2 and "the video type comes from the extension" in err and "\n" not in err
     assert not (tmp_path / "run").exists()
+
+
+def _edge_colours(frame: np.ndarray) -> int:
+    """Pixels whose colour is strictly between their two horizontal neighbours' in every
+    channel where those differ by over 60: the blended edge pixels that antialiasing adds
+    (an aliased edge jumps from one colour to the other)."""
+    f = frame.astype(int)
+    a, b, c = f[:, :-2], f[:, 1:-1], f[:, 2:]
+    step = np.abs(c - a).max(axis=-1) > 60
+    between = ((b > np.minimum(a, c) + 8) & (b < np.maximum(a, c) - 8)).any(axis=-1)
+    return int((step & between).sum())
+
+
+@pytest.mark.gl
+def test_frames_are_antialiased(small):
+    """Multisampled frames blend the edges of the robots, lines and floor tiles: many more
+    intermediate edge pixels than the same frame drawn without multisampling."""
+    from coopmj.viz.overlays import PoseScene
+    from coopmj.viz.render import FrameRenderer
+
+    setup = build(load_scenario(_mujoco(small)))
+    counts = {}
+    for samples in (0, 8):
+        r = FrameRenderer(setup, PoseScene(setup), 320, 240, samples=samples)
+        counts[samples] = _edge_colours(r.draw(0.0, setup.pose0))
+        r.close()
+    assert counts[8] > 2 * counts[0], counts
+
+
+@pytest.mark.parametrize("size", [(160, 120), (640, 480), (1920, 1080)])
+def test_the_clock_keeps_clear_of_the_edges(size):
+    from coopmj.viz.render import LABEL_MARGIN, stamp_clock
+
+    w, h = size
+    grey = np.full((h, w, 3), 128, np.uint8)  # the outline is black, the text white
+    frame = stamp_clock(grey.copy(), "t = 59.9 s")
+    rows, cols = np.nonzero((frame != grey).any(axis=-1))
+    assert rows.min() >= LABEL_MARGIN - 1 and cols.min() >= LABEL_MARGIN - 1
+    assert rows.min() <= LABEL_MARGIN + 1 and cols.min() <= LABEL_MARGIN + 1  # not adrift
+    assert rows.max() < h // 3 and cols.max() < w - LABEL_MARGIN  # a corner, whole
+    assert (frame.max(axis=-1) == 255).any()  # white text
+
+
+@pytest.mark.gl
+def test_run_video_takes_the_render_options(small, tmp_path):
+    scenario = tmp_path / "small.yaml"
+    scenario.write_text(yaml.safe_dump(_mujoco(small, duration=0.5)))
+    run = _cli(
+        "run", scenario, "--out", "r", "--video", "v.gif", "--width", "160", "--height", "96",
+        "--fps", "10", "--speed", "2", "--camera", "top", "--quiet", "--no-figures", cwd=tmp_path,
+    )  # fmt: skip
+    assert run.returncode == 0, run.stderr
+    # frames at t = 0, 0.2, 0.4 (10 fps of video, 2 simulated seconds per second)
+    assert _frames(tmp_path / "v.gif").shape == (3, 96, 160, 3)
+
+
+def test_run_video_options_are_checked_as_render_checks_them(small, tmp_path, capsys):
+    from coopmj import cli
+
+    scenario = tmp_path / "small.yaml"
+    scenario.write_text(yaml.safe_dump(small))
+    out = str(tmp_path / "run")
+    code = cli.main(["run", str(scenario), "--out", out, "--video", "v.mp4", "--speed", "0"])
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and err == "coopmj: error: --speed must be in (0, 1000], not 0"
+    assert not (tmp_path / "run").exists()

@@ -77,20 +77,21 @@ def stamp_clock(frame: np.ndarray, text: str) -> np.ndarray:
     from PIL import Image, ImageDraw, ImageFont
 
     h = frame.shape[0]
-    size = max(10, round(h / 24))  # 20 px at 480 rows
+    size = max(12, round(h / 24))  # 20 px at 480 rows
+    stroke = max(1, size // 10)
     try:
         font: Any = ImageFont.load_default(size=size)
     except (TypeError, OSError):  # a Pillow without FreeType: its fixed bitmap font
         font = ImageFont.load_default()
     image = Image.fromarray(frame)
     draw = ImageDraw.Draw(image)
-    left, top, _, _ = draw.textbbox((0, 0), text, font=font, stroke_width=2)
+    left, top, _, _ = draw.textbbox((0, 0), text, font=font, stroke_width=stroke)
     draw.text(
         (LABEL_MARGIN - left, LABEL_MARGIN - top),
         text,
         font=font,
         fill=(255, 255, 255),
-        stroke_width=2,
+        stroke_width=stroke,
         stroke_fill=(0, 0, 0),
     )
     return np.asarray(image)
