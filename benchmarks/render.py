@@ -7,8 +7,11 @@ Two numbers, each in a fresh process with ``MUJOCO_GL`` as set (default egl):
   GL render and read-back, the clock), over ``--frames`` frames of a posed scene, with the
   default multisampling and without it (``samples=0``), side by side in one process;
 - ``render``: frames per second of the whole :func:`coopmj.viz.render.render` of the first
-  ``--seconds`` simulated seconds (simulation, drawing and MP4 encoding), and the minutes a
-  60 s video would take at that rate.
+  ``--seconds`` simulated seconds (simulation, drawing and MP4 encoding), the same
+  simulation alone beside it, and the minutes a 60 s video would take at that rate.
+
+Wall times depend on what else the host runs (the load average is recorded with them);
+process CPU time (all threads: llvmpipe renders on several) depends less on it.
 
 Results go into ``benchmarks/results.json`` under ``render`` (other keys are kept).
 
@@ -37,10 +40,11 @@ for samples in (8, 0, 8):  # the default twice: the first one warms the GL up
     r = FrameRenderer(setup, PoseScene(setup), 640, 480, "follow", samples=samples)
     got = r._renderer._mjr_context.offSamples
     r.draw(0.0, setup.pose0)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     for k in range(frames):
         r.draw(k / 30, setup.pose0)
-    out[f"samples_{got}"] = frames / (time.perf_counter() - t0)
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    out[f"samples_{got}"] = {"fps": frames / wall, "frames_per_cpu_s": frames / cpu}
     r.close()
 print(json.dumps(out))
 """
@@ -48,13 +52,18 @@ print(json.dumps(out))
 _RENDER = """
 import json, sys, time, tempfile, os
 from coopmj.scenario import build, load_scenario
+from coopmj.sim.runner import simulate
 from coopmj.viz.render import render
 setup = build(load_scenario(sys.argv[1], [f"duration={sys.argv[2]}"]))
+simulate(setup, progress=False)  # compiles or loads the kernels
+t0 = time.perf_counter()
+simulate(setup, progress=False)
+sim = time.perf_counter() - t0
 with tempfile.TemporaryDirectory() as tmp:
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     result = render(setup, os.path.join(tmp, "v.mp4"), progress=False)
-    wall = time.perf_counter() - t0
-print(json.dumps({"frames": result.frames, "wall_s": wall}))
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+print(json.dumps({"frames": result.frames, "wall_s": wall, "cpu_s": cpu, "simulate_s": sim}))
 """
 
 
@@ -82,6 +91,9 @@ def main() -> None:
         "render_fps": fps,
         "render_frames": whole["frames"],
         "render_wall_s": whole["wall_s"],
+        "render_cpu_s": whole["cpu_s"],  # all threads (llvmpipe renders on several)
+        "simulate_only_s": whole["simulate_s"],
+        "load_average_1min": os.getloadavg()[0],
         "minutes_per_60s_video": 60 * 30 / fps / 60,
     }
     print(json.dumps(result, indent=2))
