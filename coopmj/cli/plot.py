@@ -22,8 +22,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "plot",
         help="draw a run directory's figures again (png, pdf or svg)",
         description="Draw every figure of a run directory written by `coopmj run` from its "
-        "scenario.yaml, timeseries.npz and metrics.json. The figures replace those of the "
-        "same names, all at once once every one is drawn.",
+        "scenario.yaml, timeseries.npz and metrics.json. They replace the figures of the same "
+        "names only once every one is drawn.",
     )
     p.add_argument("run_dir", metavar="RUN_DIR", help="a run directory written by `coopmj run`")
     p.add_argument("--format", default="png", help="file format: png (default), pdf or svg")
