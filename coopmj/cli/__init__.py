@@ -1,12 +1,12 @@
-"""coopmj: validate, run, compare, render, view and sweep cooperative-control scenarios, and
-export their runs."""
+"""coopmj: validate, run, compare, plot, render, view and sweep cooperative-control scenarios,
+and export their runs."""
 
 from __future__ import annotations
 
 import argparse
 import sys
 
-from . import compare, export, render, run, signals, sweep, view
+from . import compare, export, plot, render, run, signals, sweep, view
 from .errors import CliError
 
 __all__ = ["CliError", "main"]
@@ -17,6 +17,7 @@ def _parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", required=True)
     run.add_parsers(sub)
     compare.add_parser(sub)
+    plot.add_parser(sub)
     export.add_parser(sub)
     render.add_parser(sub)
     view.add_parser(sub)

@@ -67,7 +67,9 @@ class RunDirectory:
         except OSError as exc:
             raise OutputError(f"cannot write in {parent}: {exc.strerror}") from None
 
-    def write(self, setup: Setup, result: RunResult, *, figures: bool = True) -> Path:
+    def write(
+        self, setup: Setup, result: RunResult, *, figures: bool = True, figure_format: str = "png"
+    ) -> Path:
         """Write every file into the staging directory, then move it to :attr:`path`.
 
         Parameters
@@ -78,7 +80,9 @@ class RunDirectory:
             What :func:`coopmj.sim.runner.simulate` returned (also for a run that stopped
             early: what it recorded).
         figures
-            Also draw the PNG figures (matplotlib is imported only then).
+            Also draw the figures (matplotlib is imported only then).
+        figure_format
+            Their file format, one of :data:`coopmj.figures.formats.FORMATS`.
 
         Returns
         -------
@@ -90,7 +94,9 @@ class RunDirectory:
         OutputError
             A file could not be written (the message names it); nothing is left behind.
         """
-        return self.write_files(lambda staging: _write_files(staging, setup, result, figures))
+        return self.write_files(
+            lambda staging: _write_files(staging, setup, result, figures, figure_format)
+        )
 
     @property
     def staging(self) -> Path:
@@ -151,20 +157,29 @@ def give_usual_mode(path: Path) -> None:
     os.chmod(path, (0o777 if path.is_dir() else 0o666) & ~umask)
 
 
-def _write_files(out: Path, setup: Setup, result: RunResult, figures: bool) -> None:
+def _write_files(
+    out: Path, setup: Setup, result: RunResult, figures: bool, figure_format: str
+) -> None:
     (out / "scenario.yaml").write_text(yaml.safe_dump(to_mapping(setup.scenario), sort_keys=False))
     result.timeseries.save(out / "timeseries.npz")
     description = run_description(result.timeseries)  # what each array is, beside it
     (out / DESCRIPTION_FILE).write_text(json.dumps(description, indent=2) + "\n")
     (out / "metrics.json").write_text(json.dumps(json_safe(result.metrics), indent=2) + "\n")
     if figures:
-        from .figures import write_figures  # matplotlib: only when figures are drawn
+        from ..figures.write import FigureInputs, write_figures  # matplotlib: only then
 
-        write_figures(result.timeseries, setup.graph.edges, out, setup.scenario.name)
+        inputs = FigureInputs.of(setup, result.metrics)
+        write_figures(result.timeseries, inputs, out, figure_format)
 
 
 def write_run(
-    out: Path, setup: Setup, result: RunResult, *, figures: bool = True, force: bool = False
+    out: Path,
+    setup: Setup,
+    result: RunResult,
+    *,
+    figures: bool = True,
+    force: bool = False,
+    figure_format: str = "png",
 ) -> Path:
     """Write a run directory, atomically (:class:`RunDirectory`).
 
@@ -178,13 +193,17 @@ def write_run(
     result
         What :func:`coopmj.sim.runner.simulate` returned (also for a run that diverged).
     figures
-        Also draw the PNG figures.
+        Also draw the figures.
     force
         Replace a non-empty directory at ``out``.
+    figure_format
+        The figures' file format: png, pdf or svg.
 
     Returns
     -------
     Path
         ``out``.
     """
-    return RunDirectory(out, force=force).write(setup, result, figures=figures)
+    return RunDirectory(out, force=force).write(
+        setup, result, figures=figures, figure_format=figure_format
+    )
