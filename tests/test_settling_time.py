@@ -7,6 +7,7 @@ import dataclasses
 import math
 
 import numpy as np
+import yaml
 
 from coopmj.scenario import build, load_scenario
 from coopmj.sim.convergence import settling_time
@@ -69,3 +70,14 @@ def test_settling_time_is_null_without_a_formation_bound(small):
     small["expect"] = {"after": 0.2, "centroid_error_below": 10.0}
     m = simulate(build(load_scenario(small)), progress=False).metrics
     assert m["expect_passed"] is True and m["settling_time_s"] is None
+
+
+def test_run_prints_the_settling_time(small, tmp_path, capsys):
+    from coopmj.cli import main
+
+    small["expect"] = {"after": 0.5, "formation_error_below": 10.0}
+    path = tmp_path / "s.yaml"
+    path.write_text(yaml.safe_dump(small))
+    assert main(["run", str(path), "--out", str(tmp_path / "run"), "--no-figures"]) == 0
+    lines = [x for x in capsys.readouterr().out.splitlines() if "settling time" in x]
+    assert len(lines) == 1 and lines[0].split()[-1] == "0", lines

@@ -39,6 +39,14 @@ def summary(metrics: RunMetrics) -> str:
         ),
         ("peak wheel torque [N m]", metrics["torque_peak"]),
     ]
+    if metrics["expect"] is not None and "formation_error" in metrics["expect"]["checks"]:
+        settled = metrics["settling_time_s"]
+        rows.append(
+            (
+                "settling time (formation error below its bound) [s]",
+                "never" if settled is None else settled,
+            )
+        )
     if "torque_saturation_fraction" in metrics:  # the MuJoCo plant's
         rows.append(("control steps at the torque limit", metrics["torque_saturation_fraction"]))
     if "wheel_slip_peak" in metrics:
