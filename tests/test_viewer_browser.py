@@ -5,7 +5,11 @@ The viewer runs as a subprocess (``--port 0``: the OS picks a free port, the pri
 tells which). Checks: the page connects, the WebGL canvas shows a scene that moves, the
 uPlot charts receive data, Pause stops simulated time and Play resumes it, a second client
 can join and leave while the simulation keeps stepping, and a run directory replays with
-a time slider.
+a time slider. The viewer also runs in this process (:func:`served`) where a test needs
+the server's side too (a client's camera, the trails): "Follow formation" toggles
+without a jump and re-centres, the camera cannot orbit under the floor, the status reads
+right after Reset and a seek, a replay's charts span the whole run with a cursor and its
+trails survive a seek, legends show for many robots.
 
 Chromium renders WebGL on the CPU (SwiftShader) on these machines, so timeouts are
 generous. ``COOPMJ_VIEWER_SCREENSHOT=docs/viewer.png`` also saves a screenshot of the
@@ -14,6 +18,7 @@ shipped MuJoCo scenario for the README (see test_screenshot).
 
 from __future__ import annotations
 
+import contextlib
 import os
 import queue
 import re
@@ -202,7 +207,7 @@ def _wait_time(page, predicate, timeout: float = 60.0) -> float:
     raise TimeoutError(f"simulated time stayed at {_sim_time(page)}")
 
 
-def _uplots(page, count: int = 3) -> list[dict]:
+def _uplots(page, count: int = 4) -> list[dict]:
     page.wait_for_function(
         f"Object.keys((window.__viserTestpoints||{{}}).uplots||{{}}).length == {count}",
         timeout=TIMEOUT_MS,
@@ -222,6 +227,7 @@ def test_live_page_shows_moving_scene_and_plots(live, browser):
         "errors (log)": 3,
         "mass estimate vs true [kg]": 1 + 2 * 4,
         "inertia estimate vs true [kg m^2]": 1 + 2 * 4,
+        "wheel torque, larger of each robot's two [N m]": 1 + 4 + 1,  # and the limit
     }
     t0 = _wait_time(page, lambda t: t > 0)
     time.sleep(2.0)
@@ -325,6 +331,247 @@ def test_screenshot(browser, tmp_path):
 
     pixels = iio.imread(out)[..., :3].reshape(-1, 3)
     assert len(np.unique(pixels[::7], axis=0)) > 200, "the screenshot is (nearly) blank"
+
+
+# ------------------------------------------------------------------ in this process
+# Each chart: its legend (shown, entries) and where its "now" series (a replay's time
+# cursor) has values.
+JS_CHARTS = """() => Object.values((window.__viserTestpoints || {}).uplots || {}).map(e => {
+  const c = e.chart, legend = c.root.querySelector('.u-legend');
+  const k = c.series.findIndex(s => s.label === 'now');
+  const x = c.data[0];
+  return {title: c.root.querySelector('.u-title')?.innerText, xlast: x[x.length - 1],
+    series: c.series.length, labels: c.series.map(s => s.label),
+    last: c.data.map(d => d[d.length - 1]),
+    legend: legend ? legend.offsetHeight : 0,
+    entries: legend ? legend.querySelectorAll('.u-series').length : 0,
+    cursor: k < 0 ? null : [...x].filter((_, i) => Number.isFinite(c.data[k][i]))};
+})"""
+# A 160x100 copy of the 3D canvas kept as the reference, then the fraction of its pixels
+# that changed by more than 40 in some channel.
+JS_KEEP = JS_CANVAS.replace("return {n: set.size, hash};", "window.__ref = d; return 0;")
+JS_CHANGED = JS_CANVAS.replace(
+    "return {n: set.size, hash};",
+    "let k = 0; const r = window.__ref;"
+    "for (let i = 0; i < d.length; i += 4) {"
+    "  if (Math.abs(d[i] - r[i]) > 40 || Math.abs(d[i+1] - r[i+1]) > 40 ||"
+    "      Math.abs(d[i+2] - r[i+2]) > 40) k++; }"
+    "return k / (d.length / 4);",
+)
+
+
+@contextlib.contextmanager
+def served(setup, replay=None):
+    """The viewer of ``setup`` (live, or replaying ``replay``) looping in a thread of this
+    process; yields (viewer, url)."""
+    import viser
+
+    from coopmj.viz.viewer import LiveSource, ReplaySource
+    from coopmj.viz.viewer import Viewer as Loop
+
+    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    source = LiveSource(setup) if replay is None else ReplaySource(setup, replay)
+    viewer = Loop(server, source, setup.scenario.name)
+    stop = threading.Event()
+    loop = threading.Thread(target=viewer.run, args=(stop,), daemon=True)
+    loop.start()
+    try:
+        yield viewer, f"http://127.0.0.1:{server.get_port()}/"
+    finally:
+        stop.set()
+        loop.join(timeout=20)
+        server.stop()
+
+
+def _until(predicate, timeout: float = 60.0, what: str = ""):
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        value = predicate()
+        if value:
+            return value
+        time.sleep(0.1)
+    raise TimeoutError(what or "condition not met")
+
+
+def _camera(viewer):
+    """The camera of the viewer's one client, once the client has reported it."""
+    clients = _until(lambda: list(viewer.server.get_clients().values()), what="no client")
+    cam = clients[0].camera
+    _until(lambda: cam._state.update_timestamp != 0.0, what="no camera state")
+    return cam
+
+
+def _command(viewer, command, value=None) -> None:
+    viewer.commands.put((command, value))
+
+
+def _pause(viewer) -> None:
+    from coopmj.viz.viewer import ViewerCommand
+
+    _until(lambda: not viewer._autoplay, what="never started")
+    if viewer.playing:
+        _command(viewer, ViewerCommand.TOGGLE)
+    _until(lambda: not viewer.playing)
+    time.sleep(1.0)  # updates already on their way
+
+
+def _readout(page) -> str:
+    return page.locator("p", has_text=re.compile(r" at t = ")).first.inner_text()
+
+
+@pytest.fixture(scope="module")
+def eight():
+    """Eight MuJoCo robots with a torque limit, simulated live in this process."""
+    from coopmj.scenario import build, load_scenario
+
+    s = _small_mujoco(duration=600.0)
+    s["robots"]["count"] = 8
+    s["formation"]["radius"] = 1.5
+    with served(build(load_scenario(s))) as out:
+        yield out
+
+
+@pytest.mark.browser
+def test_follow_toggles_without_a_jump_and_recentres(eight, browser):
+    """Unticking "Follow formation" moves nothing on screen (it moved the camera by the
+    formation's centroid, and, paused, left the scene behind); ticking it again brings the
+    formation back into the middle of the view, wherever the camera had been panned."""
+    from coopmj.viz.viewer import ViewerCommand
+
+    viewer, url = eight
+    context, page = _open(browser, url)
+    _settle(page)
+    cam = _camera(viewer)
+    _pause(viewer)
+    p0, a0 = cam.position.copy(), cam.look_at.copy()
+    assert np.linalg.norm(viewer._centre) > 1.0  # a jump by the centroid would show
+    page.evaluate(JS_KEEP)
+    page.get_by_label("Follow formation").uncheck()
+    _until(lambda: not viewer.follow)
+    time.sleep(2.0)
+    assert np.allclose(cam.position, p0, atol=1e-3) and np.allclose(cam.look_at, a0, atol=1e-3)
+    changed = page.evaluate(JS_CHANGED)
+    assert changed < 0.01, f"{changed:.1%} of the view changed"
+    # The formation drives on; the user pans away; ticking again re-centres.
+    _command(viewer, ViewerCommand.TOGGLE)
+    time.sleep(2.0)
+    _pause(viewer)
+    cam.position = cam.position + np.array([3.0, 2.0, 0.0])  # the look-at moves along
+    time.sleep(0.5)
+    distance = np.linalg.norm(cam.position - cam.look_at)
+    page.get_by_label("Follow formation").check()
+    _until(lambda: viewer.follow)
+    time.sleep(1.0)
+    assert np.allclose(cam.look_at[:2], 0.0, atol=0.05), cam.look_at
+    assert np.linalg.norm(cam.position - cam.look_at) == pytest.approx(distance, rel=1e-3)
+    assert viewer._origin is None
+    context.close()
+
+
+@pytest.mark.browser
+def test_camera_cannot_orbit_under_the_floor(eight, browser):
+    """Dragging the view far upwards orbits the camera down to the floor, not below it."""
+    viewer, url = eight
+    context, page = _open(browser, url)
+    _settle(page)
+    cam = _camera(viewer)
+    canvas = page.locator("canvas").first
+    box = canvas.bounding_box()
+    x, y = box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
+    for _ in range(3):
+        page.mouse.move(x, y)
+        page.mouse.down()
+        for k in range(1, 21):
+            page.mouse.move(x, y - k * 20)
+        page.mouse.up()
+        time.sleep(0.5)
+    heights = []
+    for _ in range(10):
+        time.sleep(0.2)
+        heights.append(float(cam.position[2]))
+    assert min(heights) > 0.0, heights
+    context.close()
+
+
+@pytest.mark.browser
+def test_legends_for_eight_robots_and_the_torque_chart(eight, browser):
+    viewer, url = eight
+    context, page = _open(browser, url)
+    _until(lambda: viewer.src.time > 0.5)
+    charts = _until(lambda: (c := page.evaluate(JS_CHARTS)) and len(c) == 4 and c)
+    for chart in charts:
+        assert chart["legend"] > 0 and chart["entries"] == chart["series"], chart["title"]
+    torque = next(c for c in charts if c["title"].startswith("wheel torque"))
+    assert torque["series"] == 1 + 8 + 1 and torque["labels"][-1] == "limit"
+    assert torque["last"][-1] == pytest.approx(0.5)
+    assert all(0.0 <= v <= 0.5 + 1e-6 for v in torque["last"][1:-1])
+    assert "wheels at the torque limit" in page.locator("table").last.inner_text()
+    context.close()
+
+
+@pytest.mark.browser
+def test_status_after_reset(browser, small):
+    """A finished run, then Reset: "paused at t = 0.00 s", not "finished"."""
+    from coopmj.scenario import build, load_scenario
+
+    small["duration"] = 1.0
+    with served(build(load_scenario(small))) as (viewer, url):
+        context, page = _open(browser, url)
+        _until(lambda: viewer.status.startswith("finished"))
+        _until(lambda: _readout(page).startswith("finished"))
+        page.get_by_role("button", name="Reset", exact=True).click()
+        _until(lambda: _readout(page).startswith("paused at t = 0.00 s"), 30, _readout(page))
+        context.close()
+
+
+@pytest.mark.browser
+def test_replay_whole_run_charts_cursor_trails_and_status(browser, tmp_path, small):
+    """A replay's charts span the whole run from the start, with a cursor at the time
+    shown; a seek keeps the trails and the status right (no "finished" after a seek back,
+    no negative speed)."""
+    from coopmj.scenario import build, load_scenario
+    from coopmj.sim.runner import simulate
+
+    small["duration"] = 4.0
+    setup = build(load_scenario(small))
+    series = simulate(setup).timeseries
+    with served(setup, series) as (viewer, url):
+        context, page = _open(browser, url)
+        _until(lambda: 0.3 < viewer.src.time < 3.0)
+        charts = page.evaluate(JS_CHARTS)
+        assert len(charts) == 4
+        for chart in charts:
+            assert chart["xlast"] == pytest.approx(4.0), chart["title"]  # the whole run
+            assert chart["cursor"] is not None and len(chart["cursor"]) == 2
+        _until(lambda: viewer.status.startswith("finished"))
+        _settle(page)
+        row = page.locator(".mantine-Flex-root", has=page.get_by_text("Seek [s]", exact=True))
+        slider = row.get_by_role("slider").first
+        slider.focus()
+        page.keyboard.press("Home")
+        _until(lambda: _readout(page).startswith("paused at t = 0.00 s"), 30, _readout(page))
+        charts = page.evaluate(JS_CHARTS)
+        assert all(c["cursor"] == [0.0, 0.0] for c in charts), [c["cursor"] for c in charts]
+        # Seek to the end: the trails are drawn from the recording.
+        page.keyboard.press("End")
+        _until(lambda: viewer.src.time == pytest.approx(4.0))
+        time.sleep(1.0)
+        segments = np.asarray(viewer.scene._trail.points)
+        drawn = np.linalg.norm(segments[:, 1] - segments[:, 0], axis=1) > 1e-6
+        assert drawn.sum() >= 10 * setup.size, drawn.sum()
+        # Play, and seek back while playing: the rate never reads negative.
+        page.get_by_role("button", name="Play", exact=True).click()  # at the end: over
+        _until(lambda: viewer.src.time > 1.5)
+        slider.focus()
+        page.keyboard.press("Home")
+        seen = []
+        for _ in range(20):
+            seen.append(_readout(page))
+            time.sleep(0.1)
+        rates = [float(m[1]) for t in seen if (m := re.search(r"(-?[\d.]+)x real time", t))]
+        assert all(r >= 0 for r in rates), seen
+        assert not any(t.startswith("finished") for t in seen[5:]), seen
+        context.close()
 
 
 @pytest.mark.parametrize(

@@ -19,9 +19,17 @@ import numpy as np
 import trimesh
 
 from ..scenario.build import Setup
-from .overlays import PoseScene, Trails, overlay, reference_path, scene_bounds, trail_seconds
+from .overlays import (
+    PoseScene,
+    Trails,
+    overlay,
+    reference_path,
+    robot_scale,
+    scene_bounds,
+    trail_seconds,
+)
 
-__all__ = ["FormationScene", "RobotMeshes", "geom_mesh", "geom_rgba"]
+__all__ = ["FormationScene", "RobotMeshes", "geom_mesh", "geom_rgba", "robot_extent"]
 
 _G = mujoco.mjtGeom
 _DEFAULT_RGBA = np.array([0.5, 0.5, 0.5, 1.0], np.float32)
@@ -68,17 +76,55 @@ def _to_body_frame(model: mujoco.MjModel, gid: int, vertices: np.ndarray) -> np.
     return (vertices @ rot.reshape(3, 3).T + model.geom_pos[gid]).astype(np.float32)
 
 
+def _visible_parts(model: mujoco.MjModel, index) -> list[int]:
+    """Geom ids of robot 0 that are drawn: visible group, not transparent, with a mesh."""
+    return [
+        int(g)
+        for g in np.flatnonzero(index.geom_robot == 0)
+        if model.geom_group[g] in _VISIBLE_GROUPS
+        and geom_rgba(model, int(g))[3] > 0
+        and geom_mesh(model, int(g)) is not None
+    ]
+
+
+def robot_extent(model: mujoco.MjModel, index) -> tuple[float, float]:
+    """(footprint radius, height) in metres of robot 0 as drawn, standing at its initial
+    pose: the farthest drawn vertex from its chassis body's vertical axis, and the highest."""
+    data = mujoco.MjData(model)
+    mujoco.mj_kinematics(model, data)
+    root = data.xpos[index.chassis_body[0]]
+    radius = height = 0.0
+    for gid in _visible_parts(model, index):
+        mesh = geom_mesh(model, gid)
+        assert mesh is not None
+        rot = data.geom_xmat[gid].reshape(3, 3)
+        world = mesh[0] @ rot.T + data.geom_xpos[gid]
+        radius = max(radius, float(np.max(np.linalg.norm(world[:, :2] - root[:2], axis=1))))
+        height = max(height, float(np.max(world[:, 2])))
+    return radius, height
+
+
 class RobotMeshes:
     """The robots of a composed scene (``index.geom_robot``) as batched viser meshes.
 
     Robot j's k-th geom is the k-th geom of every other robot: they are copies of one spec.
-    Parts named ``deck`` take the robot's colour from ``colours`` (m, 3) uint8.
+    Parts named ``deck`` take the robot's colour from ``colours`` (m, 3) uint8. ``scale``
+    draws every robot that many times larger about its chassis's vertical axis, wheels on
+    the floor: positions become ``scale * p + (1 - scale) * (x_chassis, y_chassis, 0)``.
     """
 
     def __init__(
-        self, server, model: mujoco.MjModel, index, colours: np.ndarray, root: str = "/robots"
+        self,
+        server,
+        model: mujoco.MjModel,
+        index,
+        colours: np.ndarray,
+        root: str = "/robots",
+        scale: float = 1.0,
     ):
         m = index.n_robots
+        self.scale = float(scale)
+        self._chassis = np.asarray(index.chassis_body)
         per_robot = [np.flatnonzero(index.geom_robot == j) for j in range(m)]
         if len({len(g) for g in per_robot}) != 1:
             raise ValueError("robots of the scene do not have the same geoms")
@@ -99,7 +145,7 @@ class RobotMeshes:
             vertices, faces = mesh
             handle = server.scene.add_batched_meshes_simple(
                 f"{root}/{name}",
-                _to_body_frame(model, gid, vertices),
+                self.scale * _to_body_frame(model, gid, vertices),
                 faces,
                 batched_wxyzs=np.tile([1.0, 0, 0, 0], (m, 1)),
                 batched_positions=np.zeros((m, 3)),
@@ -114,8 +160,12 @@ class RobotMeshes:
         ``offset``; call inside ``server.atomic()`` so a client applies all parts of a tick
         together."""
         offset = np.asarray(offset, dtype=float)
+        s = self.scale
+        anchor = data.xpos[self._chassis].copy()
+        anchor[:, 2] = 0.0  # scaled about the floor: wheels stay on it
+        base = (1.0 - s) * anchor - offset
         for handle, bodies in self._parts:
-            handle.batched_positions = data.xpos[bodies] - offset
+            handle.batched_positions = s * data.xpos[bodies] + base
             handle.batched_wxyzs = data.xquat[bodies]
 
 
@@ -156,8 +206,13 @@ class FormationScene:
             thickness=2.0,
             thickness_units="screen",
         )
-        scale = self._scale()
-        self._ref = sc.add_icosphere("/reference/point", radius=0.08 * scale, color=(30, 30, 30))
+        radius, height = robot_extent(view.model, view.index)
+        self.robot_scale = robot_scale(setup, radius)
+        # Markers sized like the robots as drawn, so they grow with them on a large scene.
+        size = self.robot_scale * radius  # drawn footprint radius [m]
+        self._label_z = self.robot_scale * height + 0.5 * size
+        self._arrow = 2.5 * size
+        self._ref = sc.add_icosphere("/reference/point", radius=0.4 * size, color=(30, 30, 30))
         self._heading = sc.add_line_segments(
             "/reference/heading",
             np.zeros((1, 2, 3)),
@@ -165,7 +220,7 @@ class FormationScene:
             thickness=3.0,
             thickness_units="screen",
         )
-        disc = trimesh.creation.cylinder(radius=0.2 * scale, height=0.004, sections=32)
+        disc = trimesh.creation.cylinder(radius=1.2 * size, height=0.004, sections=32)
         self._slots = sc.add_batched_meshes_simple(
             "/slots",
             disc.vertices,
@@ -177,7 +232,9 @@ class FormationScene:
             lod="off",
             cast_shadow=False,
         )
-        self._robots = RobotMeshes(server, view.model, view.index, colours, root="/robots")
+        self._robots = RobotMeshes(
+            server, view.model, view.index, colours, root="/robots", scale=self.robot_scale
+        )
         n_edges = len(setup.graph.edges)
         self._edges = sc.add_line_segments(
             "/graph",
@@ -203,27 +260,37 @@ class FormationScene:
             for j in range(m)
         ]
 
-    def _scale(self) -> float:
-        """Marker size: robots are ~0.3 m, but a formation may span tens of metres."""
-        reach = float(np.max(np.linalg.norm(self.setup.offsets, axis=1), initial=1.0))
-        return max(1.0, reach / 5)
-
     def update(
-        self, t: float, pose: np.ndarray, data: mujoco.MjData, *, follow: bool, labels: bool = True
+        self,
+        t: float,
+        pose: np.ndarray,
+        data: mujoco.MjData,
+        *,
+        origin: np.ndarray | None = None,
+        labels: bool = True,
+        recent: tuple[np.ndarray, np.ndarray] | None = None,
     ) -> np.ndarray:
         """Show robots posed in ``data`` and the overlays of ``pose`` (m, 3) at ``t``, all in
-        one client-side update; returns the formation's centroid (2,)."""
+        one client-side update; returns the formation's centroid (2,).
+
+        ``origin``: the world point (2,) at the view's origin; None follows the centroid.
+        ``recent``: the recorded (times (k,), positions (k, m, 2)) of the last trail's
+        length, to draw the trails from (a replay, whose time may jump) instead of from
+        the poses shown so far."""
         ov = overlay(self.setup, t, pose)
-        self.trails.push(t, ov.positions)
+        if recent is not None:
+            self.trails.fill(*recent)
+        else:
+            self.trails.push(t, ov.positions)
         centre = ov.positions.mean(axis=0)
-        o = centre if follow else np.zeros(2)  # origin of the view
+        o = centre if origin is None else np.asarray(origin, dtype=float)
         m = self.setup.size
         with self.server.atomic():
             self._world.position = (-o[0], -o[1], 0.0)
             self._robots.update(data, offset=(*o, 0.0))
             self._slots.batched_positions = np.column_stack([ov.slots - o, np.full(m, 0.006)])
             x, y = ov.reference[:2] - o
-            th, s = ov.reference[2], 0.5 * self._scale()
+            th, s = ov.reference[2], self._arrow
             self._ref.position = (x, y, 0.1)
             self._heading.points = np.array(
                 [[[x, y, 0.1], [x + s * np.cos(th), y + s * np.sin(th), 0.1]]]
@@ -236,7 +303,7 @@ class FormationScene:
             self._trail.points = self._trail_segments(o)
             if labels:
                 for j, label in enumerate(self._labels):
-                    label.position = (*(ov.positions[j] - o), 0.25)
+                    label.position = (*(ov.positions[j] - o), self._label_z)
         return centre
 
     def _trail_segments(self, origin: np.ndarray) -> np.ndarray:

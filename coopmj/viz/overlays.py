@@ -26,6 +26,7 @@ __all__ = [
     "overlay",
     "palette",
     "reference_path",
+    "robot_scale",
     "scene_bounds",
     "trail_seconds",
 ]
@@ -49,8 +50,16 @@ _COLOURS = np.array(
 
 
 def palette(m: int) -> np.ndarray:
-    """(m, 3) uint8 colour of each robot (cycling after ten)."""
-    return _COLOURS[np.arange(m) % len(_COLOURS)]
+    """(m, 3) uint8 colour of each robot: the ten above for up to ten robots, else m hues
+    evenly spaced around the colour wheel, so that every robot (and its legend entry) has
+    a colour of its own."""
+    if m <= len(_COLOURS):
+        return _COLOURS[:m].copy()
+    import colorsys
+
+    # Alternating lightness separates neighbouring hues, which are close when m is large.
+    rgb = [colorsys.hls_to_rgb(j / m, 0.42 if j % 2 else 0.55, 0.75) for j in range(m)]
+    return np.round(np.array(rgb) * 255).astype(np.uint8)
 
 
 @dataclass(frozen=True)
@@ -109,6 +118,22 @@ def trail_seconds(setup: Setup) -> float:
     return float(min(5.0, 0.25 * setup.scenario.duration, limit))
 
 
+def robot_scale(setup: Setup, radius: float) -> float:
+    """How much larger than life to draw robots of footprint ``radius`` (m) so that they
+    can be seen on the whole scene: at least 2 % of the scene's width across (the paper's
+    40 m circle makes 0.2 m robots specks), but never so large that neighbouring robots in
+    their slots would overlap (at most a third of the closest slots' distance), and never
+    smaller than life."""
+    _centre, half = scene_bounds(setup)
+    wanted = 0.02 * half  # radius: a diameter of 2 % of the width (2 * half)
+    offsets = np.asarray(setup.offsets, dtype=float)
+    if len(offsets) > 1:
+        gaps = np.linalg.norm(offsets[:, None] - offsets[None], axis=2)
+        closest = float(np.min(gaps[~np.eye(len(offsets), dtype=bool)]))
+        wanted = min(wanted, closest / 6)  # two radii: a third of the distance
+    return max(1.0, wanted / radius) if radius > 0 else 1.0
+
+
 class Trails:
     """Positions of m robots over the last ``seconds``, at least ``seconds / (length - 1)``
     apart, at most ``length`` of them."""
@@ -136,6 +161,22 @@ class Trails:
         self._head = (self._head + 1) % self.length
         self._count = min(self._count + 1, self.length)
         self._last_t = t
+
+    def fill(self, times: np.ndarray, xy: np.ndarray) -> None:
+        """Start over from recorded positions ``xy`` (k, m, 2) at increasing ``times``
+        (k,), e.g. a recording's samples up to the instant a replay shows: the sample at
+        or before each of ``length`` instants ``spacing`` apart, ending at the last."""
+        times, xy = np.asarray(times, dtype=float), np.asarray(xy, dtype=float)
+        self.clear()
+        if len(times) == 0:
+            return
+        grid = times[-1] - self.spacing * np.arange(self.length)[::-1]
+        idx = np.searchsorted(times, grid + 1e-9, side="right") - 1
+        idx = np.unique(idx[idx >= 0])
+        k = len(idx)
+        self._buf[:, :k] = np.swapaxes(xy[idx], 0, 1)
+        self._times[:k] = times[idx]
+        self._count, self._head, self._last_t = k, k % self.length, float(times[idx[-1]])
 
     def points(self) -> np.ndarray:
         """(m, k, 2) positions of the last ``seconds``, oldest first (k <= length)."""

@@ -2,14 +2,18 @@
 
 One loop, in the main thread, owns the simulation (the plant and its ``MjData``). viser
 runs GUI callbacks on its own thread pool; they only put commands on a queue that the
-loop drains each tick, so no callback ever touches the simulation. The loop advances
-simulated time by speed x wall time within a per-tick budget (a slow plant runs slower
-than real time instead of piling up work), sends scene updates at ~30 Hz and plots and
-read-outs at ~4 Hz. It never waits on a client: viser replays the current scene and GUI to
-a client that connects, and drops superseded updates for a slow one.
+loop drains each tick, so no callback ever touches the simulation. The loop advances the
+source to the simulated time a wall-clock schedule says is due (:class:`Pacer`: speed x
+wall time since playing started, in whole steps, never past it) within a per-tick budget
+(a slow plant runs slower than real time instead of piling up work), sends scene updates
+at ~30 Hz and plots and read-outs at ~4 Hz. It never waits on a client: viser replays the
+current scene and GUI to a client that connects, and drops superseded updates for a slow
+one. The one callback that acts itself is the camera's: it keeps each client's camera
+above the floor, touching nothing but that camera.
 
-The 3D scene is :class:`coopmj.viz.mjviser.FormationScene`; this module holds the
-sources (live plant, recorded run), the GUI panel and plots, and the loop.
+The 3D scene is :class:`coopmj.viz.mjviser.FormationScene` and the charts
+:class:`coopmj.viz.plots.Plots`; this module holds the sources (live plant, recorded
+run), the GUI panel, and the loop.
 """
 
 from __future__ import annotations
@@ -31,8 +35,11 @@ from ..plants.base import Snapshot
 from ..scenario.build import Setup
 from ..sim.recorder import sample_errors
 from ..sim.timeseries import Timeseries
+from .camera import above_floor, initial_view, recentred
 from .mjviser import FormationScene
 from .overlays import PoseScene, display_scene, palette
+from .pacing import Pacer
+from .plots import Plots
 
 __all__ = ["Frame", "LiveSource", "ReplaySource", "Source", "Viewer", "ViewerCommand", "serve"]
 
@@ -40,8 +47,6 @@ SCENE_HZ = 30.0
 PLOT_HZ = 4.0
 TICK_S = 1 / 60
 BUDGET_S = 0.03  # simulation time per tick: keeps the GUI responsive with slow plants
-PLOT_POINTS = 1000  # history points per series; older ones are thinned
-EPS = 1e-12  # log-scale plots cannot show zero
 
 
 @dataclass(frozen=True)
@@ -53,6 +58,7 @@ class Frame:
     a_hat: np.ndarray  # (m, 2) estimates (m_hat, I_hat)
     params_true: np.ndarray  # (m, 2) effective (m, I)
     errors: tuple[float, float, float]  # formation, centroid, heading spread (eq. 23)
+    tau: np.ndarray  # (m, 2) wheel torques applied from t on [N m]
 
 
 class Source(Protocol):
@@ -73,13 +79,20 @@ class Source(Protocol):
         """Simulated time of the state shown now."""
         ...
 
+    @property
+    def clock(self) -> float:
+        """Where the schedule stands: the simulated time reached (live), the playback time
+        (a recording, whose samples are looked up from it)."""
+        ...
+
     def reset(self) -> None:
         """Back to t = 0."""
         ...
 
-    def advance(self, dt: float, deadline: float, on_step: Callable[[], None]) -> None:
-        """Up to ``dt`` simulated seconds, stopping at ``deadline`` (``time.perf_counter``
-        seconds); ``on_step()`` after each step."""
+    def advance_to(self, t: float, deadline: float, on_step: Callable[[], None]) -> None:
+        """Forward to simulated time ``t`` at most (in whole steps: never past it),
+        stopping at ``deadline`` (``time.perf_counter`` seconds); ``on_step()`` after each
+        step."""
         ...
 
     def frame(self) -> Frame:
@@ -92,6 +105,11 @@ class Source(Protocol):
 
     def seek(self, t: float) -> None:
         """Jump to simulated time ``t`` (recordings only: ``live`` is False)."""
+        ...
+
+    def recent(self, seconds: float) -> tuple[np.ndarray, np.ndarray] | None:
+        """Recorded (times (k,), positions (k, m, 2)) of the last ``seconds`` up to now, to
+        draw trails from; None for a live source (its trails grow as it runs)."""
         ...
 
 
@@ -133,14 +151,18 @@ class LiveSource:
     def time(self) -> float:
         return self.plant.time
 
-    def advance(self, dt: float, deadline: float, on_step) -> None:
-        """Up to ``dt`` simulated seconds, one control period at a time, until ``deadline``
-        (perf_counter); ``on_step()`` after each period."""
+    @property
+    def clock(self) -> float:
+        return self.plant.time
+
+    def advance_to(self, t: float, deadline: float, on_step) -> None:
+        """Forward to ``t`` (at most the duration), one control period at a time while a
+        whole period fits, until ``deadline`` (perf_counter); ``on_step()`` after each."""
         from ..plants.base import SimulationDiverged
 
-        target = min(self.duration, self.plant.time + dt)
+        target = min(self.duration, t) + 1e-9
         try:
-            while self.plant.time < target - 1e-9 and time.perf_counter() < deadline:
+            while self.plant.time + self.step_dt <= target and time.perf_counter() < deadline:
                 self._snapshot = next(self._steps)
                 on_step()
         except SimulationDiverged as exc:
@@ -155,6 +177,7 @@ class LiveSource:
             snap.a_hat,
             snap.params_true,
             (e["formation_error"], e["centroid_error"], e["heading_error"]),
+            snap.tau,
         )
 
     def pose_view(self, frame: Frame) -> None:
@@ -162,6 +185,9 @@ class LiveSource:
 
     def seek(self, t: float) -> None:
         raise NotImplementedError("a live simulation cannot seek: it has no recorded past")
+
+    def recent(self, seconds: float) -> None:
+        return None
 
 
 class ReplaySource:
@@ -191,10 +217,16 @@ class ReplaySource:
         k = int(np.searchsorted(self.times, self.clock + 1e-9, side="right")) - 1
         self.index = min(max(k, 0), len(self.times) - 1)
 
-    def advance(self, dt: float, deadline: float, on_step) -> None:
-        # The clock, not the sample time, accumulates: steps shorter than a sample add up.
-        self.seek(self.clock + dt)
+    def advance_to(self, t: float, deadline: float, on_step) -> None:
+        # The clock, not the sample time, is the schedule's: the sample shown is the one
+        # at or before it.
+        self.seek(t)
         on_step()
+
+    def recent(self, seconds: float) -> tuple[np.ndarray, np.ndarray]:
+        k = self.index
+        lo = int(np.searchsorted(self.times, self.times[k] - seconds - 1e-9, side="left"))
+        return self.times[lo : k + 1], self.timeseries.pose[lo : k + 1, :, :2]
 
     def frame(self) -> Frame:
         a, k = self.timeseries, self.index
@@ -204,55 +236,17 @@ class ReplaySource:
             a.estimates[k],
             a.params_true[k],
             (float(a.formation_error[k]), float(a.centroid_error[k]), float(a.heading_error[k])),
+            a.torque[k],
         )
 
     def pose_view(self, frame: Frame) -> None:
         self.view.set_poses(frame.pose)
 
 
-class _History:
-    """Plot series sampled at least ``spacing`` simulated seconds apart, thinned by half
-    when full so a long run keeps its whole span in PLOT_POINTS points."""
-
-    def __init__(self, spacing: float):
-        self.spacing0 = spacing
-        self.clear()
-
-    def clear(self) -> None:
-        self.rows: list[np.ndarray] = []
-        self.spacing, self._last = self.spacing0, -np.inf
-
-    def due(self, t: float) -> bool:
-        return t < self._last or t - self._last >= self.spacing - 1e-12
-
-    def add(self, frame: Frame) -> None:
-        if frame.t < self._last:
-            self.clear()
-        if not self.due(frame.t):
-            return
-        self.rows.append(
-            np.concatenate(
-                [
-                    [frame.t, *frame.errors[:2]],
-                    frame.a_hat[:, 0],
-                    frame.params_true[:, 0],
-                    frame.a_hat[:, 1],
-                    frame.params_true[:, 1],
-                ]
-            )
-        )
-        self._last = frame.t
-        if len(self.rows) > PLOT_POINTS:
-            self.rows, self.spacing = self.rows[::2], 2 * self.spacing
-
-    def columns(self) -> np.ndarray:
-        return np.array(self.rows, dtype=np.float64).T
-
-
 class Viewer:
     """The viser scene and GUI of one source, and the loop that drives them."""
 
-    def __init__(self, server, source: Source, name: str):
+    def __init__(self, server, source: Source, name: str, clock: Callable[[], float] | None = None):
         self.server, self.src, self.setup = server, source, source.setup
         self.commands: queue.Queue[tuple[ViewerCommand, Any]] = queue.Queue()
         # Each handler takes the queued value; True: the displayed state changed.
@@ -267,48 +261,90 @@ class Viewer:
         }
         # Paused until the first browser connects, so nobody misses the start.
         self.playing, self.speed, self.follow = False, 1.0, True
-        self.status = "waiting for a browser"
         self._autoplay = True
+        self.pacer = Pacer() if clock is None else Pacer(clock)
         self._shown: float | None = None  # time of the frame last sent
-        self._centre = self.setup.pose0[:, :2].mean(axis=0)
+        self._next_plot = self._next_label = 0.0  # wall times the next ones are due
+        self._centre = self.setup.pose0[:, :2].mean(axis=0)  # the formation's, world
+        # World point at the view's origin: None follows the centroid. Following stops
+        # with the origin where it is, so that nothing on screen moves.
+        self._origin: np.ndarray | None = None
+        self._reach = float(np.max(np.linalg.norm(self.setup.offsets, axis=1), initial=0.0))
         self._colours = palette(self.setup.size)
-        spacing = max(self.setup.scenario.control_dt, self.src.duration / PLOT_POINTS)
-        self._history = _History(spacing)
-        self._rate = (time.perf_counter(), self.src.time, 1.0)  # for the real-time factor
         self._clients = 0
         self.scene = FormationScene(server, self.setup, self.src.view, self._colours)
         self._build_gui(name)
         self._set_initial_camera()
 
+    @property
+    def status(self) -> str:
+        """What the loop is doing, from its state (never left over from an earlier one)."""
+        if self.src.diverged:
+            return f"diverged: {self.src.diverged}"
+        if self._at_end():
+            return "finished (Reset or Play to start over)"
+        if self.playing:
+            return "running"
+        return "waiting for a browser" if self._autoplay else "paused"
+
+    def _view_centre(self) -> np.ndarray:
+        """The formation's centroid in the view's coordinates."""
+        return np.zeros(2) if self._origin is None else self._centre - self._origin
+
     def _set_initial_camera(self) -> None:
-        """The view of new clients (and of "Reset View"): the formation from the south.
-        Following, the formation's centroid sits at the origin of the view."""
-        reach = float(np.max(np.linalg.norm(self.setup.offsets, axis=1), initial=0.0))
-        d = max(2.5, 3.0 * (reach + 0.5))
-        c = np.zeros(2) if self.follow else self._centre
-        self.server.initial_camera.position = (c[0], c[1] - d, 0.7 * d)
-        self.server.initial_camera.look_at = (c[0], c[1], 0.1)
+        """The view of new clients (and of "Reset View"): the formation from the south."""
+        position, look_at = initial_view(self._view_centre(), self._reach)
+        self.server.initial_camera.position = tuple(position)
+        self.server.initial_camera.look_at = tuple(look_at)
 
     def _push_scene(self, frame: Frame, labels: bool) -> None:
         self.src.pose_view(frame)
         self._centre = self.scene.update(
-            frame.t, frame.pose, self.src.view.data, follow=self.follow, labels=labels
+            frame.t,
+            frame.pose,
+            self.src.view.data,
+            origin=self._origin,
+            labels=labels,
+            recent=self.src.recent(self.scene.trails.seconds),
         )
 
-    def _set_follow(self, follow: bool) -> None:
-        """Switch following on or off without a jump: the view's origin moves by the
-        centroid, and so does every client's camera."""
+    def _set_follow(self, follow: bool) -> bool:
+        """Follow the formation, or stop. Stopping leaves the view's origin where it is:
+        nothing moves. Starting again re-centres: the formation's centroid comes back to
+        the origin, and every client's camera turns to look at it (same direction and
+        distance). True if anything changed."""
         if follow == self.follow:
-            return
+            return False
         self.follow = follow
-        shift = np.array([*self._centre, 0.0]) * (-1 if follow else 1)
-        for client in self.server.get_clients().values():
-            try:
-                cam = client.camera
-                cam.position = np.asarray(cam.position) + shift  # look_at moves along
-            except Exception:  # pragma: no cover - a client that left meanwhile
-                pass
+        if follow:
+            self._origin = None
+            for client in self.server.get_clients().values():
+                try:
+                    cam = client.camera
+                    position, _ = recentred(cam.position, cam.look_at, np.zeros(2))
+                    cam.position = position  # the look-at moves along
+                except Exception:  # pragma: no cover - a client that left meanwhile
+                    pass
+        else:
+            self._origin = self._centre.copy()
         self._set_initial_camera()
+        return True
+
+    def _keep_above_floor(self, cam) -> None:
+        """A client's camera moved (camera callback, on viser's thread pool): put it back
+        above the floor if the user orbited or panned it below."""
+        try:
+            lifted = above_floor(cam.position, cam.look_at)
+            if lifted is not None:
+                with cam.client.atomic():
+                    cam.position = lifted[0]  # moves the look-at along; then set it
+                    cam.look_at = lifted[1]
+        except Exception:  # pragma: no cover - a client that left meanwhile
+            pass
+
+    def _on_connect(self, client) -> None:
+        client.camera.on_update(self._keep_above_floor)
+        self.commands.put((ViewerCommand.CLIENTS, None))
 
     # ---------------------------------------------------------------- GUI
     def _build_gui(self, name: str) -> None:
@@ -346,113 +382,45 @@ class Viewer:
                         q.put((ViewerCommand.SEEK, float(seek.value)))
 
         self._readout = gui.add_markdown("")
-        self._plots = self._build_plots(gui)
+        recording = None if self.src.live else getattr(self.src, "timeseries", None)
+        self.plots = Plots(gui, self.setup, self._colours, recording)
 
         self._play.on_click(lambda _: q.put((ViewerCommand.TOGGLE, None)))
         reset.on_click(lambda _: q.put((ViewerCommand.RESET, None)))
         step.on_click(lambda _: q.put((ViewerCommand.STEP, None)))
         speed.on_update(lambda _: q.put((ViewerCommand.SPEED, float(speed.value))))
         follow.on_update(lambda _: q.put((ViewerCommand.FOLLOW, bool(follow.value))))
-        self.server.on_client_connect(lambda _: q.put((ViewerCommand.CLIENTS, None)))
+        self.server.on_client_connect(self._on_connect)
         self.server.on_client_disconnect(lambda _: q.put((ViewerCommand.CLIENTS, None)))
 
-    def _build_plots(self, gui) -> list:
-        m = self.setup.size
-        colours = [f"rgb({r},{g},{b})" for r, g, b in self._colours]
-        x: dict[str, Any] = {"label": "t [s]"}
-        legend = {"show": m <= 6}
-
-        def est(symbol: str) -> tuple[dict[str, Any], ...]:
-            series: list[dict[str, Any]] = [x]
-            for j in range(m):
-                series.append({"label": f"{symbol}\u0302{j}", "stroke": colours[j], "width": 2})
-            for j in range(m):
-                series.append(
-                    {"label": f"{symbol}{j} true", "stroke": colours[j], "width": 1, "dash": (6, 4)}
-                )
-            return tuple(series)
-
-        empty = np.zeros(1)
-        plots = [
-            gui.add_uplot(
-                data=(empty, empty + 1, empty + 1),
-                series=(
-                    x,
-                    {"label": "formation [m]", "stroke": "rgb(214,39,40)", "width": 2},
-                    {"label": "centroid [m]", "stroke": "rgb(31,119,180)", "width": 2},
-                ),
-                scales={"x": {"time": False, "auto": True}, "y": {"distr": 3, "log": 10}},
-                title="errors (log)",
-                aspect=1.5,
-            )
-        ]
-        for symbol, title in (
-            ("m", "mass estimate vs true [kg]"),
-            ("I", "inertia estimate vs true [kg m^2]"),
-        ):
-            plots.append(
-                gui.add_uplot(
-                    data=(empty,) + (empty,) * (2 * m),
-                    series=est(symbol),
-                    scales={"x": {"time": False, "auto": True}, "y": {"auto": True}},
-                    title=title,
-                    aspect=1.5,
-                    legend=legend,
-                )
-            )
-        return plots
+    def readout(self, frame: Frame) -> str:
+        """The status line and the errors now, as markdown."""
+        f, c, h = frame.errors
+        text = f"**{self.status}** at t = {frame.t:.2f} s"
+        rate = self.pacer.rate() if self.playing else None
+        if rate is not None:
+            text += f", {rate:.2f}x real time"
+        text += (
+            f"\n\n| error | now |\n|---|---|\n| formation | {f:.3g} m |\n"
+            f"| centroid | {c:.3g} m |\n| heading spread (eq. 23) | {h:.3g} rad |"
+        )
+        limit = self.setup.scenario.robots.torque_limit
+        if limit is not None:
+            at_limit = int(np.sum(np.abs(frame.tau) >= limit * (1 - 1e-9)))
+            text += f"\n| wheels at the torque limit | {at_limit} of {frame.tau.size} |"
+        return text
 
     def _push_plots(self, frame: Frame) -> None:
-        cols = self._plot_columns(frame).astype(np.float32)  # half the bytes per update
-        m = self.setup.size
-        t = cols[0]
-        errs = np.maximum(np.nan_to_num(cols[1:3], nan=EPS), EPS)
-        mass, inertia = cols[3 : 3 + 2 * m], cols[3 + 2 * m : 3 + 4 * m]
-        f, c, h = frame.errors
-        now = time.perf_counter()
-        t0, s0, rate = self._rate
-        if now - t0 >= 1.0:
-            rate = (frame.t - s0) / (now - t0)
-            self._rate = (now, frame.t, rate)
-        if not self.follow:  # moves only the target of new clients and "Reset View"
+        if self._origin is not None:  # moves only the target of new clients and "Reset View"
             self._set_initial_camera()
+        if self.src.live:  # the instant shown is on the charts too (t = 0 after a reset)
+            self.plots.history.add(frame.t, frame.errors, frame.a_hat, frame.params_true, frame.tau)
         with self.server.atomic():
-            self._plots[0].data = (t, errs[0], errs[1])
-            self._plots[1].data = (t, *mass)
-            self._plots[2].data = (t, *inertia)
+            self.plots.push(frame.t)
             self._time.value = round(frame.t, 2)
             if self._seek is not None:
                 self._seek.value = float(np.clip(frame.t, 0.0, self._seek.max))
-            self._readout.content = (
-                f"**{self.status}** at t = {frame.t:.2f} s, {rate:.2f}x real time\n\n"
-                f"| error | now |\n|---|---|\n| formation | {f:.3g} m |\n"
-                f"| centroid | {c:.3g} m |\n| heading spread (eq. 23) | {h:.3g} rad |"
-            )
-
-    def _plot_columns(self, frame: Frame) -> np.ndarray:
-        if self.src.live:
-            self._history.add(frame)
-            cols = self._history.columns()
-            if cols.shape[1] < 2:  # uPlot wants two points to draw a line
-                cols = np.repeat(cols, 2, axis=1)
-            return cols
-        replay = self.src
-        assert isinstance(replay, ReplaySource)  # the only source that is not live
-        a, k = replay.timeseries, replay.index
-        n = len(a)
-        idx = np.unique(np.linspace(0, n - 1, min(n, PLOT_POINTS)).astype(int))
-        idx = np.append(idx[idx < k], k) if k > 0 else np.array([0, 0])
-        return np.vstack(
-            [
-                a.time[idx],
-                a.formation_error[idx],
-                a.centroid_error[idx],
-                a.estimates[idx, :, 0].T,
-                a.params_true[idx, :, 0].T,
-                a.estimates[idx, :, 1].T,
-                a.params_true[idx, :, 1].T,
-            ]
-        )
+            self._readout.content = self.readout(frame)
 
     # ---------------------------------------------------------------- loop
     def _drain(self) -> bool:
@@ -478,23 +446,25 @@ class Viewer:
 
     def _on_step(self, _value: None) -> bool:
         self._set_playing(False)
+        self._autoplay = False
         if not self._at_end() and not self.src.diverged:
-            self.src.advance(self.src.step_dt, np.inf, self._sample)
+            self.src.advance_to(self.src.clock + self.src.step_dt, np.inf, self._sample)
             self._stop_at_end()
         return True
 
     def _on_speed(self, value: float) -> bool:
         self.speed = value
+        self.pacer.anchor(self.src.clock, value)  # the new speed from here on
         return False
 
     def _on_follow(self, value: bool) -> bool:
-        self._set_follow(value)
-        return False
+        return self._set_follow(value)
 
     def _on_seek(self, value: float) -> bool:
         if self.src.live:
             return False
         self.src.seek(value)
+        self.pacer.anchor(self.src.clock)
         return True
 
     def _on_clients(self, _value: None) -> bool:
@@ -511,13 +481,14 @@ class Viewer:
     def _reset(self) -> None:
         self.src.reset()
         self.scene.trails.clear()
-        self._history.clear()
-        self._rate = (time.perf_counter(), 0.0, 1.0)
+        self.plots.history.clear()
+        self.pacer.anchor(self.src.clock)
 
     def _set_playing(self, playing: bool) -> None:
+        if playing and not self.playing:
+            self.pacer.anchor(self.src.clock, self.speed)  # due times count from now
         self.playing = playing
         self._play.label = "Pause" if playing else "Play"
-        self.status = "running" if playing else "paused"
 
     def _at_end(self) -> bool:
         return self.src.time >= self.src.duration - 1e-9
@@ -527,42 +498,46 @@ class Viewer:
         if not (self.src.diverged or self._at_end()):
             return False
         self._set_playing(False)
-        self.status = (
-            f"diverged: {self.src.diverged}"
-            if self.src.diverged
-            else "finished (Reset or Play to start over)"
-        )
         return True
 
     def _sample(self) -> None:
-        if self.src.live and self._history.due(self.src.time):
-            self._history.add(self.src.frame())
+        if self.src.live and self.plots.history.due(self.src.time):
+            f = self.src.frame()
+            self.plots.history.add(f.t, f.errors, f.a_hat, f.params_true, f.tau)
+
+    def tick(self, now: float, last_scene: float) -> bool:
+        """One pass of the loop at wall time ``now``: commands, simulation up to the time
+        due, and the scene when it is ``last_scene`` 1/SCENE_HZ old or the state changed;
+        True if the scene was sent."""
+        changed = self._drain()
+        if self.playing:
+            self.src.advance_to(self.pacer.due(self.src.clock), now + BUDGET_S, self._sample)
+            self.pacer.record(self.src.clock)
+            if self._stop_at_end():
+                changed = True  # show the final state and status now
+        if not (changed or (now >= last_scene + 1 / SCENE_HZ and self.src.time != self._shown)):
+            return False
+        frame = self.src.frame()
+        self._shown = frame.t
+        few = self.setup.size <= 20  # labels are one node each: thin out many
+        self._push_scene(frame, labels=few or changed or now >= self._next_label)
+        if now >= self._next_label:
+            self._next_label = now + 0.1
+        if changed or now >= self._next_plot:
+            self._push_plots(frame)
+            self._next_plot = now + 1 / PLOT_HZ
+        return True
 
     def run(self, stop: threading.Event, max_seconds: float | None = None) -> None:
         """Loop until ``stop`` is set (or ``max_seconds`` of wall time have passed)."""
-        start = last = time.perf_counter()
-        next_scene = next_plot = next_label = 0.0
+        start = time.perf_counter()
+        last_scene = -np.inf
         while not stop.is_set():
             now = time.perf_counter()
             if max_seconds is not None and now - start >= max_seconds:
                 break
-            changed = self._drain()
-            if self.playing:
-                self.src.advance(self.speed * min(now - last, 0.25), now + BUDGET_S, self._sample)
-                if self._stop_at_end():
-                    changed = True  # show the final state and status now
-            last = now
-            if changed or (now >= next_scene and self.src.time != self._shown):
-                frame = self.src.frame()
-                self._shown = frame.t
-                few = self.setup.size <= 20  # labels are one node each: thin out many
-                self._push_scene(frame, labels=few or changed or now >= next_label)
-                next_scene = now + 1 / SCENE_HZ
-                if now >= next_label:
-                    next_label = now + 0.1
-                if changed or now >= next_plot:
-                    self._push_plots(frame)
-                    next_plot = now + 1 / PLOT_HZ
+            if self.tick(now, last_scene):
+                last_scene = now
             time.sleep(max(0.0, TICK_S - (time.perf_counter() - now)))
 
 

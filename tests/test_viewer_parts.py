@@ -1,0 +1,281 @@
+"""The viewer's pieces without a browser: pacing against a fake clock, camera geometry,
+robot scale, trails refilled from a recording, the charts' series (whole-run curves with a
+time cursor, the torque chart, legends), colours for many robots."""
+
+from __future__ import annotations
+
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from coopmj.scenario import build, load_scenario
+from coopmj.viz.camera import MIN_HEIGHT, above_floor, recentred
+from coopmj.viz.overlays import Trails, palette, robot_scale, scene_bounds
+from coopmj.viz.pacing import Pacer
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+class FakeClock:
+    def __init__(self) -> None:
+        self.now = 100.0
+
+    def __call__(self) -> float:
+        return self.now
+
+
+def test_live_source_keeps_real_time_at_60_hz_ticks(small):
+    """Speed 1 with 10 ms control periods and 60 Hz ticks: after 10 s of (fake) wall time
+    the plant is within one period of 10 s. Stepping ``speed x tick`` from wherever the
+    last tick ended ran two periods per tick: 12 s."""
+    from coopmj.viz.viewer import LiveSource
+
+    small["duration"] = 30.0
+    src = LiveSource(build(load_scenario(small)))
+    clock = FakeClock()
+    pacer = Pacer(clock)
+    pacer.anchor(0.0, 1.0)
+    for _ in range(600):
+        clock.now += 1 / 60
+        src.advance_to(pacer.due(src.clock), np.inf, lambda: None)
+        pacer.record(src.clock)
+    assert 10.0 - 0.01 - 1e-9 <= src.time <= 10.0 + 1e-9
+    assert pacer.rate() == pytest.approx(1.0, abs=0.01)
+
+
+class SteppedSource:
+    """Whole steps of ``dt``, never past the target, as LiveSource steps; ``cost`` fake
+    wall seconds per step (a slow plant)."""
+
+    def __init__(self, clock: FakeClock, dt: float, cost: float = 0.0):
+        self.clock_, self.dt, self.cost, self.clock = clock, dt, cost, 0.0
+
+    def advance_to(self, t: float, deadline: float) -> None:
+        while self.clock + self.dt <= t + 1e-9 and self.clock_.now < deadline:
+            self.clock += self.dt
+            self.clock_.now += self.cost
+
+
+def test_pacer_speed_changes_and_slow_plants():
+    clock = FakeClock()
+    pacer, src = Pacer(clock), SteppedSource(clock, 0.01)
+    pacer.anchor(0.0, 1.0)
+
+    def play(seconds: float) -> None:
+        end = clock.now + seconds
+        while clock.now < end - 1e-9:
+            clock.now += 1 / 60
+            src.advance_to(pacer.due(src.clock), clock.now + 0.03)
+            pacer.record(src.clock)
+
+    play(5.0)
+    assert src.clock == pytest.approx(5.0, abs=0.011)
+    pacer.anchor(src.clock, 3.0)  # the speed slider
+    play(5.0)
+    assert src.clock == pytest.approx(20.0, abs=0.011)
+    assert pacer.rate() == pytest.approx(3.0, abs=0.02)
+    # A plant that costs 4 ms of wall time per 10 ms step cannot do 3x: it runs as fast as
+    # its 30 ms budget per tick allows, and the measured rate says so.
+    src.cost = 0.004
+    play(5.0)
+    slow = pacer.rate()
+    assert slow is not None and 1.0 < slow < 3.0
+    # Fast again: no race to catch up the backlog, at most max_lag of it.
+    src.cost, before = 0.0, src.clock
+    play(1.0)
+    assert src.clock - before <= 3.0 * (1.0 + pacer.max_lag) + 0.011
+
+
+def test_pacer_rate_starts_over_on_a_jump():
+    """A seek back is no negative speed: the anchor resets what the rate is measured on."""
+    clock = FakeClock()
+    pacer = Pacer(clock)
+    pacer.anchor(0.0, 1.0)
+    for k in range(1, 61):
+        clock.now += 1 / 60
+        pacer.record(k / 60)
+    pacer.anchor(0.0)  # seek back to 0
+    assert pacer.rate() is None
+    for k in range(1, 31):
+        clock.now += 1 / 60
+        pacer.record(k / 60)
+    assert pacer.rate() == pytest.approx(1.0)
+
+
+def test_camera_is_lifted_above_the_floor():
+    look = np.array([1.0, 2.0, 0.1])
+    below = np.array([1.0, -2.0, -1.5])
+    d = np.linalg.norm(below - look)
+    p, a = above_floor(below, look)
+    assert p[2] >= MIN_HEIGHT * d - 1e-12 and p[2] > 0
+    assert np.linalg.norm(p - a) == pytest.approx(d)  # orbit distance kept
+    assert np.allclose(a, look)
+    assert np.allclose((p - a)[:2] / np.linalg.norm((p - a)[:2]), [0, -1])  # azimuth kept
+    assert above_floor(np.array([1.0, -2.0, 1.0]), look) is None
+    p, a = above_floor(np.array([0.0, -3.0, 1.0]), np.array([0.0, 0.0, -0.5]))  # panned under
+    assert a[2] == 0.0 and p[2] == pytest.approx(1.5)
+
+
+def test_recentring_keeps_direction_and_distance():
+    p, a = recentred(np.array([5.0, 1.0, 3.0]), np.array([5.0, 4.0, 0.1]), np.zeros(2))
+    assert np.allclose(a, [0.0, 0.0, 0.1]) and np.allclose(p, [0.0, -3.0, 3.0])
+
+
+def test_robots_are_drawn_large_enough_on_the_papers_circle():
+    """The paper's 40 m circle: 0.2 m robots are drawn with a diameter of at least 2 % of
+    the scene's width, yet no two robots in their slots would touch; the main job's
+    robots are drawn life size."""
+    from coopmj.viz.mjviser import robot_extent
+    from coopmj.viz.overlays import PoseScene
+
+    fig3 = build(load_scenario(ROOT / "scenarios/paper_fig3.yaml"))
+    view = PoseScene(fig3)
+    radius, _height = robot_extent(view.model, view.index)
+    assert 0.1 < radius < 0.3
+    s = robot_scale(fig3, radius)
+    half = scene_bounds(fig3)[1]
+    assert 2 * s * radius >= 0.02 * 2 * half - 1e-9
+    offsets = fig3.offsets
+    gaps = np.linalg.norm(offsets[:, None] - offsets[None], axis=2)
+    assert 2 * s * radius < np.min(gaps[gaps > 0])
+    main = build(load_scenario(ROOT / "scenarios/mujoco_circle.yaml"))
+    assert robot_scale(main, radius) == 1.0
+
+
+def test_scaled_robots_stand_on_the_floor():
+    """Scaled about the chassis's vertical axis at floor level: the wheels' lowest points
+    stay on the floor, the chassis stays where the robot is."""
+    import viser
+
+    from coopmj.viz.mjviser import RobotMeshes
+    from coopmj.viz.overlays import PoseScene
+
+    fig3 = build(load_scenario(ROOT / "scenarios/paper_fig3.yaml"))
+    view = PoseScene(fig3)
+    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    try:
+        lows = {}
+        for s in (1.0, 3.0):
+            meshes = RobotMeshes(server, view.model, view.index, palette(5), f"/r{s:g}", s)
+            meshes.update(view.data)
+            low = np.inf
+            for handle, _bodies in meshes._parts:
+                q = np.asarray(handle.batched_wxyzs)[0]
+                from viser import transforms as tf
+
+                rot = tf.SO3(q).as_matrix()
+                pts = np.asarray(handle.vertices) @ rot.T + np.asarray(handle.batched_positions)[0]
+                low = min(low, float(pts[:, 2].min()))
+            lows[s] = low
+        assert lows[3.0] == pytest.approx(lows[1.0], abs=0.02)
+    finally:
+        server.stop()
+
+
+def test_trails_refill_from_a_recording():
+    trails = Trails(2, seconds=5.0, length=60)
+    times = np.arange(0.0, 20.0, 0.02)
+    xy = np.stack([np.column_stack([times, times * 0 + j]) for j in range(2)], axis=1)
+    k = int(np.searchsorted(times, 12.0))
+    trails.fill(times[: k + 1], xy[: k + 1])
+    pts = trails.points()
+    assert pts.shape[1] >= 50
+    assert pts[0, -1, 0] == pytest.approx(12.0) and pts[0, 0, 0] == pytest.approx(7.0, abs=0.1)
+    assert np.all(np.diff(pts[0, :, 0]) > 0)
+
+
+def test_palette_gives_every_robot_its_own_colour():
+    for m in (4, 10, 12, 40):
+        colours = palette(m)
+        assert colours.shape == (m, 3)
+        assert len({tuple(c) for c in colours}) == m
+    assert np.array_equal(palette(4), palette(10)[:4])
+
+
+@pytest.fixture
+def recording(small):
+    from coopmj.sim.runner import simulate
+
+    small["duration"] = 2.0
+    small["robots"]["count"] = 8
+    setup = build(load_scenario(small))
+    return setup, simulate(setup).timeseries
+
+
+def test_replay_charts_hold_the_whole_run_and_a_cursor(recording):
+    import viser
+
+    from coopmj.viz.plots import Plots
+
+    setup, series = recording
+    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    try:
+        plots = Plots(server.gui, setup, palette(setup.size), series)
+        for t in (0.0, 0.7, 2.0):
+            for data in plots.series(t):
+                x, *curves, cursor = data
+                assert x[0] == 0.0 and x[-1] == pytest.approx(2.0)  # the whole run
+                at = np.flatnonzero(np.isfinite(cursor))
+                assert len(at) == 2 and np.all(x[at] == t) and cursor[at[1]] > cursor[at[0]]
+                assert all(np.all(np.isnan(c[at])) for c in curves)
+                assert np.all(np.diff(x) >= 0)
+        titles = [h._impl.props.title for h in plots._handles]
+        assert titles[3].startswith("wheel torque")
+    finally:
+        server.stop()
+
+
+def test_charts_have_legends_for_any_count_and_a_torque_chart(mj):
+    import viser
+
+    from coopmj.viz.plots import Plots
+
+    mj["robots"]["count"] = 12
+    setup = build(load_scenario(mj))
+    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    try:
+        plots = Plots(server.gui, setup, palette(12), None)
+        legends = [h._impl.props.legend for h in plots._handles]
+        assert all(legend and legend["show"] for legend in legends)
+        series = [h._impl.props.series for h in plots._handles]
+        assert [len(s) for s in series] == [3, 25, 25, 1 + 12 + 1]  # x, ..., torque limit
+        assert series[3][-1]["label"] == "limit"
+        plots.history.add(
+            0.0, (1.0, 1.0), np.ones((12, 2)), np.ones((12, 2)), np.full((12, 2), -0.7)
+        )
+        torque = plots.series(0.0)[3]
+        assert np.all(torque[1] == 0.7) and np.all(torque[-1] == 0.5)
+    finally:
+        server.stop()
+
+
+def test_loop_keeps_real_time_at_speed_1(small):
+    """The loop on a light scenario, real clock, no browser: over 3 s, simulated time
+    advances at most 10 % faster than wall time (it ran 20 % fast), and not far slower
+    (a loaded 2-core host may slow the plant; benchmarks/viewer_pacing.py gives the
+    number)."""
+    import viser
+
+    from coopmj.viz.viewer import LiveSource, Viewer, ViewerCommand
+
+    small["duration"] = 60.0
+    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    viewer = Viewer(server, LiveSource(build(load_scenario(small))), "small")
+    stop = threading.Event()
+    loop = threading.Thread(target=viewer.run, args=(stop,), daemon=True)
+    try:
+        loop.start()
+        viewer.commands.put((ViewerCommand.TOGGLE, None))
+        time.sleep(1.0)
+        w0, s0 = time.perf_counter(), viewer.src.time
+        time.sleep(3.0)
+        w1, s1 = time.perf_counter(), viewer.src.time
+    finally:
+        stop.set()
+        loop.join(timeout=10)
+        server.stop()
+    ratio = (s1 - s0) / (w1 - w0)
+    assert 0.5 < ratio < 1.1, ratio
