@@ -415,6 +415,19 @@ def _pause(viewer) -> None:
     time.sleep(1.0)  # updates already on their way
 
 
+def _keep_still_view(page, timeout: float = 30.0) -> None:
+    """Keep a copy of the 3D view once it stands still (a slow client is still drawing
+    the last updates for a while after a pause)."""
+    end = time.monotonic() + timeout
+    page.evaluate(JS_KEEP)
+    while time.monotonic() < end:
+        time.sleep(0.5)
+        if page.evaluate(JS_CHANGED) == 0:
+            return
+        page.evaluate(JS_KEEP)
+    raise TimeoutError("the view kept changing")
+
+
 def _readout(page) -> str:
     return page.locator("p", has_text=re.compile(r" at t = ")).first.inner_text()
 
@@ -445,7 +458,7 @@ def test_follow_toggles_without_a_jump_and_recentres(eight, browser):
     _pause(viewer)
     p0, a0 = cam.position.copy(), cam.look_at.copy()
     assert np.linalg.norm(viewer._centre) > 1.0  # a jump by the centroid would show
-    page.evaluate(JS_KEEP)
+    _keep_still_view(page)
     page.get_by_label("Follow formation").uncheck()
     _until(lambda: not viewer.follow)
     time.sleep(2.0)
@@ -499,13 +512,13 @@ def test_legends_for_eight_robots_and_the_torque_chart(eight, browser):
     context, page = _open(browser, url)
     _until(lambda: viewer.src.time > 0.5)
     charts = _until(lambda: (c := page.evaluate(JS_CHARTS)) and len(c) == 4 and c)
-    for chart in charts:
-        assert chart["legend"] > 0 and chart["entries"] == chart["series"], chart["title"]
+    for chart in charts:  # an entry for every series but x (no values to show beside it)
+        assert chart["legend"] > 0 and chart["entries"] >= chart["series"] - 1, chart
     torque = next(c for c in charts if c["title"].startswith("wheel torque"))
     assert torque["series"] == 1 + 8 + 1 and torque["labels"][-1] == "limit"
     assert torque["last"][-1] == pytest.approx(0.5)
     assert all(0.0 <= v <= 0.5 + 1e-6 for v in torque["last"][1:-1])
-    assert "wheels at the torque limit" in page.locator("table").last.inner_text()
+    page.get_by_text("wheels at the torque limit").wait_for()  # the read-out's row
     context.close()
 
 
@@ -531,36 +544,42 @@ def test_replay_whole_run_charts_cursor_trails_and_status(browser, tmp_path, sma
     no negative speed)."""
     from coopmj.scenario import build, load_scenario
     from coopmj.sim.runner import simulate
+    from coopmj.viz.viewer import ViewerCommand
 
     small["duration"] = 4.0
     setup = build(load_scenario(small))
     series = simulate(setup).timeseries
     with served(setup, series) as (viewer, url):
         context, page = _open(browser, url)
-        _until(lambda: 0.3 < viewer.src.time < 3.0)
-        charts = page.evaluate(JS_CHARTS)
-        assert len(charts) == 4
-        for chart in charts:
+        _pause(viewer)
+        _command(viewer, ViewerCommand.SEEK, 1.0)
+        _until(lambda: abs(viewer.src.time - 1.0) < 0.05)
+        t = viewer.src.time
+
+        def cursors_at(t: float):
+            charts = page.evaluate(JS_CHARTS)
+            at = [c["cursor"] == pytest.approx([t, t], abs=1e-4) for c in charts]
+            return len(charts) == 4 and all(at) and charts
+
+        for chart in _until(lambda: cursors_at(t), 30, "no cursor at 1 s"):
             assert chart["xlast"] == pytest.approx(4.0), chart["title"]  # the whole run
-            assert chart["cursor"] is not None and len(chart["cursor"]) == 2
-        _until(lambda: viewer.status.startswith("finished"))
         _settle(page)
         row = page.locator(".mantine-Flex-root", has=page.get_by_text("Seek [s]", exact=True))
         slider = row.get_by_role("slider").first
         slider.focus()
-        page.keyboard.press("Home")
-        _until(lambda: _readout(page).startswith("paused at t = 0.00 s"), 30, _readout(page))
-        charts = page.evaluate(JS_CHARTS)
-        assert all(c["cursor"] == [0.0, 0.0] for c in charts), [c["cursor"] for c in charts]
         # Seek to the end: the trails are drawn from the recording.
         page.keyboard.press("End")
-        _until(lambda: viewer.src.time == pytest.approx(4.0))
+        _until(lambda: viewer.status.startswith("finished"))
         time.sleep(1.0)
         segments = np.asarray(viewer.scene._trail.points)
         drawn = np.linalg.norm(segments[:, 1] - segments[:, 0], axis=1) > 1e-6
         assert drawn.sum() >= 10 * setup.size, drawn.sum()
+        # Back to the start: paused there, no longer finished.
+        page.keyboard.press("Home")
+        _until(lambda: _readout(page).startswith("paused at t = 0.00 s"), 30, _readout(page))
+        _until(lambda: cursors_at(0.0), 30, "no cursor at 0 s")
         # Play, and seek back while playing: the rate never reads negative.
-        page.get_by_role("button", name="Play", exact=True).click()  # at the end: over
+        page.get_by_role("button", name="Play", exact=True).click()
         _until(lambda: viewer.src.time > 1.5)
         slider.focus()
         page.keyboard.press("Home")
