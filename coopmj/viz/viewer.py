@@ -246,7 +246,7 @@ class ReplaySource:
 class Viewer:
     """The viser scene and GUI of one source, and the loop that drives them."""
 
-    def __init__(self, server, source: Source, name: str, clock: Callable[[], float] | None = None):
+    def __init__(self, server, source: Source, name: str):
         self.server, self.src, self.setup = server, source, source.setup
         self.commands: queue.Queue[tuple[ViewerCommand, Any]] = queue.Queue()
         # Each handler takes the queued value; True: the displayed state changed.
@@ -262,7 +262,7 @@ class Viewer:
         # Paused until the first browser connects, so nobody misses the start.
         self.playing, self.speed, self.follow = False, 1.0, True
         self._autoplay = True
-        self.pacer = Pacer() if clock is None else Pacer(clock)
+        self.pacer = Pacer()
         self._shown: float | None = None  # time of the frame last sent
         self._next_plot = self._next_label = 0.0  # wall times the next ones are due
         self._centre = self.setup.pose0[:, :2].mean(axis=0)  # the formation's, world
