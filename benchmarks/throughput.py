@@ -287,7 +287,11 @@ def main() -> None:
         default=[5, 20, 100, 500],
         help="robot counts (ring graph); 100 also runs with 10 neighbours each",
     )
-    parser.add_argument("--no-ideal", action="store_true", help="skip the ideal-plant runs")
+    parser.add_argument(
+        "--no-ideal",
+        action="store_true",
+        help="skip the ideal-plant runs: the ideal rows already in --out kept",
+    )
     parser.add_argument(
         "--no-mujoco",
         action="store_true",
@@ -390,14 +394,17 @@ def main() -> None:
         "cpu": platform.processor(),
         "mujoco": mujoco.__version__,
     }
-    mujoco_machine = machine
+    mujoco_machine = ideal_machine = machine
     data = json.loads(out.read_text()) if out.exists() else {}  # other benchmarks' keys kept
     if args.no_mujoco:  # keep the MuJoCo rows measured before, and on what
         rows, lines = data.get("mujoco", []), data.get("table", [])
         mujoco_machine = data.get("machine", machine)
+    if args.no_ideal:  # likewise the ideal plant's
+        ideal, ideal_lines = data.get("ideal"), data.get("ideal_table", [])
+        ideal_machine = data.get("ideal_machine", machine)
     data.update(
         machine=mujoco_machine,
-        ideal_machine=machine,
+        ideal_machine=ideal_machine,
         mujoco=rows,
         ideal=ideal,
         table=lines,

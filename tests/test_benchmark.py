@@ -10,6 +10,9 @@ SCRIPT = Path(__file__).resolve().parents[1] / "benchmarks" / "throughput.py"
 
 def test_benchmark_script_runs(tmp_path):
     out = tmp_path / "bench.json"
+    # What --no-ideal does not measure, it keeps (and other benchmarks' keys too).
+    kept = {"ideal": [{"scenario": "x"}], "ideal_table": ["| x |"], "command": {"a": 1}}
+    out.write_text(json.dumps(kept))
     proc = subprocess.run(
         [
             sys.executable,
@@ -30,7 +33,9 @@ def test_benchmark_script_runs(tmp_path):
     )
     assert proc.returncode == 0, proc.stderr
     assert "| robots |" in proc.stdout
-    rows = json.loads(out.read_text())["mujoco"]
+    written = json.loads(out.read_text())
+    assert all(written[k] == v for k, v in kept.items()), written.keys()
+    rows = written["mujoco"]
     assert [r["robots"] for r in rows] == [5, 20]
     for r in rows:
         shares = r["physics_share"] + r["controller_share"] + r["logging_share"] + r["other_share"]
