@@ -583,13 +583,23 @@ def test_replay_whole_run_charts_cursor_trails_and_status(browser, tmp_path, sma
         _until(lambda: viewer.src.time > 1.5)
         slider.focus()
         page.keyboard.press("Home")
+        # Read for 2 s of wall time, not a count of reads: on a loaded host one read of the
+        # page took 0.3 s, and 20 of them let the 4 s replay play to its end. At speed 1 it
+        # cannot reach the end within 2 s of the seek.
         seen = []
-        for _ in range(20):
+        deadline = time.monotonic() + 2.0
+        while time.monotonic() < deadline:
             seen.append(_readout(page))
             time.sleep(0.1)
         rates = [float(m[1]) for t in seen if (m := re.search(r"(-?[\d.]+)x real time", t))]
         assert all(r >= 0 for r in rates), seen
-        assert not any(t.startswith("finished") for t in seen[5:]), seen
+        back = [
+            i
+            for i, t in enumerate(seen)
+            if (m := re.search(r"t = ([\d.]+) s", t)) and float(m[1]) < 1.0
+        ]
+        assert back, seen  # the seek back reached the page
+        assert not any(t.startswith("finished") for t in seen[back[0] :]), seen
         context.close()
 
 
