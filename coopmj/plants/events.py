@@ -73,9 +73,6 @@ class EventSchedule:
         self._i = 0  # marks already applied
         self._scratch: mujoco.MjData | None = None
 
-    def __bool__(self) -> bool:
-        return bool(self._marks)
-
     def next_period(self) -> float:
         """The next period at which something changes (inf when nothing is left)."""
         return self._marks[self._i] if self._i < len(self._marks) else math.inf

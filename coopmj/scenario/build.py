@@ -230,10 +230,7 @@ def _check_physical(s: Scenario, mass: np.ndarray, inertia: np.ndarray) -> None:
                 f"{spread.spread:g}, seed {s.seed}); allowed with plant: mujoco: above the "
                 f"wheels' and casters' {own:.4g} {unit}",
             )
-    # Payload changes add up; each robot must stay above its parts' mass at every instant.
-    for key, drawn, own, unit in zip(
-        ("mass", "inertia"), (mass, inertia), parts, ("kg", "kg m^2"), strict=True
-    ):
+        # Payload changes add up: each robot must stay above its parts' at every instant.
         total = drawn.copy()
         for k, p in sorted(enumerate(s.payload), key=lambda kp: kp[1].at):
             total[p.robot] += getattr(p, key)
