@@ -22,8 +22,6 @@ imported by this command only.
 from __future__ import annotations
 
 import argparse
-import os
-import tempfile
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -150,8 +148,9 @@ def _cmd_export(args) -> int:
 
 
 def _replace_file(out: Path, force: bool, write) -> None:
-    """Write ``out`` through a temporary sibling renamed into place (whole or absent)."""
-    from ..sim.output import give_usual_mode
+    """Write ``out`` through a temporary sibling renamed into place (whole or absent), as
+    the sweep writes its files (:func:`coopmj.sweep.execute.replace_atomically`)."""
+    from ..sweep.execute import replace_atomically
 
     if out.is_dir() or out.is_symlink():
         raise CliError(f"--out {out} is a directory or a link; allowed: a file name")
@@ -160,19 +159,9 @@ def _replace_file(out: Path, force: bool, write) -> None:
     if not out.parent.is_dir():
         raise CliError(f"--out {out}: folder {out.parent} does not exist")
     try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{out.name}.partial-", dir=out.parent)
-    except OSError as exc:
-        raise CliError(f"--out cannot write in {out.parent}: {exc.strerror}") from None
-    os.close(fd)
-    try:
-        write(Path(tmp))
-        give_usual_mode(Path(tmp))
-        os.replace(tmp, out)
+        replace_atomically(out, write)
     except OSError as exc:
         raise CliError(f"--out cannot write {out}: {exc.strerror}") from None
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:

@@ -150,8 +150,8 @@ class RunDirectory:
 
 def give_usual_mode(path: Path) -> None:
     """The permissions a new file or directory would have had under the user's umask:
-    mkdtemp and mkstemp make their staging areas private (0700 / 0600), which the finished
-    run directory or export must not keep."""
+    mkdtemp makes its staging directory private (0700), which a finished run directory (or
+    an export's csv directory, staged the same way) must not keep."""
     umask = os.umask(0)
     os.umask(umask)  # reading the umask means setting it; put it straight back
     os.chmod(path, (0o777 if path.is_dir() else 0o666) & ~umask)
