@@ -2,7 +2,7 @@
 
 With ``--out DIR`` every row's run directory is kept under ``DIR/runs/`` (the layout of
 ``coopmj run``'s), with the table as ``table.csv`` and ``table.json`` and overlay figures
-of all rows (:mod:`coopmj.sim.overlay`). ``DIR`` is written like a run directory: staged
+of all rows (:mod:`coopmj.figures.overlay`). ``DIR`` is written like a run directory: staged
 beside it and moved into place when the last row and the table are written, so it is whole
 or absent (an interrupted comparison leaves nothing).
 
@@ -24,10 +24,10 @@ from .errors import CliError
 from .load import load_setup
 
 if TYPE_CHECKING:
+    from ..figures.overlay import OverlayRow
     from ..scenario.build import Setup
     from ..sim.metrics import RunMetrics
     from ..sim.output import RunDirectory
-    from ..sim.overlay import OverlayRow
 
 __all__ = ["COLUMNS", "FIELDS", "add_parser", "table_row"]
 
@@ -187,8 +187,8 @@ def _cmd_compare(args) -> int:
 def _keep_run(out, k, setup, overrides, result, overlays, no_figures) -> str:
     """Write the row's run directory under the staged ``--out`` and keep its overlay
     series; returns its path relative to ``--out``."""
+    from ..figures.overlay import reduce_run
     from ..sim.output import OutputError, RunDirectory
-    from ..sim.overlay import reduce_run
 
     rel = Path("runs") / _slug(k, setup, overrides)
     try:
@@ -212,7 +212,7 @@ def _keep_run(out, k, setup, overrides, result, overlays, no_figures) -> str:
 def _finish(d: Path, rows, overlays, *, figures: bool) -> None:
     _write_table(rows, d)
     if figures:
-        from ..sim.overlay import write_overlays  # matplotlib: only here
+        from ..figures.overlay import write_overlays  # matplotlib: only here
 
         write_overlays(overlays, d)
 

@@ -8,4 +8,5 @@ the command line).
 - :mod:`.style`: the per-robot colours, legends and colour bars, and saving.
 - :mod:`.paths`, :mod:`.errors`, :mod:`.estimates`, :mod:`.convergence`, :mod:`.effort`,
   :mod:`.lyapunov`: one figure each.
+- :mod:`.overlay`: the rows of ``coopmj compare --out`` on shared axes.
 """

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .timeseries import Timeseries
+from ..sim.timeseries import Timeseries
 
 __all__ = ["OVERLAYS", "OverlayRow", "reduce_run", "write_overlays"]
 
