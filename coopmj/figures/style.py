@@ -47,9 +47,10 @@ DPI = 150
 def robot_colours(m: int) -> np.ndarray:
     """(m, 4) RGBA colour of each robot: tab10 up to :data:`LEGEND_MAX` robots, else
     viridis sampled evenly (robot 0 dark blue, the last yellow)."""
-    if m <= LEGEND_MAX:
-        tab10 = np.asarray(plt.get_cmap("tab10")(np.arange(10))[:, :3])
-        return np.column_stack([tab10[:m], np.ones(m)])
+    if m <= LEGEND_MAX:  # the video's and the viewer's own colours, from their one table
+        from ..viz.overlays import palette
+
+        return np.column_stack([palette(m) / 255.0, np.ones(m)])
     return plt.get_cmap("viridis")(np.linspace(0.0, 1.0, m))
 
 
