@@ -546,7 +546,7 @@ def test_replay_whole_run_charts_cursor_trails_and_status(browser, tmp_path, sma
     from coopmj.sim.runner import simulate
     from coopmj.viz.viewer import ViewerCommand
 
-    small["duration"] = 4.0
+    small["duration"] = 20.0
     setup = build(load_scenario(small))
     series = simulate(setup).timeseries
     with served(setup, series) as (viewer, url):
@@ -562,7 +562,7 @@ def test_replay_whole_run_charts_cursor_trails_and_status(browser, tmp_path, sma
             return len(charts) == 4 and all(at) and charts
 
         for chart in _until(lambda: cursors_at(t), 30, "no cursor at 1 s"):
-            assert chart["xlast"] == pytest.approx(4.0), chart["title"]  # the whole run
+            assert chart["xlast"] == pytest.approx(20.0), chart["title"]  # the whole run
         _settle(page)
         row = page.locator(".mantine-Flex-root", has=page.get_by_text("Seek [s]", exact=True))
         slider = row.get_by_role("slider").first
@@ -578,28 +578,36 @@ def test_replay_whole_run_charts_cursor_trails_and_status(browser, tmp_path, sma
         page.keyboard.press("Home")
         _until(lambda: _readout(page).startswith("paused at t = 0.00 s"), 30, _readout(page))
         _until(lambda: cursors_at(0.0), 30, "no cursor at 0 s")
-        # Play, and seek back while playing: the rate never reads negative.
+        # Play, and seek back while playing: the rate never reads negative. The server's own
+        # time is sampled in a thread, so that the seek back is seen however slowly the page
+        # is read (on a loaded host one read of the page took 0.5 s, and a 2 s read window
+        # saw only times above 1 s). The run is long enough not to end while it is read.
         page.get_by_role("button", name="Play", exact=True).click()
         _until(lambda: viewer.src.time > 1.5)
+        went_back = threading.Event()
+
+        def watch() -> None:
+            last = viewer.src.time
+            while not went_back.is_set():
+                now = viewer.src.time
+                if now < last - 0.5:
+                    went_back.set()
+                last = now
+                time.sleep(0.005)
+
+        watcher = threading.Thread(target=watch, daemon=True)
+        watcher.start()
         slider.focus()
         page.keyboard.press("Home")
-        # Read for 2 s of wall time, not a count of reads: on a loaded host one read of the
-        # page took 0.3 s, and 20 of them let the 4 s replay play to its end. At speed 1 it
-        # cannot reach the end within 2 s of the seek.
+        assert went_back.wait(30), "the seek back never reached the viewer"
         seen = []
         deadline = time.monotonic() + 2.0
         while time.monotonic() < deadline:
             seen.append(_readout(page))
             time.sleep(0.1)
         rates = [float(m[1]) for t in seen if (m := re.search(r"(-?[\d.]+)x real time", t))]
-        assert all(r >= 0 for r in rates), seen
-        back = [
-            i
-            for i, t in enumerate(seen)
-            if (m := re.search(r"t = ([\d.]+) s", t)) and float(m[1]) < 1.0
-        ]
-        assert back, seen  # the seek back reached the page
-        assert not any(t.startswith("finished") for t in seen[back[0] :]), seen
+        assert rates and all(r >= 0 for r in rates), seen
+        assert not any(t.startswith("finished") for t in seen), seen
         context.close()
 
 
