@@ -30,7 +30,7 @@ def test_every_field_is_described_with_a_unit():
     assert list(described) == [f.name for f in fields(Timeseries)]
     for name, d in described.items():
         assert d["unit"] and d["meaning"], name
-        assert d["kind"] in ("recorded", "diagnostic", "derived"), name
+        assert d["kind"] in ("recorded", "diagnostic", "network", "derived"), name
         if d["components"] is not None:
             assert len(d["components"]) == d["shape"][-1], name
         if isinstance(d["unit"], list):

@@ -25,6 +25,8 @@ DESCRIPTION_FILE = "timeseries.json"
 KINDS = {
     "recorded": "Recorded: what the plant reports at each sample.",
     "diagnostic": "Diagnostics of the MuJoCo plant (absent on the ideal plant).",
+    "network": "The network model's record (absent without one; docs/network.md): links, "
+    "their state, message ages and counts, and which robots still take part.",
     "derived": "Derived from the recorded series when the run ends (and recomputed on load "
     "for older files that lack them, where they can be).",
 }
@@ -34,7 +36,7 @@ def describe() -> dict[str, dict[str, Any]]:
     """Every series :class:`.timeseries.Timeseries` can hold, by name, in the npz's order:
     ``shape`` (symbolic dims ``n``, ``m`` and fixed sizes), ``unit`` (one string, or one per
     component), ``components`` (names along the last axis, or None), ``kind`` (``recorded``,
-    ``diagnostic``, ``derived``), ``optional`` (may be absent) and ``meaning``."""
+    ``diagnostic``, ``network``, ``derived``), ``optional`` (may be absent) and ``meaning``."""
     out = {}
     for f in fields(Timeseries):
         meta = f.metadata
@@ -53,13 +55,15 @@ def describe() -> dict[str, dict[str, Any]]:
 def run_description(ts: Timeseries, npz_name: str = "timeseries.npz") -> dict[str, Any]:
     """``timeseries.json`` of one run: the dimensions with their sizes and, for each array
     that ``ts.save`` writes (absent optional ones left out), its description plus its
-    actual ``size`` (the shape with n and m filled in) and ``dtype``."""
+    actual ``size`` (the shape with n, m and e filled in) and ``dtype``."""
     arrays = ts.arrays()
     sizes = {"n": len(ts), "m": int(ts.pose.shape[1])}
+    if ts.links is not None:  # the links exist only with a network model
+        sizes["e"] = len(ts.links)
     described = describe()
     return {
         "file": npz_name,
-        "dimensions": {d: {"meaning": DIMENSIONS[d], "size": sizes[d]} for d in DIMENSIONS},
+        "dimensions": {d: {"meaning": DIMENSIONS[d], "size": sizes[d]} for d in sizes},
         "arrays": {
             name: {
                 **described[name],
@@ -109,7 +113,7 @@ def markdown() -> str:
             if d["kind"] != kind:
                 continue
             shape = "(" + ", ".join(map(str, d["shape"])) + ("," if len(d["shape"]) == 1 else "")
-            optional = " (optional)" if d["optional"] and kind != "diagnostic" else ""
+            optional = " (optional)" if d["optional"] and kind == "recorded" else ""
             lines.append(
                 f"| `{name}`{optional} | {shape}) | {_cell(_unit_text(d))} | "
                 f"{_cell(d['meaning'])} |"

@@ -25,7 +25,11 @@ from .convergence import EXCITATION_WINDOW, estimate_error, excitation
 
 __all__ = ["DIMENSIONS", "Timeseries", "Unit"]
 
-DIMENSIONS = {"n": "samples (len(time))", "m": "robots"}
+DIMENSIONS = {
+    "n": "samples (len(time))",
+    "m": "robots",
+    "e": "network links (len(links)): every pair of robots that any of the run's graphs joins",
+}
 """The symbolic dimensions of the shapes below."""
 
 
@@ -44,7 +48,7 @@ def _series(
 ) -> Any:
     """A field of :class:`Timeseries`: its shape in ``n`` and ``m`` (checked on creation),
     what it means, its unit, the names of its last axis' components and its ``kind``
-    (``recorded``, ``diagnostic`` or ``derived``, the three blocks of :class:`Timeseries`). These are the one
+    (``recorded``, ``diagnostic``, ``network`` or ``derived``, the blocks of :class:`Timeseries`). These are the one
     description of ``timeseries.npz``: :mod:`.series_doc` writes them as
     ``timeseries.json`` beside every npz and as docs/timeseries.md."""
     if components is not None and len(components) != shape[-1]:
@@ -152,6 +156,49 @@ class Timeseries:
         kind="diagnostic",
         optional=True,
     )
+    # -- the network model's record (None without one: graph.packet_loss, jitter, switching,
+    # per-link delays or faults; docs/network.md)
+    links: np.ndarray | None = _series(
+        ("e", 2),
+        "the robots (i, j), i < j, of each network link: the union of every graph the run "
+        "uses (the base graph and graph.switching's)",
+        unit="1",
+        components=("i", "j"),
+        kind="network",
+        optional=True,
+    )
+    link_active: np.ndarray | None = _series(
+        ("n", "e"),
+        "1 while the link is up (switching, link failures, a removed robot), else 0",
+        unit="1",
+        kind="network",
+        optional=True,
+    )
+    message_age: np.ndarray | None = _series(
+        ("n", "e", 2),
+        "age (receive time minus send time) of the newest message each end of a link holds "
+        "of the other: [..., 0] what robot i holds of robot j, [..., 1] what j holds of i; "
+        "NaN before the first message arrives",
+        unit="s",
+        components=("at_i", "at_j"),
+        kind="network",
+        optional=True,
+    )
+    messages_received: np.ndarray | None = _series(
+        ("n", "m"),
+        "messages each robot has received since the start (cumulative)",
+        unit="1",
+        kind="network",
+        optional=True,
+    )
+    robot_active: np.ndarray | None = _series(
+        ("n", "m"),
+        "1 while the robot takes part; 0 from its fault (faults:) on: the metrics and errors "
+        "count only active robots",
+        unit="1",
+        kind="network",
+        optional=True,
+    )
     # -- derived from the recorded series
     reference: np.ndarray = _series(
         ("n", 3),
@@ -205,6 +252,8 @@ class Timeseries:
     def __post_init__(self) -> None:
         n = len(self.time) if np.ndim(self.time) == 1 else -1
         m = self.pose.shape[1] if np.ndim(self.pose) == 3 else -1
+        e = len(self.links) if self.links is not None and np.ndim(self.links) == 2 else -1
+        sizes = {"n": n, "m": m, "e": e}
         wrong = []
         for f in fields(self):
             value = getattr(self, f.name)
@@ -213,13 +262,15 @@ class Timeseries:
                     wrong.append(f"{f.name} is missing")
                 continue
             spec = f.metadata["shape"]
-            want = tuple(n if d == "n" else m if d == "m" else d for d in spec)
+            want = tuple(sizes.get(d, d) if isinstance(d, str) else d for d in spec)
             if np.shape(value) != want:
                 wrong.append(
                     f"{f.name} has shape {np.shape(value)}, not {_shape_text(spec)} = {want}"
                 )
         if wrong:
-            raise ValueError(f"inconsistent time series (n = {n}, m = {m}): {'; '.join(wrong)}")
+            raise ValueError(
+                f"inconsistent time series (n = {n}, m = {m}, e = {e}): {'; '.join(wrong)}"
+            )
 
     def __len__(self) -> int:
         """The number of samples n."""
