@@ -261,3 +261,85 @@ def test_write_figures_refuses_an_unknown_format(run4, tmp_path):
     ts, inputs = run4
     with pytest.raises(ValueError, match="format must be one of"):
         write_figures(ts, inputs, tmp_path, "jpg")
+
+
+# -- the network (issue 14): a made-up record on a real run, tests/network_series.py
+
+
+@pytest.fixture(scope="module")
+def net4(run4):
+    from .network_series import with_network
+
+    ts, inputs = run4
+    return with_network(ts), inputs
+
+
+def _edge_segments(fig) -> list:
+    return [line for line in fig.axes[0].get_lines() if len(line.get_xdata()) == 2]
+
+
+def test_paths_draw_only_the_links_up_at_each_snapshot(net4):
+    ts, inputs = net4
+    fig = paths.draw(ts, inputs)
+    ks = [min(len(ts) - 1, int(round(f * (len(ts) - 1)))) for f in np.linspace(0, 1, 6)]
+    up = [int(ts.link_active[k].sum()) for k in ks]
+    assert len(set(up)) > 1  # the record does change between the snapshots
+    assert len(_edge_segments(fig)) == sum(up) < paths.SNAPSHOTS * len(ts.links)
+    drawn = {(tuple(line.get_xdata()), tuple(line.get_ydata())) for line in _edge_segments(fig)}
+    for k in ks:  # each segment joins the two ends of a link up then
+        for i, j in ts.links[ts.link_active[k] > 0.5].astype(int):
+            xy = ts.pose[k, [i, j], :2]
+            assert (tuple(xy[:, 0]), tuple(xy[:, 1])) in drawn
+    assert "paths; links up then" in fig.axes[0].get_title()
+
+
+def test_paths_mark_where_a_robot_dropped_out(net4, run4):
+    from .network_series import DROPPED, drop_index
+
+    ts, inputs = net4
+    fig = paths.draw(ts, inputs)
+    marks = [c for c in fig.axes[0].collections if c.get_paths() and len(c.get_offsets()) == 1]
+    assert len(marks) == 1
+    k = drop_index(ts)
+    assert np.allclose(marks[0].get_offsets()[0], ts.pose[k, DROPPED, :2])
+    assert "dropped out" in _labels(fig)
+    plain = paths.draw(*run4)  # no network: the graph's edges at every snapshot, no mark
+    assert "dropped out" not in _labels(plain)
+    assert len(_edge_segments(plain)) == paths.SNAPSHOTS * len(run4[1].edges)
+
+
+def test_network_figure_shows_uptime_ages_rates_and_the_dropout(net4):
+    from coopmj.figures import network
+    from coopmj.viz.overlays import palette
+
+    from .network_series import DROPPED, drop_index
+
+    ts, inputs = net4
+    fig = network.draw(ts, inputs)
+    up, age, rate = fig.axes[:3]
+    y = up.get_lines()[0].get_ydata()
+    assert np.allclose(y, ts.link_active.mean(axis=1))
+    assert y.min() < 1.0 and y.max() > y.min()
+    t_drop = ts.time[drop_index(ts)]
+    colour = tuple(palette(4)[DROPPED] / 255.0)
+    for ax in (up, age, rate):
+        vlines = [line for line in ax.get_lines() if np.ptp(line.get_xdata()) == 0]
+        assert len(vlines) == 1 and vlines[0].get_xdata()[0] == t_drop
+        assert np.allclose(vlines[0].get_color()[:3], colour)
+    ages = [line.get_ydata() for line in age.get_lines()[:4]]
+    gone = ages[DROPPED][drop_index(ts) :]  # no link up: nothing held
+    assert np.all(np.isnan(gone)) and np.isfinite(ages[0][-1])
+    for ax in fig.axes[:3]:
+        assert _UNIT.search(ax.get_ylabel())
+
+
+def test_the_network_figure_is_written_for_a_network_run_only(net4, run4, tmp_path):
+    (tmp_path / "net").mkdir()
+    (tmp_path / "plain").mkdir()
+    names = write_figures(*net4, tmp_path / "net")
+    assert names[-1] == "network.png" and (tmp_path / "net" / "network.png").is_file()
+    assert "network.png" not in write_figures(*run4, tmp_path / "plain")
+    from coopmj.figures import network
+
+    with pytest.raises(ValueError, match="network model"):
+        network.draw(*run4)

@@ -7,6 +7,6 @@ the command line).
 - :mod:`.rundir`: the same inputs read back from a run directory (``coopmj plot``).
 - :mod:`.style`: the per-robot colours, legends and colour bars, and saving.
 - :mod:`.paths`, :mod:`.errors`, :mod:`.estimates`, :mod:`.convergence`, :mod:`.effort`,
-  :mod:`.lyapunov`: one figure each.
+  :mod:`.lyapunov`: one figure each; :mod:`.network` only for a run with a network model.
 - :mod:`.overlay`: the rows of ``coopmj compare --out`` on shared axes.
 """

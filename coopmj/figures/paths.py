@@ -5,6 +5,10 @@ A run of several laps draws every lap over the first, so the left panel shows wh
 robots went, not how they got into formation; the right panel does, at its own scale:
 p_j - (p_d + phi_j), the position part of the formation goal (22) with the world-frame
 offsets phi_j, which starts at the initial placement error and tends to the origin.
+
+A run with a network model draws, at each formation snapshot, only the links that are up
+then (``link_active``), and marks with an x where each robot that dropped out was when it
+did (``robot_active`` falling to 0).
 """
 
 from __future__ import annotations
@@ -15,15 +19,17 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
 from ..sim.timeseries import Timeseries
+from ..viz.network_state import dropout_indices
 from .inputs import FigureInputs
 from .style import NEUTRAL, finish_axis, new_figure, robot_colours, robot_key
 
-__all__ = ["SNAPSHOTS", "draw"]
+__all__ = ["SNAPSHOTS", "draw", "snapshot_edges"]
 
 SNAPSHOTS = 6
 """Times at which the formation is drawn on the paths, evenly spaced from start to end."""
 
 START, END = "o", "s"  # marker of a robot's first and last recorded position
+DROPPED = "x"  # marker of where a robot was when it dropped out
 
 
 def draw(ts: Timeseries, inputs: FigureInputs) -> Figure:
@@ -34,7 +40,9 @@ def draw(ts: Timeseries, inputs: FigureInputs) -> Figure:
     _world(world, ts, inputs, colours)
     _transient(slot, ts, inputs, colours)
     robot_key(fig, axes, m, colours)
-    fig.legend(handles=_marker_key(), loc="outside right lower", fontsize=8)
+    dropped = bool(dropout_indices(ts.robot_active))
+    key = _marker_key(dropped, network=ts.link_active is not None)
+    fig.legend(handles=key, loc="outside right lower", fontsize=8)
     fig.suptitle(f"{inputs.name}: paths and formation (left), offset from the slot (right)")
     return fig
 
@@ -56,13 +64,19 @@ def _world(ax: Axes, ts: Timeseries, inputs: FigureInputs, colours: np.ndarray) 
     for frac in np.linspace(0, 1, SNAPSHOTS):
         k = min(len(t) - 1, int(round(frac * (len(t) - 1))))
         xy = pose[k, :, :2]
-        for i, j in inputs.edges:
+        for i, j in snapshot_edges(ts, inputs, k):
             ax.plot(xy[[i, j], 0], xy[[i, j], 1], color=NEUTRAL, lw=0.8, zorder=2)
         ax.scatter(xy[:, 0], xy[:, 1], s=10, c=colours, zorder=3)
         ax.annotate(f"t = {t[k]:.3g} s", xy.mean(axis=0), fontsize=7, ha="center", va="center")
     _ends(ax, pose[:, :, :2], colours)
+    drops = dropout_indices(ts.robot_active)
+    if drops:
+        robots, at = list(drops), list(drops.values())
+        ax.scatter(pose[at, robots, 0], pose[at, robots, 1], s=70, marker=DROPPED,
+                   c=colours[robots], linewidths=2, zorder=6)  # fmt: skip
     ax.set_aspect("equal", adjustable="datalim")
-    ax.set_title("paths; graph edges at evenly spaced times", fontsize=10)
+    what = "links up then" if ts.link_active is not None else "graph edges"
+    ax.set_title(f"paths; {what} at evenly spaced times", fontsize=10)
     finish_axis(ax, "x [m]", "y [m]")
 
 
@@ -79,15 +93,26 @@ def _transient(ax: Axes, ts: Timeseries, inputs: FigureInputs, colours: np.ndarr
     finish_axis(ax, "x offset [m]", "y offset [m]")
 
 
-def _marker_key() -> list[Line2D]:
+def snapshot_edges(ts: Timeseries, inputs: FigureInputs, k: int) -> np.ndarray:
+    """(E, 2) robot pairs drawn at sample ``k``: the links up then in a run with a network
+    model, else the graph's edges."""
+    if ts.links is None or ts.link_active is None:
+        return inputs.edges
+    return ts.links[ts.link_active[k] > 0.5].astype(int)
+
+
+def _marker_key(dropped: bool, network: bool) -> list[Line2D]:
     def marker(m: str, label: str, **kw) -> Line2D:
         return Line2D([], [], ls="none", marker=m, color="w", mec="k", label=label, **kw)
 
-    return [
+    key = [
         marker(START, "start", ms=7),
         marker(END, "end", ms=6),
         Line2D([], [], ls="none", marker="+", color="k", ms=10, label="slot (right)"),
         Line2D([], [], color=NEUTRAL, ls="--", label="reference p_d"),
         Line2D([], [], color="k", lw=1.2, label="centroid"),
-        Line2D([], [], color=NEUTRAL, lw=0.8, label="graph edge"),
+        Line2D([], [], color=NEUTRAL, lw=0.8, label="link up" if network else "graph edge"),
     ]
+    if dropped:
+        key.append(Line2D([], [], ls="none", marker=DROPPED, color="k", mew=2, label="dropped out"))
+    return key
