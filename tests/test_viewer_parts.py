@@ -279,3 +279,146 @@ def test_loop_keeps_real_time_at_speed_1(small):
         server.stop()
     ratio = (s1 - s0) / (w1 - w0)
     assert 0.5 < ratio < 1.1, ratio
+
+
+# -- the network (issue 14): a made-up record on a real run, tests/network_series.py
+
+
+def test_held_age_is_the_stalest_message_over_the_links_up():
+    from coopmj.viz.network_state import held_age
+
+    links = np.array([[0, 1], [1, 2]])
+    age = np.array([[0.1, 0.2], [0.3, 0.4]])  # [link, end]: 0 at robot i, 1 at robot j
+    assert np.allclose(held_age(links, np.array([1, 1]), age, 3), [0.1, 0.3, 0.4])
+    down = held_age(links, np.array([1, 0]), age, 3)  # (1, 2) down: 1 holds 0.2 of 0
+    assert np.allclose(down[:2], [0.1, 0.2]) and np.isnan(down[2])
+    age[0, 0] = np.nan  # robot 0 has nothing of 1 yet
+    assert np.isnan(held_age(links, np.array([1, 1]), age, 3)[0])
+
+
+def test_links_up_are_drawn_and_the_others_parked_under_the_floor():
+    from coopmj.viz.overlays import HIDDEN_Z, cross_segments, link_segments
+
+    xy = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0]])
+    seg = link_segments(np.array([[0, 1], [1, 2]]), np.array([True, False]), xy, 0.15)
+    assert np.allclose(seg[0], [[0, 0, 0.15], [1, 0, 0.15]])
+    assert np.all(seg[1, :, 2] == HIDDEN_Z) and np.allclose(seg[1, 0], seg[1, 1])
+    x = cross_segments(xy, np.array([False, True, False]), 0.5, 0.3).reshape(3, 2, 2, 3)
+    assert np.all(x[[0, 2], ..., 2] == HIDDEN_Z) and np.all(x[1, ..., 2] == 0.3)
+    assert np.allclose(x[1].reshape(4, 3)[:, :2].mean(axis=0), xy[1])  # centred on robot 1
+    assert np.allclose(np.linalg.norm(x[1, :, 1] - x[1, :, 0], axis=1), np.sqrt(2))
+
+
+def test_live_network_state_reads_the_contract():
+    from types import SimpleNamespace
+
+    from coopmj.viz.network_state import live
+
+    links = np.array([[0.0, 1.0], [1.0, 2.0]])
+    extras = {
+        "link_active": np.array([1.0, 0.0]),
+        "message_age": np.array([[0.1, 0.2], [0.3, 0.4]]),
+        "messages_received": np.array([3.0, 5.0, 2.0]),
+        "robot_active": np.array([1.0, 1.0, 0.0]),
+    }
+    state = live(SimpleNamespace(links=links, size=3), extras)
+    assert state is not None
+    assert state.active_links.tolist() == [[0, 1]] and state.dropped.tolist() == [2]
+    assert np.allclose(state.held_age()[:2], [0.1, 0.2])
+    assert live(SimpleNamespace(links=None, size=3), extras) is None  # no network model
+    assert live(SimpleNamespace(links=links, size=3), {}) is None  # a plant without it
+
+
+@pytest.fixture
+def network_run(small, tmp_path):
+    """A run directory of the small scenario whose series carries the made-up network."""
+    from coopmj.sim.output import write_run
+    from coopmj.sim.runner import simulate
+
+    from .network_series import with_network
+
+    small["duration"] = 2.0
+    setup = build(load_scenario(small))
+    result = simulate(setup, progress=False)
+    run = write_run(tmp_path / "run", setup, result, figures=False)
+    with_network(result.timeseries).save(run / "timeseries.npz")
+    return run
+
+
+def _drawn(points: np.ndarray) -> int:
+    from coopmj.viz.overlays import HIDDEN_Z
+
+    return int(np.sum(np.any(np.asarray(points)[..., 2] != HIDDEN_Z, axis=-1)))
+
+
+def test_replay_draws_the_links_up_and_crosses_out_dropped_robots(network_run):
+    import viser
+
+    from coopmj.viz.network_state import held_age
+    from coopmj.viz.replay import load_replay
+    from coopmj.viz.viewer import ReplaySource, Viewer
+
+    from .network_series import DROPPED, drop_index
+
+    setup, ts = load_replay(network_run)
+    assert ts.links is not None and ts.link_active is not None  # kept through the npz
+    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    try:
+        viewer = Viewer(server, ReplaySource(setup, ts), "net")
+        scene = viewer.scene
+        k_drop = drop_index(ts)
+        ups = set()
+        for k in range(0, len(ts), 7):
+            viewer.src.seek(float(ts.time[k]))
+            frame = viewer.src.frame()
+            viewer._push_scene(frame, labels=True)
+            up = int(ts.link_active[k].sum())
+            ups.add(up)
+            assert _drawn(scene._edges.points) == up, k
+            out = k >= k_drop
+            assert _drawn(scene._crosses.points) == (2 if out else 0), k
+            assert scene._labels[DROPPED].text.endswith("(dropped out)") == out
+            assert f"| links up | {up} of 5 |" in viewer.readout(frame)
+        assert len(ups) >= 3
+        charts = viewer.plots.series(1.0)
+        assert len(charts) == 5
+        x, *ages, cursor = charts[4]
+        keep = np.isfinite(cursor) == False  # noqa: E712 - the curve's own samples
+        idx = np.searchsorted(ts.time, x[keep])
+        want = held_age(ts.links, ts.link_active, ts.message_age, 4)[idx]
+        assert np.allclose(np.column_stack(ages)[keep], want, equal_nan=True)
+        assert np.isnan(want[-1, DROPPED]) and np.isfinite(want[-1, 0])
+    finally:
+        server.stop()
+
+
+def test_replay_without_a_network_draws_the_graph(recording):
+    import viser
+
+    from coopmj.viz.viewer import ReplaySource, Viewer
+
+    setup, ts = recording
+    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    try:
+        viewer = Viewer(server, ReplaySource(setup, ts), "plain")
+        viewer.src.seek(1.0)
+        frame = viewer.src.frame()
+        assert frame.network is None
+        viewer._push_scene(frame, labels=True)
+        assert _drawn(viewer.scene._edges.points) == len(setup.graph.edges)
+        assert _drawn(viewer.scene._crosses.points) == 0
+        assert len(viewer.plots.series(1.0)) == 4 and "links up" not in viewer.readout(frame)
+    finally:
+        server.stop()
+
+
+def test_replay_refuses_more_links_than_pairs_of_robots(network_run):
+    from coopmj.viz.replay import ReplayError, load_replay
+
+    path = network_run / "timeseries.npz"
+    with np.load(path) as z:
+        arrays = {k: z[k] for k in z.files}
+    arrays["links"] = np.zeros((7, 2))  # four robots make six pairs
+    np.savez(path, **arrays)
+    with pytest.raises(ReplayError, match=r"links has shape \(7, 2\): larger than a run"):
+        load_replay(network_run)

@@ -7,7 +7,8 @@ node per geom would cost ~50 us each per tick. Mesh vertices are moved into the 
 once, so a tick only copies body poses.
 
 :class:`FormationScene`: the robots plus the floor (a grid), reference path and point,
-desired slots, graph edges, trails and labels. Needs no OpenGL.
+desired slots, graph edges (with a network model: the links up now), a cross over each
+robot that dropped out, trails and labels. Needs no OpenGL.
 """
 
 from __future__ import annotations
@@ -19,9 +20,12 @@ import numpy as np
 import trimesh
 
 from ..scenario.build import Setup
+from .network_state import NetworkState
 from .overlays import (
     PoseScene,
     Trails,
+    cross_segments,
+    link_segments,
     overlay,
     reference_path,
     robot_scale,
@@ -177,10 +181,22 @@ class FormationScene:
     the centroid. Moving only a parent frame over children that move the other way would
     show them jumping apart on a slow client, which applies the two kinds of update in
     different frames; this way nothing that moves fast is summed on the client.
+
+    ``links`` (e, 2): the network model's links (``Setup.links``, or a recording's), drawn
+    while they are up (the ``network`` passed to :meth:`update`) instead of the graph's
+    edges; None without a network model.
     """
 
-    def __init__(self, server, setup: Setup, view: PoseScene, colours: np.ndarray):
+    def __init__(
+        self,
+        server,
+        setup: Setup,
+        view: PoseScene,
+        colours: np.ndarray,
+        links: np.ndarray | None = None,
+    ):
         self.server, self.setup = server, setup
+        self.links = None if links is None else np.asarray(links, float).reshape(-1, 2).astype(int)
         sc, m = server.scene, setup.size
         self.trails = Trails(m, trail_seconds(setup))
         self._world = sc.add_frame("/world", show_axes=False)
@@ -235,7 +251,7 @@ class FormationScene:
         self._robots = RobotMeshes(
             server, view.model, view.index, colours, root="/robots", scale=self.robot_scale
         )
-        n_edges = len(setup.graph.edges)
+        n_edges = len(setup.graph.edges if self.links is None else self.links)
         self._edges = sc.add_line_segments(
             "/graph",
             np.zeros((max(n_edges, 1), 2, 3)),
@@ -244,6 +260,15 @@ class FormationScene:
             thickness_units="screen",
             visible=n_edges > 0,
         )
+        self._cross_half = 1.2 * size
+        self._crosses = sc.add_line_segments(
+            "/dropped",
+            cross_segments(np.zeros((m, 2)), np.zeros(m, bool), self._cross_half, 0.0),
+            colors=(230, 0, 0),
+            thickness=4.0,
+            thickness_units="screen",
+        )
+        self._dropped = np.zeros(m, bool)  # as the labels say
         k = self.trails.length - 1
         trail_colours = np.repeat(colours, k, axis=0)[:, None, :].repeat(2, axis=1)
         self._trail = sc.add_line_segments(
@@ -269,9 +294,13 @@ class FormationScene:
         origin: np.ndarray | None = None,
         labels: bool = True,
         recent: tuple[np.ndarray, np.ndarray] | None = None,
+        network: NetworkState | None = None,
     ) -> np.ndarray:
         """Show robots posed in ``data`` and the overlays of ``pose`` (m, 3) at ``t``, all in
         one client-side update; returns the formation's centroid (2,).
+
+        ``network``: the network now (links up, robots dropped out); None draws every
+        link (or the graph's edges) and no robot as dropped.
 
         ``origin``: the world point (2,) at the view's origin; None follows the centroid.
         ``recent``: the recorded (times (k,), positions (k, m, 2)) of the last trail's
@@ -295,11 +324,25 @@ class FormationScene:
             self._heading.points = np.array(
                 [[[x, y, 0.1], [x + s * np.cos(th), y + s * np.sin(th), 0.1]]]
             )
-            if len(ov.edges):
+            if self.links is not None:
+                if len(self.links):
+                    active = None if network is None else network.link_active
+                    self._edges.points = link_segments(
+                        self.links, active, ov.positions - o, 0.15
+                    ).astype(np.float32)
+            elif len(ov.edges):
                 edges = ov.edges - o
                 self._edges.points = np.concatenate(
                     [edges, np.full(edges.shape[:2] + (1,), 0.15)], axis=2
                 )
+            dropped = np.zeros(m, bool) if network is None else ~network.robot_active
+            if dropped.any() or self._dropped.any():  # nothing to move while none is out
+                self._crosses.points = cross_segments(
+                    ov.positions - o, dropped, self._cross_half, self._label_z
+                ).astype(np.float32)
+            for r in np.flatnonzero(dropped != self._dropped):
+                self._labels[r].text = f"robot {r}" + (" (dropped out)" if dropped[r] else "")
+            self._dropped = dropped
             self._trail.points = self._trail_segments(o)
             if labels:
                 for j, label in enumerate(self._labels):

@@ -1,8 +1,9 @@
 """What the renderer and the viewer draw besides the robots, computed from poses and a setup.
 
 The desired slots are the reference position plus the formation offsets (world frame, as
-in the paper's goal (22)); graph edges join the robots that communicate; trails are short
-ring buffers of recent positions. :class:`PoseScene` is a MuJoCo scene for display only,
+in the paper's goal (22)); graph edges join the robots that communicate (with a network
+model: the links up now, :func:`link_segments`); robots that dropped out are crossed out
+(:func:`cross_segments`); trails are short ring buffers of recent positions. :class:`PoseScene` is a MuJoCo scene for display only,
 posed from (m, 3) poses, for plants without a MuJoCo model and for replays.
 
 Pure numpy apart from :class:`PoseScene`, which imports mujoco when it is built.
@@ -22,7 +23,9 @@ __all__ = [
     "Overlay",
     "PoseScene",
     "Trails",
+    "cross_segments",
     "display_scene",
+    "link_segments",
     "overlay",
     "palette",
     "reference_path",
@@ -73,11 +76,12 @@ class Overlay:
     edges: np.ndarray  # (E, 2, 2) segments between communicating robots
 
 
-def overlay(setup: Setup, t: float, pose: np.ndarray) -> Overlay:
-    """The overlay of robots at ``pose`` (m, 3) at time ``t``."""
+def overlay(setup: Setup, t: float, pose: np.ndarray, edges: np.ndarray | None = None) -> Overlay:
+    """The overlay of robots at ``pose`` (m, 3) at time ``t``; ``edges`` (E, 2): the robot
+    pairs to join (the links up now), by default the graph's edges."""
     reference = np.asarray(setup.trajectory.jet(float(t)).pose, dtype=float)
     xy = np.asarray(pose, dtype=float)[:, :2]
-    edges = setup.graph.edges
+    edges = setup.graph.edges if edges is None else np.asarray(edges, int).reshape(-1, 2)
     return Overlay(
         float(t),
         xy,
@@ -85,6 +89,45 @@ def overlay(setup: Setup, t: float, pose: np.ndarray) -> Overlay:
         reference[:2] + setup.offsets,
         np.stack([xy[edges[:, 0]], xy[edges[:, 1]]], axis=1),
     )
+
+
+HIDDEN_Z = -1.0
+"""Height [m] at which :func:`link_segments` and :func:`cross_segments` park what is not
+drawn: collapsed to a point under the opaque floor, so that a fixed number of segments
+keeps the client's buffers the same size."""
+
+
+def link_segments(
+    links: np.ndarray, active: np.ndarray | None, xy: np.ndarray, z: float
+) -> np.ndarray:
+    """(e, 2, 3) segments joining the robots of each link (e, 2) at positions ``xy`` (m, 2)
+    at height ``z``; a link that is not ``active`` (e,) is parked out of sight
+    (:data:`HIDDEN_Z`). ``active`` None: all drawn."""
+    links = np.asarray(links, int).reshape(-1, 2)
+    seg = np.zeros((len(links), 2, 3))
+    seg[:, 0, :2], seg[:, 1, :2] = xy[links[:, 0]], xy[links[:, 1]]
+    seg[..., 2] = z
+    if active is not None:
+        off = ~np.asarray(active, bool)
+        seg[off, 1] = seg[off, 0]
+        seg[off, :, 2] = HIDDEN_Z
+    return seg
+
+
+def cross_segments(xy: np.ndarray, crossed: np.ndarray, half: float, z: float) -> np.ndarray:
+    """(2 m, 2, 3) the two strokes of an x of half width ``half`` over each robot at ``xy``
+    (m, 2) that is ``crossed`` (m,), at height ``z``; the others' are parked out of sight
+    (:data:`HIDDEN_Z`)."""
+    xy = np.asarray(xy, dtype=float)
+    m = len(xy)
+    seg = np.zeros((m, 2, 2, 3))  # robot, stroke, end, xyz
+    d = np.array([[[-1, -1], [1, 1]], [[-1, 1], [1, -1]]], dtype=float) * half
+    seg[..., :2] = xy[:, None, None, :] + d[None]
+    seg[..., 2] = z
+    off = ~np.asarray(crossed, bool)
+    seg[off] = seg[off][:, :, :1]
+    seg[off, ..., 2] = HIDDEN_Z
+    return seg.reshape(2 * m, 2, 3)
 
 
 def reference_path(setup: Setup, samples: int = 600) -> np.ndarray:

@@ -1,4 +1,6 @@
-"""The viewer's uPlot charts: errors, estimates against true values, wheel torques.
+"""The viewer's uPlot charts: errors, estimates against true values, wheel torques, and
+with a network model the message age (the stalest message each robot holds over its links
+that are up, :func:`coopmj.viz.network_state.held_age`).
 
 Live, a chart holds the run so far (:class:`History`, thinned to keep its whole span in
 ``PLOT_POINTS`` points). A replay's charts hold the whole recording from the start, with
@@ -17,6 +19,7 @@ import numpy as np
 
 from ..scenario.build import Setup
 from ..sim.timeseries import Timeseries
+from .network_state import held_age
 
 __all__ = ["PLOT_POINTS", "History", "Plots", "torque_peaks"]
 
@@ -30,9 +33,9 @@ def torque_peaks(tau: np.ndarray) -> np.ndarray:
     return np.max(np.abs(np.asarray(tau, dtype=float)), axis=-1)
 
 
-def _row(t: float, errors, a_hat, params_true, tau) -> np.ndarray:
+def _row(t: float, errors, a_hat, params_true, tau, ages=None) -> np.ndarray:
     """One sample of every chart's series: t, formation and centroid error, m_hat (m),
-    m (m), I_hat (m), I (m), peak torque (m)."""
+    m (m), I_hat (m), I (m), peak torque (m), and the message ages (m) if given."""
     a_hat, params_true = np.asarray(a_hat), np.asarray(params_true)
     return np.concatenate(
         [
@@ -42,6 +45,7 @@ def _row(t: float, errors, a_hat, params_true, tau) -> np.ndarray:
             a_hat[:, 1],
             params_true[:, 1],
             torque_peaks(tau),
+            np.zeros(0) if ages is None else np.asarray(ages, dtype=float),
         ]
     )
 
@@ -50,8 +54,9 @@ class History:
     """Live chart rows sampled at least ``spacing`` simulated seconds apart, thinned by half
     when full so a long run keeps its whole span in PLOT_POINTS points."""
 
-    def __init__(self, spacing: float):
+    def __init__(self, spacing: float, ages: int = 0):
         self.spacing0 = spacing
+        self.ages = ages  # message ages per row (the robots' count with a network, else 0)
         self.clear()
 
     def clear(self) -> None:
@@ -61,12 +66,18 @@ class History:
     def due(self, t: float) -> bool:
         return t < self._last or t - self._last >= self.spacing - 1e-12
 
-    def add(self, t: float, errors, a_hat, params_true, tau) -> None:
+    def add(self, t: float, errors, a_hat, params_true, tau, ages=None) -> None:
+        """Add a sample if due; ``ages`` (m,) the message ages, NaN when not given while
+        the history keeps them (a snapshot without the network's extras)."""
         if t < self._last:
             self.clear()
         if not self.due(t):
             return
-        self.rows.append(_row(t, errors, a_hat, params_true, tau))
+        if self.ages:
+            ages = np.full(self.ages, np.nan) if ages is None else ages
+        else:
+            ages = None
+        self.rows.append(_row(t, errors, a_hat, params_true, tau, ages))
         self._last = t
         if len(self.rows) > PLOT_POINTS:
             self.rows, self.spacing = self.rows[::2], 2 * self.spacing
@@ -80,9 +91,13 @@ class History:
 
 def _recording_columns(a: Timeseries) -> np.ndarray:
     """The rows of a whole recording, thinned to at most PLOT_POINTS samples."""
-    n = len(a)
+    n, m = len(a), a.pose.shape[1]
     idx = np.unique(np.linspace(0, n - 1, min(n, PLOT_POINTS)).astype(int))
     errors = np.stack([a.formation_error[idx], a.centroid_error[idx]])
+    ages = np.zeros((0, len(idx)))
+    if a.links is not None and a.link_active is not None:
+        age = a.message_age if a.message_age is not None else np.full((n, len(a.links), 2), np.nan)
+        ages = held_age(a.links, a.link_active[idx], age[idx], m).T
     return np.vstack(
         [
             a.time[idx],
@@ -92,6 +107,7 @@ def _recording_columns(a: Timeseries) -> np.ndarray:
             a.estimates[idx, :, 1].T,
             a.params_true[idx, :, 1].T,
             torque_peaks(a.torque[idx]).T,
+            ages,
         ]
     )
 
@@ -116,15 +132,26 @@ def _with_cursor(x: np.ndarray, ys: list[np.ndarray], t: float, log: bool) -> tu
 
 
 class Plots:
-    """The four charts of a setup in a viser GUI; live (``recording`` None) or of a
-    recording with a time cursor."""
+    """The four charts of a setup in a viser GUI, and a fifth of the message ages when
+    ``network``; live (``recording`` None) or of a recording with a time cursor (whose
+    network chart follows the recording's ``links``, whatever ``network`` says)."""
 
-    def __init__(self, gui, setup: Setup, colours: np.ndarray, recording: Timeseries | None):
+    def __init__(
+        self,
+        gui,
+        setup: Setup,
+        colours: np.ndarray,
+        recording: Timeseries | None,
+        network: bool = False,
+    ):
         self.m, self.setup = setup.size, setup
         self.limit = setup.scenario.robots.torque_limit
         self.recording = None if recording is None else _recording_columns(recording)
+        if recording is not None:
+            network = recording.links is not None and recording.link_active is not None
+        self.network = network
         spacing = max(setup.scenario.control_dt, setup.scenario.duration / PLOT_POINTS)
-        self.history = History(spacing)
+        self.history = History(spacing, ages=setup.size if network else 0)
         self._handles = self._build(gui, [f"rgb({r},{g},{b})" for r, g, b in colours])
 
     def _build(self, gui, colours: list[str]) -> list:
@@ -163,7 +190,7 @@ class Plots:
         torque = per_robot("|tau|", 1.5)
         if self.limit is not None:
             torque.append({"label": "limit", "stroke": "rgb(0,0,0)", "width": 1, "dash": (4, 4)})
-        return [
+        charts = [
             chart(errors, "errors (log)", log=True),
             chart(
                 per_robot("m\u0302", 2) + per_robot("m", 1, (6, 4), " true"),
@@ -175,6 +202,11 @@ class Plots:
             ),
             chart(torque, "wheel torque, larger of each robot's two [N m]"),
         ]
+        if self.network:
+            charts.append(
+                chart(per_robot("age", 1.5), "message age: stalest held over links up [s]")
+            )
+        return charts
 
     def series(self, t: float) -> list[tuple[np.ndarray, ...]]:
         """Each chart's data: the run so far (live) or the whole recording with the cursor
@@ -188,6 +220,8 @@ class Plots:
             list(cols[3 + 2 * m : 3 + 4 * m]),
             list(cols[3 + 4 * m : 3 + 5 * m]),
         ]
+        if self.network:
+            groups.append(list(cols[3 + 5 * m : 3 + 6 * m]))
         if self.limit is not None:
             groups[3].append(np.full(len(x), float(self.limit)))
         if self.recording is None:

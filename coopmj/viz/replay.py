@@ -142,9 +142,11 @@ def _check_sizes(shapes: dict, n_max: int, m: int) -> None:
     if len(pose) == 3 and pose[1] != m:
         raise ReplayError(f"{pose[1]} robots, but {SCENARIO} has {m}")
     spec = {f.name: f.metadata["shape"] for f in fields(Timeseries)}
+    # e, the network's links: at most one per pair of robots
+    size = {"n": n_max, "m": m, "e": m * (m - 1) // 2}
     for name, (shape, _dtype) in shapes.items():
-        most = math.prod(n_max if d == "n" else m if d == "m" else d for d in spec[name])
-        if len(shape) == 0 or shape[0] > n_max or math.prod(shape) > most:
+        dims = [size[d] if isinstance(d, str) else d for d in spec[name]]
+        if len(shape) == 0 or shape[0] > dims[0] or math.prod(shape) > math.prod(dims):
             raise ReplayError(
                 f"{name} has shape {shape}: larger than a run of {SCENARIO} records "
                 f"({n_max} samples of {m} robots)"

@@ -37,6 +37,7 @@ from ..sim.recorder import sample_errors
 from ..sim.timeseries import Timeseries
 from .camera import above_floor, initial_view, recentred
 from .mjviser import FormationScene
+from .network_state import NetworkState, live, recorded
 from .overlays import PoseScene, display_scene, palette
 from .pacing import Pacer
 from .plots import Plots
@@ -59,6 +60,7 @@ class Frame:
     params_true: np.ndarray  # (m, 2) effective (m, I)
     errors: tuple[float, float, float]  # formation, centroid, heading spread (eq. 23)
     tau: np.ndarray  # (m, 2) wheel torques applied from t on [N m]
+    network: NetworkState | None = None  # links up, robots out; None: no network model
 
 
 class Source(Protocol):
@@ -178,6 +180,7 @@ class LiveSource:
             snap.params_true,
             (e["formation_error"], e["centroid_error"], e["heading_error"]),
             snap.tau,
+            live(self.setup, snap.extras),
         )
 
     def pose_view(self, frame: Frame) -> None:
@@ -237,6 +240,7 @@ class ReplaySource:
             a.params_true[k],
             (float(a.formation_error[k]), float(a.centroid_error[k]), float(a.heading_error[k])),
             a.torque[k],
+            recorded(a, k),
         )
 
     def pose_view(self, frame: Frame) -> None:
@@ -272,7 +276,10 @@ class Viewer:
         self._reach = float(np.max(np.linalg.norm(self.setup.offsets, axis=1), initial=0.0))
         self._colours = palette(self.setup.size)
         self._clients = 0
-        self.scene = FormationScene(server, self.setup, self.src.view, self._colours)
+        recording = getattr(self.src, "timeseries", None)
+        # The network's links: the recording's (a replay), else the setup's (None: no model).
+        links = getattr(self.setup, "links", None) if recording is None else recording.links
+        self.scene = FormationScene(server, self.setup, self.src.view, self._colours, links)
         self._build_gui(name)
         self._set_initial_camera()
 
@@ -306,6 +313,7 @@ class Viewer:
             origin=self._origin,
             labels=labels,
             recent=self.src.recent(self.scene.trails.seconds),
+            network=frame.network,
         )
 
     def _set_follow(self, follow: bool) -> bool:
@@ -383,7 +391,10 @@ class Viewer:
 
         self._readout = gui.add_markdown("")
         recording = None if self.src.live else getattr(self.src, "timeseries", None)
-        self.plots = Plots(gui, self.setup, self._colours, recording)
+        network = recording is not None and recording.links is not None
+        if self.src.live:  # live: the setup says whether the plant reports a network
+            network = getattr(self.setup, "links", None) is not None
+        self.plots = Plots(gui, self.setup, self._colours, recording, network=network)
 
         self._play.on_click(lambda _: q.put((ViewerCommand.TOGGLE, None)))
         reset.on_click(lambda _: q.put((ViewerCommand.RESET, None)))
@@ -408,13 +419,20 @@ class Viewer:
         if limit is not None:
             at_limit = int(np.sum(np.abs(frame.tau) >= limit * (1 - 1e-9)))
             text += f"\n| wheels at the torque limit | {at_limit} of {frame.tau.size} |"
+        net = frame.network
+        if net is not None:
+            text += f"\n| links up | {int(net.link_active.sum())} of {len(net.links)} |"
+            out = ", ".join(map(str, net.dropped)) or "none"
+            text += f"\n| robots dropped out | {out} |"
         return text
 
     def _push_plots(self, frame: Frame) -> None:
         if self._origin is not None:  # moves only the target of new clients and "Reset View"
             self._set_initial_camera()
         if self.src.live:  # the instant shown is on the charts too (t = 0 after a reset)
-            self.plots.history.add(frame.t, frame.errors, frame.a_hat, frame.params_true, frame.tau)
+            self.plots.history.add(
+                frame.t, frame.errors, frame.a_hat, frame.params_true, frame.tau, _ages(frame)
+            )
         with self.server.atomic():
             self.plots.push(frame.t)
             self._time.value = round(frame.t, 2)
@@ -503,7 +521,7 @@ class Viewer:
     def _sample(self) -> None:
         if self.src.live and self.plots.history.due(self.src.time):
             f = self.src.frame()
-            self.plots.history.add(f.t, f.errors, f.a_hat, f.params_true, f.tau)
+            self.plots.history.add(f.t, f.errors, f.a_hat, f.params_true, f.tau, _ages(f))
 
     def tick(self, now: float, last_scene: float) -> bool:
         """One pass of the loop at wall time ``now``: commands, simulation up to the time
@@ -539,6 +557,12 @@ class Viewer:
             if self.tick(now, last_scene):
                 last_scene = now
             time.sleep(max(0.0, TICK_S - (time.perf_counter() - now)))
+
+
+def _ages(frame: Frame) -> np.ndarray | None:
+    """(m,) the stalest message each robot holds over its links up (the message-age chart),
+    or None without a network model."""
+    return None if frame.network is None else frame.network.held_age()
 
 
 _print_lock = threading.Lock()
