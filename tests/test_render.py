@@ -271,3 +271,36 @@ def test_run_video_options_are_checked_as_render_checks_them(small, tmp_path, ca
     err = capsys.readouterr().err.strip()
     assert code == 2 and err == "coopmj: error: --speed must be in (0, 1000], not 0"
     assert not (tmp_path / "run").exists()
+
+
+@pytest.mark.gl
+def test_frames_draw_the_links_up_and_cross_out_dropped_robots(small):
+    """With a network state, a frame holds one line per link up (not per graph edge) and
+    two strokes per robot that dropped out."""
+    from coopmj.viz.network_state import NetworkState
+    from coopmj.viz.overlays import PoseScene
+    from coopmj.viz.render import FrameRenderer
+
+    setup = build(load_scenario(small))  # the ring of four: four edges
+    r = FrameRenderer(setup, PoseScene(setup), 160, 120)
+
+    def geoms(network) -> int:
+        r.draw(0.0, setup.pose0, network)
+        return int(r._renderer.scene.ngeom)
+
+    def state(up, active) -> NetworkState:
+        return NetworkState(
+            links=np.array([[0, 1], [1, 2], [2, 3], [0, 3], [0, 2]]),
+            link_active=np.array(up, bool),
+            message_age=np.zeros((5, 2)),
+            messages_received=np.zeros(4),
+            robot_active=np.array(active, bool),
+        )
+
+    try:
+        plain = geoms(None)
+        assert geoms(state([1, 1, 1, 1, 1], [1, 1, 1, 1])) == plain + 1  # the chord
+        assert geoms(state([1, 0, 1, 1, 0], [1, 1, 1, 1])) == plain - 1
+        assert geoms(state([1, 1, 0, 0, 0], [1, 1, 1, 0])) == plain - 2 + 2
+    finally:
+        r.close()

@@ -7,7 +7,9 @@ into a display copy so the plant's ``MjData`` is only read; the ideal plant, whi
 MuJoCo model, and :func:`video_hook` pose a display-only scene from the snapshots' poses.
 
 On top of the robots (a robot's deck, slot and trail share its colour): desired slots
-(discs), the reference path, point and heading, graph edges, fading trails, the clock.
+(discs), the reference path, point and heading, graph edges (with a network model: the
+links up, from the snapshots' extras), a red x over each robot that dropped out, fading
+trails, the clock.
 Output is MP4 (libx264) unless the file name ends in ``.gif`` (Pillow).
 """
 
@@ -29,6 +31,7 @@ from tqdm import tqdm  # noqa: E402
 
 from ..plants.base import SimulationDiverged, Snapshot  # noqa: E402
 from ..scenario.build import Setup  # noqa: E402
+from .network_state import NetworkState, live  # noqa: E402
 from .overlays import (  # noqa: E402
     PoseScene,
     Trails,
@@ -150,10 +153,13 @@ class FrameRenderer:
         self._colours = np.column_stack([palette(m) / 255.0, np.ones(m)])
         view.colour_decks(self._colours)
         self._path = reference_path(setup, 121)
+        links = getattr(setup, "links", None)
+        links = () if links is None else links
         max_geom = (
             model.ngeom
             + m * (self._trails.length + 4)
-            + len(setup.graph.edges)
+            + max(len(setup.graph.edges), len(links))
+            + 2 * m  # the strokes of the crosses over robots that dropped out
             + len(self._path)
             + 64
         )
@@ -177,10 +183,11 @@ class FrameRenderer:
             cam.azimuth, cam.elevation = 90.0, -32.0
         return cam
 
-    def draw(self, t: float, pose: np.ndarray) -> np.ndarray:
+    def draw(self, t: float, pose: np.ndarray, network: NetworkState | None = None) -> np.ndarray:
         """The (height, width, 3) uint8 frame of the display scene as posed now, with the
-        overlays of robots at ``pose`` (m, 3) at time ``t``."""
-        ov = overlay(self.setup, t, pose)
+        overlays of robots at ``pose`` (m, 3) at time ``t``; ``network`` (None: no network
+        model) draws only its links up and crosses out its robots that dropped out."""
+        ov = overlay(self.setup, t, pose, None if network is None else network.active_links)
         self._trails.push(t, ov.positions)
         cam = self._camera
         if self.camera_name == "follow":  # the centroid moves smoothly: no filter needed
@@ -191,6 +198,8 @@ class FrameRenderer:
         r.scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = 0
         r.scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = 0
         self._decorate(r.scene, ov, 0.012 * cam.distance)
+        if network is not None:
+            self._cross_out(r.scene, ov.positions[network.dropped], 0.012 * cam.distance)
         return stamp_clock(r.render(), f"t = {ov.t:.1f} s")
 
     def _decorate(self, scene, ov, s: float) -> None:
@@ -231,6 +240,14 @@ class FrameRenderer:
                     [*pts[j, i], 0.01],
                     [*col[j, :3], alpha],
                 )
+
+    def _cross_out(self, scene, xy: np.ndarray, s: float) -> None:
+        """A red x, two strokes, over each robot at ``xy`` (k, 2)."""
+        h = max(0.15, 1.5 * s)
+        for x, y in xy:
+            for dy in (-h, h):
+                p0, p1 = [x - h, y - dy, 0.2], [x + h, y + dy, 0.2]
+                _connect(scene, _G.mjGEOM_LINE, 4, p0, p1, [0.9, 0.0, 0.0, 1.0])
 
     def close(self) -> None:
         # Explicitly: osmesa's __del__ at interpreter exit prints a ctypes error.
@@ -364,7 +381,7 @@ def render(
     try:
         for snap in drive(plant, bar):
             sync(snap.pose)
-            writer.append(frames.draw(snap.t, snap.pose))
+            writer.append(frames.draw(snap.t, snap.pose, live(setup, snap.extras)))
             last = snap.t
     except SimulationDiverged as exc:
         diverged = str(exc)
@@ -400,7 +417,7 @@ def video_hook(
         if state["next"] * step > snap.t + 1e-9:
             return
         view.set_poses(snap.pose)
-        frame = frames.draw(snap.t, snap.pose)
+        frame = frames.draw(snap.t, snap.pose, live(setup, snap.extras))
         while state["next"] * step <= snap.t + 1e-9:
             writer.append(frame)
             state["next"] += 1
