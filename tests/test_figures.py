@@ -343,3 +343,16 @@ def test_the_network_figure_is_written_for_a_network_run_only(net4, run4, tmp_pa
 
     with pytest.raises(ValueError, match="network model"):
         network.draw(*run4)
+
+
+def test_plot_draws_the_network_figure_of_a_network_run(run_dir, capsys):
+    from coopmj.sim.timeseries import Timeseries
+
+    from .network_series import with_network
+
+    assert main(["plot", str(run_dir)]) == 0
+    assert "network.png" not in _files(run_dir, "png")
+    with_network(Timeseries.load(run_dir / "timeseries.npz")).save(run_dir / "timeseries.npz")
+    assert main(["plot", str(run_dir)]) == 0
+    assert _files(run_dir, "png") == {f"{stem}.png" for stem in (*FIGURES, "network")}
+    assert "network.png" in capsys.readouterr().out

@@ -422,3 +422,59 @@ def test_replay_refuses_more_links_than_pairs_of_robots(network_run):
     np.savez(path, **arrays)
     with pytest.raises(ReplayError, match=r"links has shape \(7, 2\): larger than a run"):
         load_replay(network_run)
+
+
+def test_live_viewer_reads_the_network_from_the_snapshots(small):
+    """The live path of the contract on a stand-in: a setup with ``links`` and a plant
+    whose snapshots carry the network's extras (the network model itself is not used)."""
+    import dataclasses
+
+    import viser
+
+    from coopmj.scenario.build import Setup
+    from coopmj.viz.viewer import LiveSource, Viewer
+
+    from .network_series import LINKS
+
+    @dataclasses.dataclass(frozen=True)
+    class NetSetup(Setup):
+        links: np.ndarray | None = None
+
+    base = build(load_scenario(small))
+    setup = NetSetup(**{f.name: getattr(base, f.name) for f in dataclasses.fields(base)},
+                     links=LINKS.astype(float))  # fmt: skip
+
+    def extras(t: float) -> dict[str, np.ndarray]:
+        robots = np.array([1.0, 1.0, 1.0, 0.0 if t > 1.0 else 1.0])
+        up = np.array([1.0, 0.0 if t > 0.5 else 1.0, 1.0, 1.0, 1.0])
+        up *= robots[LINKS[:, 0]] * robots[LINKS[:, 1]]
+        age = 0.05 + 0.01 * np.arange(10.0).reshape(5, 2)
+        return {"link_active": up, "message_age": age,
+                "messages_received": np.full(4, 10 * t), "robot_active": robots}  # fmt: skip
+
+    source = LiveSource(setup)
+    snapshot = source.plant.snapshot
+
+    def with_network():
+        snap = snapshot()
+        snap.extras.update(extras(snap.t))
+        return snap
+
+    source.plant.snapshot = with_network  # type: ignore[method-assign]
+    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    try:
+        viewer = Viewer(server, source, "live")
+        assert len(viewer.plots._handles) == 5  # and the message ages
+        source.advance_to(1.5, np.inf, viewer._sample)
+        frame = source.frame()
+        viewer._push_scene(frame, labels=True)
+        viewer._push_plots(frame)
+        assert _drawn(viewer.scene._edges.points) == 2  # (0, 1) and the chord (0, 2)
+        assert _drawn(viewer.scene._crosses.points) == 2  # robot 3's x
+        x, *ages = viewer.plots.series(frame.t)[4]
+        # age[k, side] = 0.05 + 0.01 (2 k + side); robot 3 held 0.10 of 2, 0.12 of 0
+        assert np.isnan(ages[3][-1]) and ages[3][0] == pytest.approx(0.12)
+        assert ages[0][-1] == pytest.approx(0.13)  # 0 holds 0.05 of 1 and 0.13 of 2
+        assert "| robots dropped out | 3 |" in viewer.readout(frame)
+    finally:
+        server.stop()
