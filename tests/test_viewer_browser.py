@@ -683,3 +683,30 @@ def test_loop_applies_queued_commands(small):
         stop.set()
         loop.join(timeout=10)
         server.stop()
+
+
+@pytest.mark.browser
+def test_replay_of_a_network_run_shows_the_message_age_chart_and_dropouts(browser, small):
+    """A replay of a run with a (made-up) network record: the page has a fifth chart, the
+    message ages, and after a seek past robot 3's dropout the read-out names it."""
+    from coopmj.scenario import build, load_scenario
+    from coopmj.sim.runner import simulate
+    from coopmj.viz.viewer import ViewerCommand
+
+    from .network_series import drop_index, with_network
+
+    small["duration"] = 4.0
+    setup = build(load_scenario(small))
+    series = with_network(simulate(setup).timeseries)
+    late = float(series.time[drop_index(series)]) + 0.2
+    with served(setup, series) as (viewer, url):
+        context, page = _open(browser, url)
+        _pause(viewer)
+        _command(viewer, ViewerCommand.SEEK, late)
+        _until(lambda: abs(viewer.src.time - late) < 0.05)
+        charts = _until(lambda: (c := page.evaluate(JS_CHARTS)) and len(c) == 5 and c)
+        ages = next(c for c in charts if c["title"].startswith("message age"))
+        assert ages["labels"][1:5] == [f"age{j}" for j in range(4)]
+        row = page.locator("tr", has=page.get_by_text("robots dropped out", exact=True))
+        row.get_by_text("3", exact=True).wait_for(timeout=TIMEOUT_MS)
+        context.close()

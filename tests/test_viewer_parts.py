@@ -420,7 +420,9 @@ def test_replay_refuses_more_links_than_pairs_of_robots(network_run):
         arrays = {k: z[k] for k in z.files}
     arrays["links"] = np.zeros((7, 2))  # four robots make six pairs
     np.savez(path, **arrays)
-    with pytest.raises(ReplayError, match=r"links has shape \(7, 2\): larger than a run"):
+    with pytest.raises(
+        ReplayError, match=r"links has shape \(7, 2\): larger than a run .*, at most 6 links\)"
+    ):
         load_replay(network_run)
 
 

@@ -147,7 +147,8 @@ def _check_sizes(shapes: dict, n_max: int, m: int) -> None:
     for name, (shape, _dtype) in shapes.items():
         dims = [size[d] if isinstance(d, str) else d for d in spec[name]]
         if len(shape) == 0 or shape[0] > dims[0] or math.prod(shape) > math.prod(dims):
+            links = f", at most {size['e']} links" if "e" in spec[name] else ""
             raise ReplayError(
                 f"{name} has shape {shape}: larger than a run of {SCENARIO} records "
-                f"({n_max} samples of {m} robots)"
+                f"({n_max} samples of {m} robots{links})"
             )
