@@ -115,12 +115,15 @@ def held_age(
     up = np.asarray(link_active) > 0.5
     age = np.asarray(message_age, dtype=float)
     out = np.full(up.shape[:-1] + (m,), -np.inf)
-    for side in (0, 1):  # side 0: robot links[:, 0] holds age[..., 0] of links[:, 1]
-        held = np.where(up & np.isfinite(age[..., side]), age[..., side], -np.inf)
-        for r in range(m):
-            mine = links[:, side] == r
-            if mine.any():
-                out[..., r] = np.maximum(out[..., r], held[..., mine].max(axis=-1))
+    if len(links):
+        # age[..., k, side] is held by robot links[k, side]: group the 2e ages by holder
+        # and take each group's largest (one reduceat, not a pass per robot).
+        held = np.where(up[..., None] & np.isfinite(age), age, -np.inf)
+        held = held.reshape(up.shape[:-1] + (2 * len(links),))
+        holder = links.reshape(-1)
+        order = np.argsort(holder, kind="stable")
+        robots, starts = np.unique(holder[order], return_index=True)
+        out[..., robots] = np.maximum.reduceat(held[..., order], starts, axis=-1)
     return np.where(np.isfinite(out), out, np.nan)
 
 
