@@ -18,6 +18,7 @@ differenced over past samples.
 from __future__ import annotations
 
 import math
+from functools import cached_property
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -28,6 +29,7 @@ from .config import ControllerCfg
 from .delay import MessageHistory
 from .graph import Graph
 from .layout import COLUMNS, WIDTH
+from .network import Network, NetworkSpec, neighbour_sum
 from .reference import Trajectory
 
 if TYPE_CHECKING:
@@ -103,6 +105,11 @@ class CooperativeController:
         The actuators' limit |tau| <= torque_limit [N m] per wheel, which
         ``cfg.adapt_when_saturated = False`` needs to know when to stop (19); None: no
         limit known (the law then never stops adapting).
+    network
+        Discrete messages on lossy, delayed, switching links (:mod:`.network`, beyond the
+        paper) instead of ``delays`` (which must then be None): each evaluation sends the
+        broadcasts of its instant and combines the values each robot holds; None: the
+        paper's communication.
     """
 
     def __init__(
@@ -116,6 +123,7 @@ class CooperativeController:
         delays=None,
         compiled: bool = True,
         torque_limit: float | None = None,
+        network: NetworkSpec | None = None,
     ):
         m = graph.size
         self.cfg = cfg
@@ -131,6 +139,10 @@ class CooperativeController:
         self.history = (
             MessageHistory(delays, _H) if delays is not None and np.any(delays > 0) else None
         )
+        if network is not None and self.history is not None:
+            raise ValueError("a network model carries its own delays: pass delays=None")
+        self.network = None if network is None else Network(network)
+        """The network model's message buffers (None: the paper's communication)."""
         box = cfg.estimate_bounds
         self.estimate_bounds = (
             np.array([[-np.inf, np.inf]] * 2)
@@ -174,6 +186,11 @@ class CooperativeController:
                 command_rate=math.inf if p.command_limits is None else p.command_limits.rate,
             )
 
+    @cached_property
+    def _entry_cols(self) -> np.ndarray:
+        assert self.network is not None
+        return np.arange(self.network.indptr[-1], dtype=np.int64)
+
     @property
     def compiled(self) -> bool:
         """Whether evaluations run in the compiled twin (:mod:`._compiled`)."""
@@ -205,8 +222,12 @@ class CooperativeController:
         z = kinematic.tracking_errors(qc, qdc, w1, p.k)
         delta = kinematic.coupling(qc, z, w1, p.k)
         s = kinematic.consensus_state(z, delta)
-        received = None if self.history is None else self.history.received(t, s)
-        dis = self.graph.disagreement(s, received)
+        if self.network is not None:
+            held, weights, degree = self.network.exchange(t, s)
+            dis = degree[:, None] * s - neighbour_sum(self.network.indptr, weights, held)
+        else:
+            received = None if self.history is None else self.history.received(t, s)
+            dis = self.graph.disagreement(s, received)
         eta = kinematic.kinematic_law(z, s, dis, self.mu, p.k, w1, w1_dot, w2, p.law)
         nu_d = adaptive.desired_velocity(qc, eta)
         if p.command_limits is not None:  # on the complex lift: nu_d' stays exact
@@ -251,7 +272,22 @@ class CooperativeController:
         a_hat = np.ascontiguousarray(a_hat, dtype=float)
         out = np.empty((m, WIDTH))
         s = np.empty((m, 2), complex)
-        if self.history is None:
+        if self.network is not None:
+            q3, delta = np.empty(m, complex), np.empty(m, complex)
+            z = np.empty((m, 3), complex)
+            k.local_terms(pose, nu, ref, law.gains, law.robot, q3, z, delta, s)
+            # Per-link values: entry k of row j is what j holds of its k-th neighbour, so
+            # the kernel reads them in order (cols = arange) with the contributing weights
+            # and the weighted degree over the links that contribute now.
+            net = self.network
+            held, weights, degree = net.exchange(t, s)
+            robot = law.robot.copy()
+            robot[:, 5] = degree
+            links = law._replace(
+                robot=robot, indptr=net.indptr, cols=self._entry_cols, weights=weights
+            )
+            k.finish_law(nu, a_hat, ref, *links, q3, z, delta, s, held, out)
+        elif self.history is None:
             k.evaluate_current(pose, nu, a_hat, ref, *law, out, s)
         else:
             q3, delta = np.empty(m, complex), np.empty(m, complex)

@@ -72,6 +72,13 @@ class PlantMetrics(TypedDict, total=False):
     chassis_floor_contact: bool
     physics_dt: float  # [s]
     control_dt: float  # [s]
+    # the MuJoCo plant with a network model (docs/network.md): control.network.NetworkMetrics
+    network_messages_sent: float  # messages put on directed links that are up
+    network_message_loss_fraction: float  # of those sent
+    network_message_age_mean: float  # [s] age of held messages, over instants and links
+    network_message_age_max: float  # [s]
+    network_link_uptime_fraction: float  # mean over links of the fraction of periods up
+    robots_active_final: float  # robots without a fault at the end
     # the ideal plant: integrator diagnostics
     integrator: str
     rtol: float

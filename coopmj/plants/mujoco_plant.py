@@ -114,6 +114,10 @@ class MujocoPlant:
         # Per-robot diagnostics recorded with every sample (see snapshot()); the last two as
         # 0/1: a wheel at the torque limit, a floor contact since the previous sample.
         self.extra_shapes = {"wheel_slip": (m, 2), "saturated": (m, 2), "floor_contact": (m,)}
+        # The network model's record (docs/network.md), when the controller has one.
+        self._network = controller.network
+        if self._network is not None:
+            self.extra_shapes.update(self._network.extra_shapes)
         # What the reduced model (6) sees: wheel spin inertia adds to mass and inertia.
         m_eff, i_eff = effective_parameters(self.model, self.index)
         self._params = np.column_stack([m_eff, i_eff])
@@ -189,6 +193,7 @@ class MujocoPlant:
         possible = (
             controller.compiled_law is not None
             and controller.history is None
+            and controller.network is None  # its messages are stepped from Python
             and not self._noise.active
         )
         self.fused = cfg.fused and possible
@@ -287,6 +292,12 @@ class MujocoPlant:
         out = self.controller.evaluate(t, *self._measure(self._pose, self._nu), self.a_hat)
         self.controller.commit(t, out)
         self._out[:], self._broadcast[:] = out.values, out.broadcast
+        if self._network is not None and self._network.halted.any():
+            # stop_moving / remove faults: no wheel torque, and no adaptation on a robot
+            # whose torques are not applied (its (19) would integrate a fiction).
+            halted = self._network.halted
+            self._out[halted, TAU : TAU + 2] = 0.0
+            self._out[halted, A_HAT_DOT : A_HAT_DOT + 2] = 0.0
         return hold(self._out[:, TAU : TAU + 2], *self._hold_args)
 
     def _measure(self, pose: np.ndarray, nu: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -444,6 +455,9 @@ class MujocoPlant:
         state = self._state.copy()
         self._contact.fill(0.0)  # contacts are reported per sample
         pose, nu, a_hat, tau, slip, saturated, contact = (state[v] for v in self._views)
+        extras = {"wheel_slip": slip, "saturated": saturated, "floor_contact": contact}
+        if self._network is not None:
+            extras.update(self._network.record())
         return Snapshot(
             self.time,
             pose,
@@ -452,7 +466,7 @@ class MujocoPlant:
             ControlOutput(self._out.copy(), self._broadcast.copy()),
             tau,
             self._params,
-            {"wheel_slip": slip, "saturated": saturated, "floor_contact": contact},
+            extras,
         )
 
     def physics_view(self) -> tuple[Any, Any, Any] | None:
@@ -464,7 +478,7 @@ class MujocoPlant:
         steps = max(self._k, 1)  # control periods run
         wheels = steps * 2 * self._state.shape[0]
         saturated_steps, saturated_wheels, slip_peak, slip_over, contact = self._counters
-        return {
+        metrics: PlantMetrics = {
             "torque_limit": self._limit,
             "torque_saturation_fraction": saturated_steps / steps,
             "torque_saturation_fraction_wheels": saturated_wheels / wheels,
@@ -476,3 +490,6 @@ class MujocoPlant:
             "physics_dt": self.model.opt.timestep,
             "control_dt": self._dt,
         }
+        if self._network is not None:
+            metrics.update(self._network.metrics())
+        return metrics

@@ -16,9 +16,11 @@ import numpy as np
 
 from ..control.config import ControllerCfg
 from ..control.graph import Graph, make_graph
+from ..control.network import NetworkSpec
 from ..control.reference import Circle, Figure8, Line, Trajectory
 from ..plants.config import IdealPlantCfg, InitialState, MujocoPlantCfg, PlantCfg
 from .errors import ScenarioError
+from .network import network_spec
 from .schema import FormationCfg, Scenario, TrajectoryCfg
 
 if TYPE_CHECKING:
@@ -44,10 +46,18 @@ class Setup:
     mu: np.ndarray
     """(m,) damping mu_j, the scenario's scalar or list broadcast to every robot."""
     delays: np.ndarray
-    """(m,) constant per-sender communication delays [s] (Theorem 2)."""
+    """(m,) constant per-sender communication delays [s] (Theorem 2); zeros with a network
+    model, which carries the delays itself."""
     plant: PlantCfg
     """The plant's own configuration, with the true parameters hidden from the controller."""
     initial: InitialState
+    network: NetworkSpec | None = None
+    """The network model (docs/network.md; MuJoCo plant), None: the paper's communication."""
+
+    @property
+    def links(self) -> np.ndarray | None:
+        """(e, 2) the network model's links (i, j), i < j; None without a network model."""
+        return None if self.network is None else self.network.links
 
     @property
     def size(self) -> int:
@@ -156,7 +166,12 @@ def build(s: Scenario) -> Setup:
     est = s.controller.initial_estimates
     a_hat0 = np.tile([est.mass, est.inertia], (m, 1))
     mu = np.broadcast_to(np.asarray(s.controller.mu, dtype=float), (m,)).copy()
-    delays = np.broadcast_to(np.asarray(s.graph.delays, dtype=float), (m,)).copy()
+    network = network_spec(s, graph)
+    delays = (
+        np.zeros(m)
+        if network is not None
+        else np.broadcast_to(np.asarray(s.graph.delays, dtype=float), (m,)).copy()
+    )
     return Setup(
         scenario=s,
         graph=graph,
@@ -169,6 +184,7 @@ def build(s: Scenario) -> Setup:
         delays=delays,
         plant=plant_cfg(s, mass, inertia, delays),
         initial=InitialState(pose=pose0, nu=nu0, a_hat=a_hat0),
+        network=network,
     )
 
 

@@ -54,11 +54,14 @@ __all__ = [
     "EstimateBoundsCfg",
     "EstimatesCfg",
     "ExpectCfg",
+    "FaultCfg",
     "FormationCfg",
+    "GilbertElliottCfg",
     "FormationShape",
     "GraphCfg",
     "InitialCfg",
     "IntegratorCfg",
+    "LinkFailureCfg",
     "NoiseCfg",
     "PLANT_DEFAULTS",
     "PayloadCfg",
@@ -67,6 +70,7 @@ __all__ = [
     "Scenario",
     "SensingCfg",
     "Spread",
+    "SwitchCfg",
     "TrajectoryCfg",
 ]
 
@@ -116,6 +120,53 @@ class FormationCfg:
 
 
 @dataclass(kw_only=True)
+class GilbertElliottCfg:
+    """Bursty packet loss: one two-state chain per directed link, stepped per message;
+    no loss in the good state."""
+
+    p_good_to_bad: float = bound(ge=0.0, le=1.0)
+    """Probability per message of going from the good state to the bad one."""
+    p_bad_to_good: float = bound(gt=0.0, le=1.0)
+    """Probability per message of going back to the good state."""
+    loss_in_bad: float = bound(ge=0.0, le=1.0)
+    """Probability that a message is lost in the bad state."""
+
+
+@dataclass(kw_only=True)
+class SwitchCfg:
+    """One entry of a switching schedule: the links up from ``at`` on."""
+
+    at: float = bound(ge=0.0)
+    """From when [s] (the first control instant at or after it)."""
+    edges: list[list[float]] = field(default_factory=list)
+    """[[i, j], ...] the links up from then on, weight graph.weight (or the base graph's
+    weight for its own links); may include links not in the base graph."""
+
+
+@dataclass(kw_only=True)
+class LinkFailureCfg:
+    """Random link failures: an up link fails at rate ``link_failure_rate`` and stays down
+    ``dwell`` seconds (both directions)."""
+
+    link_failure_rate: float = bound(gt=0.0)
+    """lambda [1/s] per link."""
+    dwell: float = bound(gt=0.0)
+    """How long a failed link stays down [s]."""
+
+
+@dataclass(kw_only=True)
+class FaultCfg:
+    """A robot dropping out (MuJoCo plant, beyond the paper; docs/network.md)."""
+
+    robot: int = bound(ge=0)
+    at: float = bound(ge=0.0)
+    """When [s] (the first control instant at or after it)."""
+    kind: Literal["stop_broadcasting", "stop_moving", "remove"]
+    """``stop_broadcasting``: its messages stop; ``stop_moving``: zero wheel torque (it
+    still broadcasts); ``remove``: its links go down and its torque is zero."""
+
+
+@dataclass(kw_only=True)
 class GraphCfg:
     topology: Topology = "ring"
     weight: float = bound(1.0, gt=0.0)
@@ -123,8 +174,20 @@ class GraphCfg:
     (:data:`PLANT_DEFAULTS`)."""
     edges: list[list[float]] | None = None
     """custom: [[i, j, weight], ...], undirected."""
-    delays: float | list[float] = 0.0
-    """Constant communication delay of each sender [s] (scalar or one per robot), Theorem 2."""
+    delays: float | list[float] | list[list[float]] = 0.0
+    """Constant communication delay of each sender [s] (scalar or one per robot), Theorem 2;
+    or per link [[i, j, delay], ...] (both directions; unlisted links 0; MuJoCo plant, the
+    network model of docs/network.md)."""
+    jitter: float = bound(0.0, ge=0.0)
+    """Extra delay per message, uniform in [0, jitter] [s] (MuJoCo plant, network model)."""
+    packet_loss: float | GilbertElliottCfg = bound(0.0, ge=0.0, lt=1.0)
+    """Probability that a message is lost, or Gilbert-Elliott bursts (network model)."""
+    switching: list[SwitchCfg] | LinkFailureCfg | None = None
+    """A schedule [{at, edges}, ...] of the links up, or random link failures (network
+    model)."""
+    max_age: float | None = bound(None, gt=0.0)
+    """A receiver drops a neighbour whose newest message is older than this [s]; None:
+    it holds the last value for ever (network model)."""
 
 
 @dataclass(kw_only=True)
@@ -220,4 +283,6 @@ class Scenario:
     """Pushes on the robots (MuJoCo plant), beyond the paper."""
     payload: list[PayloadCfg] = field(default_factory=list)
     """Mass and inertia changes mid-run (MuJoCo plant), beyond the paper."""
+    faults: list[FaultCfg] = field(default_factory=list)
+    """Robots dropping out (MuJoCo plant, network model), beyond the paper."""
     expect: ExpectCfg | None = None

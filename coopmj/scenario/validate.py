@@ -13,6 +13,7 @@ from ..control.reference import AssumptionError, Trajectory, check_assumption2, 
 from .build import make_trajectory
 from .errors import ScenarioError, shown
 from .limits import check_limits
+from .network import per_link_delays, validate_network
 from .schema import DisturbanceCfg, PayloadCfg, Scenario
 
 __all__ = ["validate"]
@@ -143,14 +144,15 @@ def validate(s: Scenario) -> None:
         raise ScenarioError(
             "controller.mu", "all zero; allowed: mu_j >= 0 with sum(mu) > 0 (Lemma 3)"
         )
-    delays = _per_robot(s.graph.delays, m, "graph.delays", ge=0.0)
-    if delays.max() >= s.duration:
-        k = int(delays.argmax())
-        raise ScenarioError(
-            f"graph.delays[{k}]" if np.ndim(s.graph.delays) else "graph.delays",
-            f"got {delays[k]:g}; allowed: < duration ({s.duration:g}), or no message would "
-            f"ever arrive",
-        )
+    if not per_link_delays(s):  # per link: checked with the network model's keys
+        delays = _per_robot(s.graph.delays, m, "graph.delays", ge=0.0)
+        if delays.max() >= s.duration:
+            k = int(delays.argmax())
+            raise ScenarioError(
+                f"graph.delays[{k}]" if np.ndim(s.graph.delays) else "graph.delays",
+                f"got {delays[k]:g}; allowed: < duration ({s.duration:g}), or no message would "
+                f"ever arrive",
+            )
     if len(s.trajectory.center) != 2:
         raise ScenarioError("trajectory.center", "allowed: [x, y]")
     if s.robots.initial.poses is not None:
@@ -190,6 +192,7 @@ def validate(s: Scenario) -> None:
         graph.validate(mu)
     except GraphError as exc:
         raise ScenarioError("graph", str(exc)) from None
+    validate_network(s, graph)
 
     if s.control_dt > s.duration:
         raise ScenarioError(

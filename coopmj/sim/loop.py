@@ -45,8 +45,9 @@ def build_controller(setup: Setup, *, compiled: bool = True) -> CooperativeContr
         setup.geometry.wheel_radius,
         setup.geometry.half_axle,
         setup.trajectory,
-        delays=setup.delays,
+        delays=None if setup.network is not None else setup.delays,
         compiled=compiled,
+        network=setup.network,
         torque_limit=setup.plant.torque_limit if isinstance(setup.plant, MujocoPlantCfg) else None,
     )
 

@@ -23,8 +23,17 @@ __all__ = ["Recorder", "sample_errors"]
 
 
 def sample_errors(snap: Snapshot, offsets: np.ndarray, trajectory) -> dict[str, float]:
-    """Formation, centroid and heading errors of one snapshot (for live consumers)."""
+    """Formation, centroid and heading errors of one snapshot (for live consumers); with
+    faults, of the active robots only."""
     ref = trajectory.jet(snap.t).pose
+    active = snap.extras.get("robot_active")
+    if active is not None:
+        f, c, h = _active_errors(snap.pose[None], offsets, ref[None], active[None])
+        return {
+            "formation_error": float(f[0]),
+            "centroid_error": float(c[0]),
+            "heading_error": float(h[0]),
+        }
     return {
         "formation_error": formation_error(snap.pose, offsets),
         "centroid_error": centroid_error(snap.pose, ref[:2]),
@@ -41,6 +50,27 @@ def _formation_errors(pose: np.ndarray, offsets: np.ndarray) -> np.ndarray:
     return np.sqrt(np.einsum("nijk,nijk->nij", d, d).max(axis=(1, 2))) if len(e) else np.zeros(0)
 
 
+def _active_errors(
+    pose: np.ndarray, offsets: np.ndarray, reference: np.ndarray, active: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Formation (22), centroid (24) and heading spread (23) of the active robots only
+    (``active`` (n, m) 0/1): the robots that dropped out keep their slots, so the centroid
+    of the active ones is compared with the reference plus the mean of their offsets."""
+    on = active > 0.5
+    e = pose[:, :, :2] - offsets  # slot errors: equal for all robots in formation
+    count = np.maximum(on.sum(axis=1), 1)[:, None]
+    centre = np.where(on[..., None], e, 0.0).sum(axis=1) / count
+    centroid = np.linalg.norm(centre - reference[:, :2], axis=-1)
+    theta = pose[:, :, 2]
+    heading = np.where(on, theta, -np.inf).max(axis=1) - np.where(on, theta, np.inf).min(axis=1)
+    formation = np.empty(len(pose))
+    for k in range(len(pose)):  # a few robots (faults are per robot): pairs are cheap
+        p = e[k][on[k]]
+        d = p[:, None, :] - p[None, :, :]
+        formation[k] = np.sqrt(np.einsum("ijk,ijk->ij", d, d).max()) if len(p) else 0.0
+    return formation, centroid, heading
+
+
 class Recorder:
     """Samples snapshots at fixed times into the recorded fields of :class:`Timeseries`;
     ``extras`` (name: per robot shape) are the plant's diagnostics among its fields."""
@@ -53,8 +83,11 @@ class Recorder:
         trajectory,
         Gamma: np.ndarray,
         extras: dict[str, tuple] | None = None,
+        links: np.ndarray | None = None,
     ):
         self.offsets, self.trajectory, self.Gamma = offsets, trajectory, Gamma
+        self.links = None if links is None else np.asarray(links, dtype=float)
+        """(e, 2) the network model's links, recorded as they are (None: no network)."""
         self.n = 0
         shapes = {
             "time": (),
@@ -83,6 +116,7 @@ class Recorder:
             setup.trajectory,
             np.asarray(setup.controller.Gamma, float),
             plant.extra_shapes,
+            setup.links,
         )
 
     def add(self, snap: Snapshot) -> None:
@@ -124,6 +158,13 @@ class Recorder:
         estimates, params_true = a["estimates"], a["params_true"]
         reference = self.trajectory.jet(t).pose if len(t) else np.zeros((0, 3))
         a_tilde = params_true - estimates
+        active = a.get("robot_active")
+        if active is not None:  # faults: the errors count only the active robots
+            formation, centroid, heading = _active_errors(pose, self.offsets, reference, active)
+        else:
+            formation = _formation_errors(pose, self.offsets)
+            centroid = np.linalg.norm(pose[:, :, :2].mean(axis=1) - reference[:, :2], axis=-1)
+            heading = pose[:, :, 2].max(axis=1) - pose[:, :, 2].min(axis=1)  # eq. (23)
         self._series = Timeseries(
             time=t,
             pose=pose,
@@ -135,12 +176,13 @@ class Recorder:
             params_true=params_true,
             nu_d_dot=a["nu_d_dot"],
             **{name: a[name] for name in self._extras},  # the plant's diagnostics
+            links=self.links,
             reference=reference,
             lyapunov=lyapunov_dynamic(z, e_nu, a_tilde, params_true, self.Gamma).sum(-1),
             lyapunov_kinematic=lyapunov_kinematic(z).sum(-1),
-            formation_error=_formation_errors(pose, self.offsets),
-            centroid_error=np.linalg.norm(pose[:, :, :2].mean(axis=1) - reference[:, :2], axis=-1),
-            heading_error=pose[:, :, 2].max(axis=1) - pose[:, :, 2].min(axis=1),  # eq. (23)
+            formation_error=formation,
+            centroid_error=centroid,
+            heading_error=heading,
             estimate_error=estimate_error(estimates, params_true),
             excitation=excitation(t, a["nu_d_dot"]),
         )

@@ -1,0 +1,244 @@
+"""The network model (beyond the paper, issue 14; docs/network.md): discrete messages on
+the links of the communication graph, each with its own delay, jitter, loss, and links
+that switch or fail.
+
+Every control instant t_k each robot i broadcasts its lifted s_i (value + i h derivative,
+as :class:`.controller.ControlOutput.broadcast`). On every directed link i -> j that is up
+and whose sender still broadcasts, the message is lost (:class:`.network_events.LossProcess`)
+or arrives at t_k + delay_ij + U(0, jitter); arrivals are checked at control instants, and
+a receiver keeps the newest message by send time (a late, older one never replaces it).
+Robot j's law (20)-(21) then sums b_ji (s_j - s_i) over its neighbours i with the value it
+holds of each: a link contributes only while it is up, once a first message has arrived,
+and (with ``max_age``) while that message is younger than ``max_age``. With zero delays,
+no jitter, loss or switching, this is law (13)-(14) exactly.
+
+The received values are laid out per entry of the CSR adjacency of the union of every
+graph the run uses (:attr:`Network.indptr`): entry k of row j is what robot j holds of
+its k-th neighbour, so the compiled law's kernel takes them unchanged (``cols = arange``).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import TypedDict
+
+import numpy as np
+
+from .network_events import (
+    Fault,
+    FaultTable,
+    GilbertElliott,
+    LinkProcess,
+    LossProcess,
+    RandomFailures,
+)
+
+__all__ = ["Network", "NetworkMetrics", "NetworkSpec", "neighbour_sum"]
+
+
+class NetworkMetrics(TypedDict, total=False):
+    """The network model's keys of ``metrics.json``, declared again, in this order, at the
+    end of :class:`coopmj.plants.base.PlantMetrics` (the MuJoCo plant adds them)."""
+
+    network_messages_sent: float  # messages put on directed links (not counting lost links)
+    network_message_loss_fraction: float  # of those sent
+    network_message_age_mean: float  # [s] age of held messages, over instants and links
+    network_message_age_max: float  # [s]
+    network_link_uptime_fraction: float  # mean over links of the fraction of periods up
+    robots_active_final: float  # robots without a fault at the end
+
+
+@dataclass(frozen=True)
+class NetworkSpec:
+    """A run's network, in control periods (built by :func:`coopmj.scenario.build.build`)."""
+
+    size: int
+    links: np.ndarray
+    """(e, 2) int, i < j: the union of every graph the run uses, sorted."""
+    weights: np.ndarray
+    """(e,) b_ij of each link while it is up."""
+    base: np.ndarray
+    """(e,) bool: the links of the base graph (up from t = 0 unless switching says else)."""
+    delays: np.ndarray
+    """(e, 2) [s]: [k, 0] of messages from j to i (held by i), [k, 1] from i to j."""
+    control_dt: float
+    jitter: float = 0.0
+    loss: float | GilbertElliott = 0.0
+    schedule: tuple[tuple[int, np.ndarray], ...] = ()
+    """(period, (e,) bool links up from then on), in increasing period."""
+    failures: RandomFailures | None = None
+    max_age: float | None = None
+    faults: tuple[Fault, ...] = ()
+    seed: int = 0
+
+
+def neighbour_sum(indptr: np.ndarray, weights: np.ndarray, received: np.ndarray) -> np.ndarray:
+    """sum_k weights[k] received[k] over each CSR row: (m, w) from (nnz,) and (nnz, w)."""
+    m = len(indptr) - 1
+    rows = np.repeat(np.arange(m), np.diff(indptr))
+    terms = weights[:, None] * received
+    out = np.zeros((m, received.shape[1]), dtype=received.dtype)
+    np.add.at(out, rows, terms)
+    return out
+
+
+class Network:
+    """The message buffers of one run: what is in flight on every directed link, what
+    each receiver holds, and the counts the metrics report."""
+
+    def __init__(self, spec: NetworkSpec, width: int = 2):
+        self.spec = spec
+        m, links, dt = spec.size, spec.links, spec.control_dt
+        e = len(links)
+        self.size = m
+        # Channel c = 2 k + end of link k = (i, j): end 0 carries j -> i (held by i),
+        # end 1 carries i -> j (held by j), the order of message_age's last axis.
+        self.receiver = np.stack([links[:, 0], links[:, 1]], axis=1).ravel()
+        self.sender = np.stack([links[:, 1], links[:, 0]], axis=1).ravel()
+        self._link_of = np.repeat(np.arange(e), 2)
+        self._delay = np.asarray(spec.delays, float).reshape(e * 2)
+        # CSR of the union graph: row j lists the channels robot j receives on, by sender.
+        order = np.lexsort((self.sender, self.receiver))
+        self.entry_channel = order
+        self.indptr = np.concatenate([[0], np.cumsum(np.bincount(self.receiver, minlength=m))])
+        self.entry_row = self.receiver[order]
+        self._entry_weight = spec.weights[self._link_of[order]]
+        # In flight: one slot per control instant a message can stay in the air.
+        horizon = float(self._delay.max(initial=0.0)) + spec.jitter
+        q = int(math.ceil(horizon / dt + 1e-9)) + 2
+        c = 2 * e
+        self._slot_sent = np.full((q, c), -np.inf)
+        self._slot_arrive = np.full((q, c), np.inf)
+        self._slot_value = np.zeros((q, c, width), complex)
+        self._slot_live = np.zeros((q, c), dtype=bool)
+        # Held: the newest message by send time each receiver has of each sender.
+        self._held_sent = np.full(c, -np.inf)
+        self._held_value = np.zeros((c, width), complex)
+        seeds = np.random.SeedSequence([spec.seed, 14]).spawn(3)  # issue 14's streams
+        self._jitter_rng = np.random.default_rng(seeds[0])
+        self._loss = LossProcess(c, spec.loss, np.random.default_rng(seeds[1]))
+        self._links = LinkProcess(
+            spec.base, spec.schedule, spec.failures, dt, np.random.default_rng(seeds[2])
+        )
+        self.faults = FaultTable(m, spec.faults)
+        # The state of the last instant stepped (what a snapshot records).
+        self.link_active = np.zeros(e)
+        self.message_age = np.full((e, 2), np.nan)
+        self.messages_received = np.zeros(m)
+        self.robot_active = np.ones(m)
+        self.halted = np.zeros(m, dtype=bool)
+        # Totals for the metrics.
+        self._sent = 0
+        self._lost = 0
+        self._up_periods = np.zeros(e)
+        self._periods = 0
+        self._age_sum, self._age_count, self._age_max = 0.0, 0, 0.0
+        self._k = -1
+
+    @property
+    def links(self) -> np.ndarray:
+        return self.spec.links
+
+    @property
+    def extra_shapes(self) -> dict[str, tuple[int, ...]]:
+        """The per-sample record (docs/timeseries.md, kind ``network``)."""
+        e, m = len(self.spec.links), self.size
+        return {
+            "link_active": (e,),
+            "message_age": (e, 2),
+            "messages_received": (m,),
+            "robot_active": (m,),
+        }
+
+    def record(self) -> dict[str, np.ndarray]:
+        """Copies of the per-sample record at the last instant stepped."""
+        return {
+            "link_active": self.link_active.copy(),
+            "message_age": self.message_age.copy(),
+            "messages_received": self.messages_received.copy(),
+            "robot_active": self.robot_active.copy(),
+        }
+
+    def exchange(self, t: float, s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Send the broadcasts ``s`` (m, width) of instant t, deliver what has arrived by t,
+        and return what the law (20)-(21) combines: per CSR entry the held value (nnz,
+        width) and the weight (nnz,) (0 where the link contributes nothing), and each
+        robot's weighted degree (m,) over the contributing links. Called once per control
+        instant, in order."""
+        spec = self.spec
+        k = int(round(t / spec.control_dt))
+        if k <= self._k:
+            raise ValueError(f"network stepped at period {k} after period {self._k}")
+        self._k = k
+        faults = self.faults
+        up = self._links.active(k)
+        removed = faults.removed(k)
+        if removed.any():
+            up &= ~(removed[spec.links[:, 0]] | removed[spec.links[:, 1]])
+        ch_up = up[self._link_of]
+        sending = ch_up & faults.broadcasting(k)[self.sender]
+        lost = self._loss.lost(sending)
+        slot = k % len(self._slot_sent)
+        arrive = t + self._delay
+        if spec.jitter > 0:
+            arrive = arrive + spec.jitter * self._jitter_rng.random(len(arrive))
+        self._slot_sent[slot] = t
+        self._slot_arrive[slot] = arrive
+        self._slot_value[slot] = s[self.sender]
+        self._slot_live[slot] = sending & ~lost
+        self._sent += int(sending.sum())
+        self._lost += int(lost.sum())
+
+        # Deliver: of the messages due by t, each channel takes its newest by send time.
+        due = self._slot_live & (self._slot_arrive <= t + 1e-9 * spec.control_dt)
+        if due.any():
+            sent = np.where(due, self._slot_sent, -np.inf)
+            newest = sent.argmax(axis=0)
+            columns = np.arange(sent.shape[1])
+            best = sent[newest, columns]
+            newer = best > self._held_sent
+            self._held_sent[newer] = best[newer]
+            self._held_value[newer] = self._slot_value[newest[newer], columns[newer]]
+            self.messages_received += np.bincount(
+                self.receiver, weights=due.sum(axis=0), minlength=self.size
+            )
+            self._slot_live &= ~due
+
+        age = t - self._held_sent  # inf before the first message
+        usable = ch_up & np.isfinite(age)
+        if spec.max_age is not None:
+            usable &= age <= spec.max_age + 1e-9 * spec.control_dt
+        weights = self._entry_weight * usable[self.entry_channel]
+        degree = np.bincount(self.entry_row, weights=weights, minlength=self.size)
+
+        held = np.isfinite(age)
+        self.link_active = up.astype(float)
+        self.message_age = np.where(held, age, np.nan).reshape(-1, 2)
+        self.robot_active = faults.active(k).astype(float)
+        self.halted = faults.halted(k)
+        self._periods += 1
+        self._up_periods += up
+        if held.any():
+            self._age_sum += float(age[held].sum())
+            self._age_count += int(held.sum())
+            self._age_max = max(self._age_max, float(age[held].max()))
+        return self._held_value[self.entry_channel], weights, degree
+
+    def metrics(self) -> NetworkMetrics:
+        """Totals over the run: messages sent and the fraction lost, the age of the
+        messages held (mean and max over control instants and directed links that hold
+        one), the links' mean uptime and the robots still active."""
+        periods = max(self._periods, 1)
+        return {
+            "network_messages_sent": float(self._sent),
+            "network_message_loss_fraction": self._lost / self._sent if self._sent else 0.0,
+            "network_message_age_mean": self._age_sum / self._age_count
+            if self._age_count
+            else float("nan"),
+            "network_message_age_max": self._age_max if self._age_count else float("nan"),
+            "network_link_uptime_fraction": float(self._up_periods.mean() / periods)
+            if len(self._up_periods)
+            else float("nan"),
+            "robots_active_final": float(self.robot_active.sum()),
+        }
