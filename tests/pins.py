@@ -6,6 +6,7 @@ compares each run against it. A change that is meant to alter behaviour regenera
 file, and its commit says why::
 
     python -m tests.pins          # rewrite tests/pinned_metrics.json from the current code
+    python -m tests.pins a b      # only the pins of scenarios/a.yaml and b.yaml
 """
 
 from __future__ import annotations
@@ -30,6 +31,11 @@ KEYS = (
     "torque_saturation_fraction_wheels",
     "wheel_slip_peak",
     "traction_exceeded_fraction",
+    # the network model's (only in runs that have one)
+    "network_message_loss_fraction",
+    "network_message_age_mean",
+    "network_link_uptime_fraction",
+    "robots_active_final",
 )
 PER_ROBOT = ("mass_effective", "inertia_effective", "mass_estimate_final", "inertia_estimate_final")
 
@@ -60,19 +66,25 @@ def mismatches(actual: dict, expected: dict) -> list[str]:
     return bad
 
 
-def _regenerate() -> None:
+def _regenerate(only: list[str]) -> None:
+    """Rewrite the pins of every shipped scenario, or of the stems ``only`` names (the
+    others' pins are kept as they are)."""
     from coopmj.scenario import build, load_scenario
     from coopmj.sim.runner import simulate
 
     root = Path(__file__).resolve().parents[1] / "scenarios"
-    pins = {}
+    pins = json.loads(PINS.read_text()) if only else {}
     for path in sorted(root.glob("*.yaml")):
+        if only and path.stem not in only:
+            continue
         metrics = simulate(build(load_scenario(path)), progress=False).metrics
         pins[path.stem] = pinned_view(metrics)
         print(path.stem, pins[path.stem]["formation_error_final"], flush=True)
-    PINS.write_text(json.dumps(pins, indent=1) + "\n")
+    PINS.write_text(json.dumps(dict(sorted(pins.items())), indent=1) + "\n")
     print(f"wrote {PINS}")
 
 
 if __name__ == "__main__":
-    _regenerate()
+    import sys
+
+    _regenerate(sys.argv[1:])

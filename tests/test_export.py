@@ -17,10 +17,13 @@ from coopmj.sim.runner import simulate
 from coopmj.sim.timeseries import Timeseries
 
 
-@pytest.fixture(params=["ideal", "mujoco"])
+@pytest.fixture(params=["ideal", "mujoco", "network"])
 def run_dir(request, tmp_path):
-    scenario = request.getfixturevalue("mj" if request.param == "mujoco" else "small")
+    scenario = request.getfixturevalue("small" if request.param == "ideal" else "mj")
     scenario["duration"] = 0.3
+    if request.param == "network":  # the (e, 2), (n, e) and (n, e, 2) series of issue 14
+        scenario["graph"].update(packet_loss=0.3, jitter=0.03)
+        scenario["faults"] = [{"robot": 1, "at": 0.1, "kind": "remove"}]
     setup = build(load_scenario(scenario))
     return write_run(tmp_path / "run", setup, simulate(setup, progress=False), figures=False)
 
@@ -43,16 +46,27 @@ def test_csv_tables_hold_every_array_bit_for_bit(run_dir, capsys):
     with open(run_dir / "csv" / "columns.csv", newline="") as f:
         columns = list(csv.DictReader(f))
     described = {(c["file"], c["column"]) for c in columns}
-    assert described == {("samples.csv", c) for c in s_head} | {("robots.csv", c) for c in r_head}
+    tables = [("samples.csv", s_head, samples, n), ("robots.csv", r_head, robots, n * m)]
+    if ts.links is not None:
+        e = len(ts.links)
+        l_head, links = _read(run_dir / "csv" / "links.csv")
+        assert links.shape == (n * e, len(l_head))
+        tables.append(("links.csv", l_head, links, n * e))
+        np.testing.assert_array_equal(links[:, l_head.index("links_j")], np.tile(ts.links[:, 1], n))
+        np.testing.assert_array_equal(
+            links[:, l_head.index("message_age_at_j")], ts.message_age[..., 1].ravel()
+        )
+    else:
+        assert not (run_dir / "csv" / "links.csv").exists()
+    assert described == {(file, c) for file, head, _, _ in tables for c in head}
     for name, a in ts.arrays().items():
         mine = [c for c in columns if c["array"] == name]
         assert mine and all(c["unit"] and c["meaning"] for c in mine), name
-        for file, head, table, rows in (
-            ("samples.csv", s_head, samples, n),
-            ("robots.csv", r_head, robots, n * m),
-        ):
+        for file, head, table, rows in tables:
             cols = [head.index(c["column"]) for c in mine if c["file"] == file]
-            if cols and not (name == "time" and file == "robots.csv"):
+            if cols and name == "links":
+                np.testing.assert_array_equal(table[:, cols], np.tile(a, (n, 1)), err_msg=name)
+            elif cols and not (name == "time" and file != "samples.csv"):
                 np.testing.assert_array_equal(table[:, cols], a.reshape(rows, -1), err_msg=name)
     np.testing.assert_array_equal(robots[:, r_head.index("time")], np.repeat(ts.time, m))
     np.testing.assert_array_equal(robots[:, r_head.index("torque_left")], ts.torque[..., 1].ravel())

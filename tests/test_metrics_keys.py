@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import pytest
 
+from coopmj.control.network import NetworkMetrics
 from coopmj.scenario import build, load_scenario
 from coopmj.sim.metrics import ExpectCheck, ExpectResult, PerRobotMetrics, PlantMetrics, RunMetrics
 from coopmj.sim.runner import simulate
@@ -14,9 +15,11 @@ def _declared(typed_dict) -> list[str]:
     return list(typed_dict.__annotations__)
 
 
-@pytest.mark.parametrize("plant", ["ideal", "mujoco"])
+@pytest.mark.parametrize("plant", ["ideal", "mujoco", "network"])
 def test_metrics_keys_are_the_declared_ones_in_order(small, plant):
-    small.update(plant=plant, duration=0.3)
+    if plant == "network":  # the MuJoCo plant with a network model adds its keys
+        small["graph"]["packet_loss"] = 0.1
+    small.update(plant="mujoco" if plant == "network" else plant, duration=0.3)
     small["expect"] = {"after": 0.1, "formation_error_below": 10.0, "heading_error_below": 10.0}
     m = simulate(build(load_scenario(small)), progress=False).metrics
     required = [k for k in _declared(RunMetrics) if k in RunMetrics.__required_keys__]
@@ -24,6 +27,8 @@ def test_metrics_keys_are_the_declared_ones_in_order(small, plant):
     plant_keys = list(m)[len(required) :]
     assert plant_keys, "each plant adds its own keys"
     assert plant_keys == [k for k in _declared(PlantMetrics) if k in plant_keys]
+    network = [k for k in plant_keys if k.startswith("network_") or k == "robots_active_final"]
+    assert network == (list(NetworkMetrics.__annotations__) if plant == "network" else [])
     assert list(m["per_robot"]) == _declared(PerRobotMetrics)
     expect = m["expect"]
     assert expect is not None and list(expect) == _declared(ExpectResult)

@@ -6,6 +6,9 @@
   Lyapunov functions, the reference pose as ``reference_x`` ...);
 - ``robots.csv``: one row per sample and robot (``time``, ``robot``, then ``pose_x``,
   ``pose_y``, ``pose_theta``, ``torque_right`` ...: every (n, m) and (n, m, k) series);
+- ``links.csv``, only with a network model (docs/network.md): one row per sample and link
+  (``time``, ``link``, the link's robots ``links_i``, ``links_j``, then ``link_active``,
+  ``message_age_at_i`` ...: every (n, e) and (n, e, k) series);
 - ``columns.csv``: each column's file, array, unit and meaning (from the same description
   as ``timeseries.json``, :mod:`coopmj.sim.series_doc`).
 
@@ -58,8 +61,8 @@ def _columns(name: str, d: dict[str, Any]) -> list[tuple[str, str]]:
 
 
 def csv_tables(ts: Timeseries) -> dict[str, tuple[list[str], Any]]:
-    """``samples``, ``robots`` and ``columns``: each a header and its rows (a 2-D float
-    array for the first two, a list of string rows for ``columns``)."""
+    """``samples``, ``robots``, ``links`` (with a network model) and ``columns``: each a
+    header and its rows (a 2-D float array, a list of string rows for ``columns``)."""
     import numpy as np
 
     from ..sim.series_doc import describe
@@ -71,23 +74,41 @@ def csv_tables(ts: Timeseries) -> dict[str, tuple[list[str], Any]]:
         ("time", np.repeat(ts.time, m)),
         ("robot", np.tile(np.arange(m, dtype=float), n)),
     ]
+    e = 0 if ts.links is None else len(ts.links)
+    links: list[tuple[str, np.ndarray]] = [
+        ("time", np.repeat(ts.time, e)),
+        ("link", np.tile(np.arange(e, dtype=float), n)),
+    ]
     info = [["file", "column", "array", "unit", "meaning"]]
     info.append(["robots.csv", "robot", "", "1", "robot index j, 0-based"])
+    if e:
+        info.append(["links.csv", "link", "", "1", "link index, 0-based (a row of links)"])
     for name, a in ts.arrays().items():
         d = described[name]
         per_robot = len(d["shape"]) > 1 and d["shape"][1] == "m"
-        flat = a.reshape(n * m, -1) if per_robot else a.reshape(n, -1)
-        target, file = (robots, "robots.csv") if per_robot else (samples, "samples.csv")
+        if d["shape"][0] == "e":  # the links themselves: beside every sample's rows
+            flat, target, file = np.tile(a, (n, 1)), links, "links.csv"
+        elif len(d["shape"]) > 1 and d["shape"][1] == "e":
+            flat, target, file = a.reshape(n * e, -1), links, "links.csv"
+        elif per_robot:
+            flat, target, file = a.reshape(n * m, -1), robots, "robots.csv"
+        else:
+            flat, target, file = a.reshape(n, -1), samples, "samples.csv"
         for k, (column, unit) in enumerate(_columns(name, d)):
             target.append((column, flat[:, k]))
             info.append([file, column, name, unit, d["meaning"]])
-        if name == "time":  # also the key of robots.csv, listed there
+        if name == "time":  # also the key of robots.csv (and links.csv), listed there
             info.insert(1, ["robots.csv", "time", "time", d["unit"], d["meaning"]])
-    return {
+            if e:
+                info.insert(2, ["links.csv", "time", "time", d["unit"], d["meaning"]])
+    tables: dict[str, tuple[list[str], Any]] = {
         "samples": ([c for c, _ in samples], np.column_stack([v for _, v in samples])),
         "robots": ([c for c, _ in robots], np.column_stack([v for _, v in robots])),
-        "columns": (info[0], info[1:]),
     }
+    if e:
+        tables["links"] = ([c for c, _ in links], np.column_stack([v for _, v in links]))
+    tables["columns"] = (info[0], info[1:])
+    return tables
 
 
 def _write_csv(ts: Timeseries, out: Path) -> None:
@@ -96,7 +117,9 @@ def _write_csv(ts: Timeseries, out: Path) -> None:
     import numpy as np
 
     tables = csv_tables(ts)
-    for name in ("samples", "robots"):
+    for name in ("samples", "robots", "links"):
+        if name not in tables:
+            continue
         header, values = tables[name]
         np.savetxt(
             out / f"{name}.csv",

@@ -89,13 +89,22 @@ def summary(metrics: RunMetrics) -> str:
 
 def warn_feasibility(setup: Setup) -> list[str]:
     """Print on stderr, one line each, what the reference needs beyond the robots' torque
-    limit or traction (:mod:`coopmj.scenario.feasibility`); the exit status is not
-    changed. Returns the warnings."""
+    limit or traction (:mod:`coopmj.scenario.feasibility`) and, with a network model, how
+    connected its graphs stay (:mod:`coopmj.scenario.connectivity`, notes and warnings);
+    the exit status is not changed. Returns the warnings."""
+    from ..scenario.connectivity import connectivity_notes
     from ..scenario.feasibility import feasibility_warnings
 
     warnings = feasibility_warnings(setup.scenario)
     for w in warnings:
         print(f"coopmj: warning: {w}", file=sys.stderr)
+    if setup.network is not None:
+        for line in connectivity_notes(setup.scenario):
+            if line.startswith("warning: "):
+                warnings.append(line.removeprefix("warning: "))
+                print(f"coopmj: {line}", file=sys.stderr)
+            else:
+                print(f"coopmj: note: {line}", file=sys.stderr)
     return warnings
 
 

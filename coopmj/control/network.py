@@ -43,7 +43,7 @@ class NetworkMetrics(TypedDict, total=False):
 
     network_messages_sent: float  # messages put on directed links (not counting lost links)
     network_message_loss_fraction: float  # of those sent
-    network_message_age_mean: float  # [s] age of held messages, over instants and links
+    network_message_age_mean: float  # [s] of the messages the law combines, per instant and link
     network_message_age_max: float  # [s]
     network_link_uptime_fraction: float  # mean over links of the fraction of periods up
     robots_active_final: float  # robots without a fault at the end
@@ -219,16 +219,17 @@ class Network:
         self.halted = faults.halted(k)
         self._periods += 1
         self._up_periods += up
-        if held.any():
-            self._age_sum += float(age[held].sum())
-            self._age_count += int(held.sum())
-            self._age_max = max(self._age_max, float(age[held].max()))
+        if usable.any():  # the ages of what the law combines now
+            self._age_sum += float(age[usable].sum())
+            self._age_count += int(usable.sum())
+            self._age_max = max(self._age_max, float(age[usable].max()))
         return self._held_value[self.entry_channel], weights, degree
 
     def metrics(self) -> NetworkMetrics:
         """Totals over the run: messages sent and the fraction lost, the age of the
-        messages held (mean and max over control instants and directed links that hold
-        one), the links' mean uptime and the robots still active."""
+        messages the law combines (mean and max over control instants and the directed
+        links that contribute: up, holding a message, younger than max_age), the links'
+        mean uptime and the robots still active."""
         periods = max(self._periods, 1)
         return {
             "network_messages_sent": float(self._sent),

@@ -75,7 +75,7 @@ class PlantMetrics(TypedDict, total=False):
     # the MuJoCo plant with a network model (docs/network.md): control.network.NetworkMetrics
     network_messages_sent: float  # messages put on directed links that are up
     network_message_loss_fraction: float  # of those sent
-    network_message_age_mean: float  # [s] age of held messages, over instants and links
+    network_message_age_mean: float  # [s] of the messages the law combines, per instant and link
     network_message_age_max: float  # [s]
     network_link_uptime_fraction: float  # mean over links of the fraction of periods up
     robots_active_final: float  # robots without a fault at the end
