@@ -8,6 +8,8 @@ have.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from ..control.graph import Graph
@@ -82,29 +84,6 @@ def validate_network(s: Scenario, graph: Graph) -> None:
             "allowed with plant: ideal: constant per-sender graph.delays only",
         )
     m = s.robots.count
-    links, _, _ = union_links(s, graph)
-    known = {(int(i), int(j)) for i, j in links}
-    if per_link_delays(s):
-        assert isinstance(s.graph.delays, list)
-        for k, row in enumerate(s.graph.delays):
-            path = f"graph.delays[{k}]"
-            if not isinstance(row, list) or len(row) != 3:
-                raise ScenarioError(path, f"got {shown(row)}; allowed: [i, j, delay]")
-            pair = _pair(row, m, path)
-            if pair not in known:
-                raise ScenarioError(
-                    path,
-                    f"link {pair} is in no graph of the run; allowed: links of graph "
-                    "or graph.switching",
-                )
-            if not 0 <= row[2] < s.duration:
-                raise ScenarioError(
-                    path, f"delay {row[2]:g}; allowed: >= 0 and < duration ({s.duration:g})"
-                )
-    if s.graph.jitter >= s.duration:
-        raise ScenarioError(
-            "graph.jitter", f"got {s.graph.jitter:g}; allowed: < duration ({s.duration:g})"
-        )
     sw = s.graph.switching
     if isinstance(sw, list):
         if not sw:
@@ -125,6 +104,29 @@ def validate_network(s: Scenario, graph: Graph) -> None:
                     raise ScenarioError(
                         f"graph.switching[{k}].edges[{n}]", f"got {shown(row)}; allowed: [i, j]"
                     )
+    links, _, _ = union_links(s, graph)  # after the schedule's rows are checked
+    known = {(int(i), int(j)) for i, j in links}
+    if per_link_delays(s):
+        given: list[Any] = list(s.graph.delays)  # type: ignore[arg-type]  # per link: rows
+        for k, row in enumerate(given):
+            path = f"graph.delays[{k}]"
+            if not isinstance(row, list) or len(row) != 3:
+                raise ScenarioError(path, f"got {shown(row)}; allowed: [i, j, delay]")
+            pair = _pair(row, m, path)
+            if pair not in known:
+                raise ScenarioError(
+                    path,
+                    f"link {pair} is in no graph of the run; allowed: links of graph "
+                    "or graph.switching",
+                )
+            if not 0 <= row[2] < s.duration:
+                raise ScenarioError(
+                    path, f"delay {row[2]:g}; allowed: >= 0 and < duration ({s.duration:g})"
+                )
+    if s.graph.jitter >= s.duration:
+        raise ScenarioError(
+            "graph.jitter", f"got {s.graph.jitter:g}; allowed: < duration ({s.duration:g})"
+        )
     for k, f in enumerate(s.faults):
         if f.robot >= m:
             raise ScenarioError(
