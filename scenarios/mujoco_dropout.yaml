@@ -1,7 +1,7 @@
 # The main job (mujoco_circle.yaml) with robots dropping out (docs/network.md), beyond
 # the paper. At 20 s robot 1 stops broadcasting (it still drives on what it hears; the
 # others drop it once its newest message is older than max_age, 0.5 s); at 30 s robot 3 is
-# removed (its links go down, its wheels get no torque and it coasts to a stop). The
+# removed (its links go down and it is braked to rest, parked off its slot). The
 # complete graph keeps the three that remain (0, 2, 4) connected, and they keep their
 # slots: errors and expect count only them.
 name: mujoco-dropout

@@ -318,3 +318,31 @@ def test_errors_count_only_active_robots(mj):
     assert f[0] == pytest.approx(0.0) and c[0] == pytest.approx(0.0) and h[0] == 0.0
     f, c, h = _active_errors(pose, offsets, ref, np.ones((1, 4)))
     assert f[0] > 40 and c[0] > 10 and h[0] == pytest.approx(2.5)
+
+
+def test_halted_robots_coast_or_park_and_stop_adapting(mj):
+    """stop_moving zeroes the wheel torques from its instant on (the robot coasts: the MJCF
+    robot has almost no rolling resistance), remove brakes the robot to rest; both freeze
+    that robot's estimates while the others carry on."""
+    mj["duration"] = 3.0
+    mj["faults"] = [
+        {"robot": 0, "at": 1.0, "kind": "stop_moving"},
+        {"robot": 2, "at": 1.5, "kind": "remove"},
+    ]
+    setup = build(load_scenario(mj))
+    ts = simulate(setup, progress=False).timeseries
+    for robot, at in ((0, 1.0), (2, 1.5)):
+        after = ts.time >= at - 1e-9
+        frozen = ts.estimates[after, robot]
+        np.testing.assert_array_equal(frozen, np.broadcast_to(frozen[0], frozen.shape))
+        assert np.any(ts.torque[~after, robot] != 0.0)
+    coast = ts.time >= 1.0 - 1e-9
+    np.testing.assert_array_equal(ts.torque[coast, 0], 0.0)
+    assert abs(ts.velocity[-1, 0, 0]) > 0.9 * abs(ts.velocity[coast][0, 0, 0])
+    park = ts.time >= 1.5 - 1e-9
+    assert np.all(np.abs(ts.torque[park, 2]) <= 0.5 + 1e-12)
+    assert abs(ts.velocity[-1, 2, 0]) < 0.05 * abs(ts.velocity[park][0, 2, 0])
+    assert np.any(ts.torque[-1, [1, 3]] != 0.0)
+    remove = np.any(setup.links == 2, axis=1)
+    np.testing.assert_array_equal(ts.link_active[ts.time >= 1.5][:, remove], 0)
+    np.testing.assert_array_equal(ts.link_active[:, ~remove], 1)

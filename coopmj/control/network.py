@@ -127,7 +127,8 @@ class Network:
         self.message_age = np.full((e, 2), np.nan)
         self.messages_received = np.zeros(m)
         self.robot_active = np.ones(m)
-        self.halted = np.zeros(m, dtype=bool)
+        self.halted = np.zeros(m, dtype=bool)  # stop_moving or remove: the plant's torque
+        self.parked = np.zeros(m, dtype=bool)  # remove: braked to rest
         # Totals for the metrics.
         self._sent = 0
         self._lost = 0
@@ -217,6 +218,7 @@ class Network:
         self.message_age = np.where(held, age, np.nan).reshape(-1, 2)
         self.robot_active = faults.active(k).astype(float)
         self.halted = faults.halted(k)
+        self.parked = faults.removed(k)
         self._periods += 1
         self._up_periods += up
         if usable.any():  # the ages of what the law combines now

@@ -29,6 +29,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
+from ..control import adaptive
 from ..control.controller import ControlOutput, CooperativeController
 from ..control.layout import A_HAT_DOT, TAU, WIDTH
 from . import mujoco_c
@@ -293,12 +294,23 @@ class MujocoPlant:
         self.controller.commit(t, out)
         self._out[:], self._broadcast[:] = out.values, out.broadcast
         if self._network is not None and self._network.halted.any():
-            # stop_moving / remove faults: no wheel torque, and no adaptation on a robot
-            # whose torques are not applied (its (19) would integrate a fiction).
-            halted = self._network.halted
-            self._out[halted, TAU : TAU + 2] = 0.0
-            self._out[halted, A_HAT_DOT : A_HAT_DOT + 2] = 0.0
+            self._halt(self._network.halted, self._network.parked)
         return hold(self._out[:, TAU : TAU + 2], *self._hold_args)
+
+    def _halt(self, halted: np.ndarray, parked: np.ndarray) -> None:
+        """Faults (docs/network.md): a stop_moving robot gets no wheel torque (it coasts),
+        a removed one is braked to rest and held there by the fixed-gain velocity loop
+        F = -K nu on its measured velocity (K the law's gains, within the torque limit
+        as every torque); neither adapts, since (19) would integrate errors of torques
+        its law never applied."""
+        self._out[halted, TAU : TAU + 2] = 0.0
+        self._out[halted, A_HAT_DOT : A_HAT_DOT + 2] = 0.0
+        if parked.any():
+            c = self.controller
+            force = adaptive.velocity_loop(self._nu[parked], np.zeros(2), c.K)
+            self._out[parked, TAU : TAU + 2] = adaptive.wheel_torques(
+                force, c.R[parked], c.L[parked]
+            )
 
     def _measure(self, pose: np.ndarray, nu: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         n = self._noise
