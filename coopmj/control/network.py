@@ -25,6 +25,7 @@ from typing import TypedDict
 
 import numpy as np
 
+from ._compiled_network import deliver
 from .network_events import (
     Fault,
     FaultTable,
@@ -129,12 +130,14 @@ class Network:
         self.robot_active = np.ones(m)
         self.halted = np.zeros(m, dtype=bool)  # stop_moving or remove: the plant's torque
         self.parked = np.zeros(m, dtype=bool)  # remove: braked to rest
+        nnz = len(self.entry_channel)
+        self._out = (np.zeros((nnz, width), complex), np.zeros(nnz), np.zeros(m), np.zeros(c))
+        self._stats = np.zeros(3)  # sum, count and max of the ages the law combined
         # Totals for the metrics.
         self._sent = 0
         self._lost = 0
         self._up_periods = np.zeros(e)
         self._periods = 0
-        self._age_sum, self._age_count, self._age_max = 0.0, 0, 0.0
         self._k = -1
 
     @property
@@ -174,58 +177,57 @@ class Network:
         self._k = k
         faults = self.faults
         up = self._links.active(k)
-        removed = faults.removed(k)
-        if removed.any():
-            up &= ~(removed[spec.links[:, 0]] | removed[spec.links[:, 1]])
+        if spec.faults:
+            removed = faults.removed(k)
+            if removed.any():
+                up &= ~(removed[spec.links[:, 0]] | removed[spec.links[:, 1]])
         ch_up = up[self._link_of]
-        sending = ch_up & faults.broadcasting(k)[self.sender]
+        sending = ch_up & faults.broadcasting(k)[self.sender] if spec.faults else ch_up
         lost = self._loss.lost(sending)
-        slot = k % len(self._slot_sent)
         arrive = t + self._delay
         if spec.jitter > 0:
             arrive = arrive + spec.jitter * self._jitter_rng.random(len(arrive))
-        self._slot_sent[slot] = t
-        self._slot_arrive[slot] = arrive
-        self._slot_value[slot] = s[self.sender]
-        self._slot_live[slot] = sending & ~lost
         self._sent += int(sending.sum())
         self._lost += int(lost.sum())
-
-        # Deliver: of the messages due by t, each channel takes its newest by send time.
-        due = self._slot_live & (self._slot_arrive <= t + 1e-9 * spec.control_dt)
-        if due.any():
-            sent = np.where(due, self._slot_sent, -np.inf)
-            newest = sent.argmax(axis=0)
-            columns = np.arange(sent.shape[1])
-            best = sent[newest, columns]
-            newer = best > self._held_sent
-            self._held_sent[newer] = best[newer]
-            self._held_value[newer] = self._slot_value[newest[newer], columns[newer]]
-            self.messages_received += np.bincount(
-                self.receiver, weights=due.sum(axis=0), minlength=self.size
-            )
-            self._slot_live &= ~due
-
-        age = t - self._held_sent  # inf before the first message
-        usable = ch_up & np.isfinite(age)
-        if spec.max_age is not None:
-            usable &= age <= spec.max_age + 1e-9 * spec.control_dt
-        weights = self._entry_weight * usable[self.entry_channel]
-        degree = np.bincount(self.entry_row, weights=weights, minlength=self.size)
-
-        held = np.isfinite(age)
+        held, weights, degree, age = self._out
+        stats = self._stats
+        # Store, deliver (newest by send time wins) and weigh, compiled (_compiled_network).
+        deliver(
+            t,
+            k % len(self._slot_sent),
+            1e-9 * spec.control_dt,
+            -1.0 if spec.max_age is None else spec.max_age,
+            sending & ~lost,
+            arrive,
+            np.ascontiguousarray(s, dtype=complex),
+            self.sender,
+            self.receiver,
+            ch_up,
+            self.entry_channel,
+            self.entry_row,
+            self._entry_weight,
+            self._slot_sent,
+            self._slot_arrive,
+            self._slot_value,
+            self._slot_live,
+            self._held_sent,
+            self._held_value,
+            self.messages_received,
+            held,
+            weights,
+            degree,
+            age,
+            stats,
+        )
         self.link_active = up.astype(float)
-        self.message_age = np.where(held, age, np.nan).reshape(-1, 2)
-        self.robot_active = faults.active(k).astype(float)
-        self.halted = faults.halted(k)
-        self.parked = faults.removed(k)
+        self.message_age = np.where(np.isfinite(age), age, np.nan).reshape(-1, 2)
+        if spec.faults:  # (without faults: all active, as initialised)
+            self.robot_active = faults.active(k).astype(float)
+            self.halted = faults.halted(k)
+            self.parked = faults.removed(k)
         self._periods += 1
         self._up_periods += up
-        if usable.any():  # the ages of what the law combines now
-            self._age_sum += float(age[usable].sum())
-            self._age_count += int(usable.sum())
-            self._age_max = max(self._age_max, float(age[usable].max()))
-        return self._held_value[self.entry_channel], weights, degree
+        return held.copy(), weights.copy(), degree.copy()
 
     def metrics(self) -> NetworkMetrics:
         """Totals over the run: messages sent and the fraction lost, the age of the
@@ -233,13 +235,12 @@ class Network:
         links that contribute: up, holding a message, younger than max_age), the links'
         mean uptime and the robots still active."""
         periods = max(self._periods, 1)
+        age_sum, count, age_max = self._stats
         return {
             "network_messages_sent": float(self._sent),
             "network_message_loss_fraction": self._lost / self._sent if self._sent else 0.0,
-            "network_message_age_mean": self._age_sum / self._age_count
-            if self._age_count
-            else float("nan"),
-            "network_message_age_max": self._age_max if self._age_count else float("nan"),
+            "network_message_age_mean": age_sum / count if count else float("nan"),
+            "network_message_age_max": float(age_max) if count else float("nan"),
             "network_link_uptime_fraction": float(self._up_periods.mean() / periods)
             if len(self._up_periods)
             else float("nan"),

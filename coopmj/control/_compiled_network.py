@@ -1,0 +1,91 @@
+"""Compiled delivery of the network model (numba): what :meth:`.network.Network.exchange`
+does once per control instant after its random draws, in one call instead of some forty
+small numpy operations (about 200 us for a ring of five, a third of a control period's
+physics).
+
+It compiles in nothing from other files, so numba's own cache (keyed on this file) is
+enough: no hash fence as in :mod:`._compiled`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+
+__all__ = ["deliver"]
+
+
+@numba.njit(cache=True, nogil=True)
+def deliver(
+    t,
+    slot,
+    tol,
+    max_age,
+    live_now,
+    arrive,
+    s,
+    sender,
+    receiver,
+    channel_up,
+    entry_channel,
+    entry_row,
+    entry_weight,
+    slot_sent,
+    slot_arrive,
+    slot_value,
+    slot_live,
+    held_sent,
+    held_value,
+    received,
+    held_out,
+    weights_out,
+    degree_out,
+    age_out,
+    stats,
+):
+    """Put the messages of instant t in ``slot`` (``live_now``: sent and not lost), deliver
+    every message due by t (each channel keeps its newest by send time), and write per CSR
+    entry the held value and its weight (0 unless the channel is up, holds a message and,
+    with ``max_age`` > 0, that message is at most ``max_age`` old), each robot's weighted
+    degree, and the held ages per channel (inf: none yet). ``stats`` (3,) gains the sum,
+    count and max of the ages of the contributing channels."""
+    channels = len(sender)
+    width = s.shape[1]
+    for c in range(channels):
+        slot_sent[slot, c] = t
+        slot_arrive[slot, c] = arrive[c]
+        for w in range(width):
+            slot_value[slot, c, w] = s[sender[c], w]
+        slot_live[slot, c] = live_now[c]
+    for c in range(channels):
+        best, best_q = -math.inf, -1
+        for q in range(slot_sent.shape[0]):
+            if slot_live[q, c] and slot_arrive[q, c] <= t + tol:
+                slot_live[q, c] = False
+                received[receiver[c]] += 1.0
+                if slot_sent[q, c] > best:
+                    best, best_q = slot_sent[q, c], q
+        if best_q >= 0 and best > held_sent[c]:
+            held_sent[c] = best
+            for w in range(width):
+                held_value[c, w] = slot_value[best_q, c, w]
+        age_out[c] = t - held_sent[c]
+    for j in range(len(degree_out)):
+        degree_out[j] = 0.0
+    for e in range(len(entry_channel)):
+        c = entry_channel[e]
+        age = age_out[c]
+        usable = channel_up[c] and age < math.inf and (max_age <= 0.0 or age <= max_age + tol)
+        weight = entry_weight[e] if usable else 0.0
+        weights_out[e] = weight
+        degree_out[entry_row[e]] += weight
+        for w in range(width):
+            held_out[e, w] = held_value[c, w]
+    for c in range(channels):
+        age = age_out[c]
+        if channel_up[c] and age < math.inf and (max_age <= 0.0 or age <= max_age + tol):
+            stats[0] += age
+            stats[1] += 1.0
+            if age > stats[2]:
+                stats[2] = age
