@@ -346,3 +346,16 @@ def test_halted_robots_coast_or_park_and_stop_adapting(mj):
     remove = np.any(setup.links == 2, axis=1)
     np.testing.assert_array_equal(ts.link_active[ts.time >= 1.5][:, remove], 0)
     np.testing.assert_array_equal(ts.link_active[:, ~remove], 1)
+
+
+def test_a_network_run_replays(mj, tmp_path):
+    """A run directory with the network's (e, ...) series loads for replay (the viewer's
+    size checks know the links' dimension)."""
+    from coopmj.sim.output import write_run
+    from coopmj.viz.replay import load_replay
+
+    setup = build(load_scenario(_lossy(mj)))
+    run = write_run(tmp_path / "run", setup, simulate(setup, progress=False), figures=False)
+    replayed, ts = load_replay(run)
+    np.testing.assert_array_equal(ts.links, setup.links)
+    assert replayed.links is not None and ts.message_age.shape[1:] == (len(setup.links), 2)

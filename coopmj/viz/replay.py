@@ -78,7 +78,7 @@ def _load_series(path: Path, setup: Setup) -> Timeseries:
     try:
         shapes = _shapes(path)
         n_max, m = len(record_times(setup)), setup.size
-        _check_sizes(shapes, n_max, m)
+        _check_sizes(shapes, n_max, m, 0 if setup.links is None else len(setup.links))
         series = Timeseries.load(path)
     except ReplayError as exc:
         raise ReplayError(f"{path.name}: {exc}") from None
@@ -134,17 +134,20 @@ def _header(f, name: str) -> tuple[tuple[int, ...], np.dtype]:
     return shape, dtype
 
 
-def _check_sizes(shapes: dict, n_max: int, m: int) -> None:
+def _check_sizes(shapes: dict, n_max: int, m: int, e: int = 0) -> None:
     """Refuse, before anything is read, a series of other robots than the scenario's or one
     larger than its field can be in a run of this scenario (``n_max`` samples of ``m``
-    robots); the exact shapes are :class:`Timeseries`'s to check once read."""
+    robots and ``e`` network links); the exact shapes are :class:`Timeseries`'s to check
+    once read."""
     pose = shapes.get("pose", ((), None))[0]
     if len(pose) == 3 and pose[1] != m:
         raise ReplayError(f"{pose[1]} robots, but {SCENARIO} has {m}")
     spec = {f.name: f.metadata["shape"] for f in fields(Timeseries)}
     for name, (shape, _dtype) in shapes.items():
-        most = math.prod(n_max if d == "n" else m if d == "m" else d for d in spec[name])
-        if len(shape) == 0 or shape[0] > n_max or math.prod(shape) > most:
+        sizes = {"n": n_max, "m": m, "e": e}
+        most = math.prod(sizes.get(d, 0) if isinstance(d, str) else d for d in spec[name])
+        first = sizes.get(spec[name][0], n_max) if isinstance(spec[name][0], str) else n_max
+        if len(shape) == 0 or shape[0] > first or math.prod(shape) > most:
             raise ReplayError(
                 f"{name} has shape {shape}: larger than a run of {SCENARIO} records "
                 f"({n_max} samples of {m} robots)"
