@@ -4,6 +4,7 @@ with it relate to the paper's communication."""
 from __future__ import annotations
 
 import copy
+import re
 
 import numpy as np
 import pytest
@@ -262,6 +263,11 @@ def test_a_lossy_run_repeats_bit_for_bit(mj):
     assert 0 < m["network_message_loss_fraction"] < 0.5
     assert 0 < m["network_link_uptime_fraction"] < 1
     assert m["robots_active_final"] == 3
+    from coopmj.cli.run import summary
+
+    text = summary(m)
+    assert re.search(r"messages lost +0\.\d+\n", text)
+    assert re.search(r"robots active at the end +3\n", text)
     # Another seed draws other losses.
     mj2 = _lossy(copy.deepcopy(mj))
     mj2["seed"] = 1

@@ -51,6 +51,17 @@ def summary(metrics: RunMetrics) -> str:
         rows.append(("control steps at the torque limit", metrics["torque_saturation_fraction"]))
     if "wheel_slip_peak" in metrics:
         rows.append(("peak wheel slip [m/s]", metrics["wheel_slip_peak"]))
+    if "network_message_loss_fraction" in metrics:  # a network model's (docs/network.md)
+        rows += [
+            ("messages lost", metrics["network_message_loss_fraction"]),
+            (
+                "message age used, mean / max [s]",
+                f"{metrics['network_message_age_mean']:.3g} / "
+                f"{metrics['network_message_age_max']:.3g}",
+            ),
+            ("link uptime", metrics["network_link_uptime_fraction"]),
+            ("robots active at the end", f"{metrics['robots_active_final']:g}"),
+        ]
     rows += [
         (
             "simulated / wall time [s]",
