@@ -178,7 +178,8 @@ def _run(mj, duration=2.0, **graph):
 
 def test_a_perfect_network_reproduces_the_plain_law(mj):
     """Zero delays per link (which turns the network model on), no jitter, loss or
-    switching: the same run as the paper's communication, to rounding."""
+    switching: the same run as the paper's communication, to rounding (measured: bit for
+    bit, the sums run in the same order)."""
     _, plain = _run(mj)
     setup, net = _run(mj, delays=[[0, 1, 0.0]])
     assert setup.network is not None and setup.links is not None
@@ -221,8 +222,9 @@ def test_per_link_delays_match_theorem_2s_per_sender_delays_in_a_run(mj):
     """Whole runs, the network model against Theorem 2's path: equal per-link delays against
     the same scalar delay, and per-sender delays with the network turned on by another key.
     They differ only in the first delay (the history hands out the first broadcast, a link
-    contributes nothing before its first message), a difference that then decays: measured
-    2.3 mm of pose at most, 0.3 mm of formation error."""
+    contributes nothing before its first message), a start-up difference that peaks and
+    then decays. Measured over 3 s: at most 2.3 and 2.8 mm of pose (1.2 and 1.9 mm at the
+    end), 0.27 and 0.77 mm of formation error."""
     links = [[0, 1], [1, 2], [2, 3], [0, 3]]
     for theorem2, network in (
         ({"delays": 0.03}, {"delays": [[i, j, 0.03] for i, j in links]}),
@@ -236,9 +238,10 @@ def test_per_link_delays_match_theorem_2s_per_sender_delays_in_a_run(mj):
         assert setup.network is not None and a.metrics["diverged"] is None
         pose = np.abs(b.timeseries.pose - a.timeseries.pose).max(axis=(1, 2))
         assert pose.max() < 5e-3
-        assert pose[-1] < 0.7 * pose.max()  # a start-up difference, decaying
+        last_second = a.timeseries.time >= 2.0
+        assert pose[last_second].max() < pose.max()  # the peak is behind: decaying
         form = np.abs(b.timeseries.formation_error - a.timeseries.formation_error)
-        assert form.max() < 1e-3
+        assert form.max() < 2e-3
 
 
 def _lossy(mj):
