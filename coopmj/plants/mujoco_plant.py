@@ -29,6 +29,7 @@ from typing import Any
 import mujoco
 import numpy as np
 
+from ..control import adaptive
 from ..control.controller import ControlOutput, CooperativeController
 from ..control.layout import A_HAT_DOT, TAU, WIDTH
 from . import mujoco_c
@@ -114,6 +115,10 @@ class MujocoPlant:
         # Per-robot diagnostics recorded with every sample (see snapshot()); the last two as
         # 0/1: a wheel at the torque limit, a floor contact since the previous sample.
         self.extra_shapes = {"wheel_slip": (m, 2), "saturated": (m, 2), "floor_contact": (m,)}
+        # The network model's record (docs/network.md), when the controller has one.
+        self._network = controller.network
+        if self._network is not None:
+            self.extra_shapes.update(self._network.extra_shapes)
         # What the reduced model (6) sees: wheel spin inertia adds to mass and inertia.
         m_eff, i_eff = effective_parameters(self.model, self.index)
         self._params = np.column_stack([m_eff, i_eff])
@@ -189,6 +194,7 @@ class MujocoPlant:
         possible = (
             controller.compiled_law is not None
             and controller.history is None
+            and controller.network is None  # its messages are stepped from Python
             and not self._noise.active
         )
         self.fused = cfg.fused and possible
@@ -287,7 +293,24 @@ class MujocoPlant:
         out = self.controller.evaluate(t, *self._measure(self._pose, self._nu), self.a_hat)
         self.controller.commit(t, out)
         self._out[:], self._broadcast[:] = out.values, out.broadcast
+        if self._network is not None and self._network.halted.any():
+            self._halt(self._network.halted, self._network.parked)
         return hold(self._out[:, TAU : TAU + 2], *self._hold_args)
+
+    def _halt(self, halted: np.ndarray, parked: np.ndarray) -> None:
+        """Faults (docs/network.md): a stop_moving robot gets no wheel torque (it coasts),
+        a removed one is braked to rest and held there by the fixed-gain velocity loop
+        F = -K nu on its measured velocity (K the law's gains, within the torque limit
+        as every torque); neither adapts, since (19) would integrate errors of torques
+        its law never applied."""
+        self._out[halted, TAU : TAU + 2] = 0.0
+        self._out[halted, A_HAT_DOT : A_HAT_DOT + 2] = 0.0
+        if parked.any():
+            c = self.controller
+            force = adaptive.velocity_loop(self._nu[parked], np.zeros(2), c.K)
+            self._out[parked, TAU : TAU + 2] = adaptive.wheel_torques(
+                force, c.R[parked], c.L[parked]
+            )
 
     def _measure(self, pose: np.ndarray, nu: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         n = self._noise
@@ -444,6 +467,9 @@ class MujocoPlant:
         state = self._state.copy()
         self._contact.fill(0.0)  # contacts are reported per sample
         pose, nu, a_hat, tau, slip, saturated, contact = (state[v] for v in self._views)
+        extras = {"wheel_slip": slip, "saturated": saturated, "floor_contact": contact}
+        if self._network is not None:
+            extras.update(self._network.record())
         return Snapshot(
             self.time,
             pose,
@@ -452,7 +478,7 @@ class MujocoPlant:
             ControlOutput(self._out.copy(), self._broadcast.copy()),
             tau,
             self._params,
-            {"wheel_slip": slip, "saturated": saturated, "floor_contact": contact},
+            extras,
         )
 
     def physics_view(self) -> tuple[Any, Any, Any] | None:
@@ -464,7 +490,7 @@ class MujocoPlant:
         steps = max(self._k, 1)  # control periods run
         wheels = steps * 2 * self._state.shape[0]
         saturated_steps, saturated_wheels, slip_peak, slip_over, contact = self._counters
-        return {
+        metrics: PlantMetrics = {
             "torque_limit": self._limit,
             "torque_saturation_fraction": saturated_steps / steps,
             "torque_saturation_fraction_wheels": saturated_wheels / wheels,
@@ -476,3 +502,6 @@ class MujocoPlant:
             "physics_dt": self.model.opt.timestep,
             "control_dt": self._dt,
         }
+        if self._network is not None:
+            metrics.update(self._network.metrics())
+        return metrics
