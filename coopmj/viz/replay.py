@@ -78,7 +78,10 @@ def _load_series(path: Path, setup: Setup) -> Timeseries:
     try:
         shapes = _shapes(path)
         n_max, m = len(record_times(setup)), setup.size
-        _check_sizes(shapes, n_max, m, 0 if setup.links is None else len(setup.links))
+        # e: the scenario's links or, for a record whose scenario has no network model, at
+        # most one link per pair of robots
+        e = m * (m - 1) // 2 if setup.links is None else len(setup.links)
+        _check_sizes(shapes, n_max, m, e)
         series = Timeseries.load(path)
     except ReplayError as exc:
         raise ReplayError(f"{path.name}: {exc}") from None
@@ -148,7 +151,7 @@ def _check_sizes(shapes: dict, n_max: int, m: int, e: int = 0) -> None:
         most = math.prod(sizes.get(d, 0) if isinstance(d, str) else d for d in spec[name])
         first = sizes.get(spec[name][0], n_max) if isinstance(spec[name][0], str) else n_max
         if len(shape) == 0 or shape[0] > first or math.prod(shape) > most:
-            links = f", {e} network links" if "e" in spec[name] else ""
+            links = f", at most {e} links" if "e" in spec[name] else ""
             raise ReplayError(
                 f"{name} has shape {shape}: larger than a run of {SCENARIO} records "
                 f"({n_max} samples of {m} robots{links})"
