@@ -480,3 +480,37 @@ def test_live_viewer_reads_the_network_from_the_snapshots(small):
         assert "| robots dropped out | 3 |" in viewer.readout(frame)
     finally:
         server.stop()
+
+
+def test_live_viewer_draws_a_real_network_run(mj):
+    """The live path end to end on the network model itself (MuJoCo): a chord that a
+    schedule switches on at 0.5 s and robot 3 removed at 1 s. The scene draws exactly the
+    links the plant reports up, crosses out robot 3, and the read-out names it."""
+    import viser
+
+    from coopmj.viz.viewer import LiveSource, Viewer
+
+    mj["graph"]["switching"] = [
+        {"at": 0.0, "edges": [[0, 1], [1, 2], [2, 3], [0, 3]]},
+        {"at": 0.5, "edges": [[0, 1], [1, 2], [2, 3], [0, 3], [0, 2]]},
+    ]
+    mj["faults"] = [{"robot": 3, "at": 1.0, "kind": "remove"}]
+    setup = build(load_scenario(mj))
+    assert setup.links is not None and len(setup.links) == 5
+    source = LiveSource(setup)
+    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    try:
+        viewer = Viewer(server, source, "live")
+        assert len(viewer.plots._handles) == 5  # the message-age chart too
+        source.advance_to(1.5, np.inf, viewer._sample)
+        frame = source.frame()
+        assert frame.network is not None
+        up = frame.network.link_active
+        # (0, 2) up since 0.5 s; robot 3's two links down since its removal
+        assert up.sum() == 3 and not up[np.any(frame.network.links == 3, axis=1)].any()
+        viewer._push_scene(frame, labels=True)
+        assert _drawn(viewer.scene._edges.points) == 3
+        assert _drawn(viewer.scene._crosses.points) == 2  # robot 3's x: two strokes
+        assert "| robots dropped out | 3 |" in viewer.readout(frame)
+    finally:
+        server.stop()
