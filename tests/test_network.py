@@ -368,3 +368,22 @@ def test_a_network_run_replays(mj, tmp_path):
     replayed, ts = load_replay(run)
     np.testing.assert_array_equal(ts.links, setup.links)
     assert replayed.links is not None and ts.message_age.shape[1:] == (len(setup.links), 2)
+
+
+def test_the_network_sweep_spans_loss_delay_and_jitter_and_every_point_builds():
+    """scenarios/sweeps/network.yaml: at least 60 points (issue 14) over packet loss x delay
+    x jitter, each a scenario that builds, with a network model wherever loss or jitter is
+    set, and the damping on robot 0 only (the sweep's comment says why)."""
+    from coopmj.scenario import build, load_scenario
+    from coopmj.sweep.spec import load_spec
+
+    from .conftest import SCENARIOS
+
+    spec = load_spec(SCENARIOS / "sweeps" / "network.yaml")
+    assert len(spec.points) >= 60
+    assert spec.axis_keys == ["graph.packet_loss", "graph.delays", "graph.jitter"]
+    for point in spec.points:
+        setup = build(load_scenario(point.scenario))
+        g = point.scenario["graph"]
+        assert (setup.network is not None) == bool(g["packet_loss"] or g["jitter"])
+        assert list(setup.mu) == [0.1, 0.0, 0.0, 0.0, 0.0]
