@@ -105,18 +105,22 @@ def test_compiled_controller_matches_numpy(traj, law, frame, dynamics, adapt, li
             assert inside.any() and not inside.all() and np.all(np.abs(a.nu_d[:, col]) <= bound)
 
 
-@pytest.mark.parametrize("bounds,freeze", [(True, False), (False, True), (True, True)])
+@pytest.mark.parametrize(
+    "bounds,at_limit",
+    [(True, True), (False, False), (True, False), (False, "directional"), (True, "directional")],
+)
 @pytest.mark.parametrize("delayed", [False, True], ids=["current", "delayed"])
-def test_compiled_projection_and_freeze_match_numpy(bounds, freeze, delayed):
-    """Projection of (19) onto a box and (19) stopped at the torque limit: the compiled
-    twin zeroes the same components as the numpy reference, and both do zero some."""
+def test_compiled_projection_and_freeze_match_numpy(bounds, at_limit, delayed):
+    """Projection of (19) onto a box and (19) stopped at the torque limit (wholly or
+    directionally): the compiled twin zeroes the same components as the numpy reference,
+    and both do zero some."""
     m = 8
     rng = np.random.default_rng(5)
     box = EstimateBoundsCfg(mass=[0.5, 10.0], inertia=[0.005, 0.5])
     params = ControllerCfg(
         mu=0.5,
         estimate_bounds=box if bounds else None,
-        adapt_when_saturated=not freeze,
+        adapt_when_saturated=at_limit,
     )
     graph = make_graph("ring", m)
     offsets = rng.normal(size=(m, 2))

@@ -113,8 +113,9 @@ def test_adapt_when_saturated_needs_the_limit_from_the_plant(mj):
 
 
 def test_robust_mass_sweep_is_the_plain_one_with_both_options():
-    """The shipped robust sweep runs the plain sweep's 120 points, each with the box and
-    conditional integration (and each point's box holds its initial estimate: it loads)."""
+    """The shipped robust sweep runs the plain sweep's 120 points, each with the box,
+    directional conditional integration and speed-limited motors (and each point's box
+    holds its initial estimate: it loads)."""
     import yaml
 
     from coopmj.sweep.spec import load_spec
@@ -128,4 +129,49 @@ def test_robust_mass_sweep_is_the_plain_one_with_both_options():
     assert len(robust.points) == 120
     for point in robust.points:
         assert point.scenario["controller"]["estimate_bounds"] is not None
-        assert point.scenario["controller"]["adapt_when_saturated"] is False
+        assert point.scenario["controller"]["adapt_when_saturated"] == "directional"
+        assert point.scenario["robots"]["no_load_speed"] == 60.0
+
+
+def test_directional_stop_keeps_only_rates_that_do_not_deepen_saturation():
+    """adaptive.stop_saturating on one robot (R = 0.05, L = 0.16, limit 0.5) accelerating
+    (nu_d,v' = 1) and turning left (nu_d,w' = 1): tau = Bbar^-1 diag(nu_d') a_hat rises
+    on both wheels with m_hat and on the right wheel with I_hat (falls on the left)."""
+    from coopmj.control.adaptive import stop_saturating
+
+    R, L, nd = np.array([0.05]), np.array([0.16]), np.array([[1.0, 1.0]])
+
+    def stop(tau, rate):
+        return stop_saturating(np.array([rate]), np.array([tau]), nd, R, L, 0.5)[0].tolist()
+
+    # Right wheel at +limit: a rising m_hat or I_hat would push it further, falling ones not.
+    assert stop([0.5, 0.1], [1.0, 1.0]) == [0.0, 0.0]
+    assert stop([0.5, 0.1], [-1.0, -1.0]) == [-1.0, -1.0]
+    # Left wheel at +limit: I_hat lowers its torque when it rises, so only m_hat stops.
+    assert stop([0.1, 0.5], [1.0, 1.0]) == [0.0, 1.0]
+    # At -limit the directions flip: a falling m_hat or I_hat deepens the right wheel's.
+    assert stop([-0.5, 0.1], [1.0, -1.0]) == [1.0, 0.0]
+    assert stop([-0.5, 0.1], [-1.0, 1.0]) == [0.0, 1.0]
+    # Both wheels at opposite limits (turning): a rising m_hat deepens the right wheel's,
+    # so it stops although it eases the left; a falling I_hat eases both and is kept.
+    assert stop([0.5, -0.5], [1.0, -1.0]) == [0.0, -1.0]
+    assert stop([0.5, -0.5], [-1.0, 1.0]) == [0.0, 0.0]
+    # Off the limit, or with nu_d' = 0 (the torque does not depend on a_hat), (19) is kept.
+    assert stop([0.49, -0.49], [1.0, 1.0]) == [1.0, 1.0]
+    zero = stop_saturating(np.array([[1.0, 1.0]]), np.array([[0.5, 0.5]]), 0 * nd, R, L, 0.5)
+    assert zero.tolist() == [[1.0, 1.0]]
+
+
+def test_directional_stop_lets_an_overestimate_fall_at_the_limit(mj):
+    """Estimates starting at 32 kg for robots of 2-6 kg saturate the wheels from the first
+    commands. Stopped wholly at the limit they stay there (31.5-32 kg after 3 s); stopped
+    only in the direction that deepens saturation, they fall below 4 kg."""
+    mj["controller"]["initial_estimates"] = {"mass": 32.0, "inertia": 0.01}
+    finals = {}
+    for mode in (False, "directional"):
+        mj["controller"]["adapt_when_saturated"] = mode
+        a_hat, result = _estimates(mj)
+        assert result.timeseries.saturated[:50].any()  # saturated within the first 0.5 s
+        finals[mode] = a_hat[-1, :, 0]
+    assert np.all(finals[False] > 31.0), finals
+    assert np.all(finals["directional"] < 4.0), finals

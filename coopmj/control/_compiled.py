@@ -105,8 +105,9 @@ class LawConstants(NamedTuple):
     on nu_d (speed [m/s], rate [rad/s]; inf: off, see :mod:`.command`), and the torque
     limit at which (19) stops (inf: none)."""
     flags: np.ndarray
-    """(6,) int 0/1: corrected law, chained gain frame, kinematic dynamics, adapt, projection
-    of (19) onto ``bounds``, (19) stopped at the torque limit."""
+    """(6,) int: corrected law, chained gain frame, kinematic dynamics, adapt, projection
+    of (19) onto ``bounds`` (each 0/1), and (19) at the torque limit: :data:`ADAPT_AT_LIMIT`,
+    :data:`STOP_AT_LIMIT` or :data:`DIRECTIONAL_AT_LIMIT`."""
     bounds: np.ndarray
     """(2, 2) the projection box, rows (mass, inertia) of [lo, hi] (infinite: none)."""
     robot: np.ndarray
@@ -117,6 +118,12 @@ class LawConstants(NamedTuple):
     """... its column indices ..."""
     weights: np.ndarray
     """... and its weights."""
+
+
+ADAPT_AT_LIMIT, STOP_AT_LIMIT, DIRECTIONAL_AT_LIMIT = 0, 1, 2
+"""(19) at the torque limit: unchanged (the paper), stopped for the robot (conditional
+integration) or stopped only in the components that drive a saturated wheel further into
+its limit (directional; :func:`.adaptive.stop_saturating`)."""
 
 
 def pack_law(
@@ -139,15 +146,20 @@ def pack_law(
     adjacency,
     command_speed: float = math.inf,
     command_rate: float = math.inf,
+    directional: bool = False,
 ) -> LawConstants:
     """The constants of laws (13)-(14) / (20)-(21) and (18)-(19) for m robots, packed;
     ``bounds`` (2, 2) the projection box of (19) (infinite: none), ``freeze_limit`` the
     torque limit at which (19) stops (None: never), ``adjacency`` a scipy CSR matrix (the
     graph's weighted adjacency); ``command_speed``, ``command_rate`` the soft limits on
-    nu_d (inf: off, the paper's law)."""
+    nu_d (inf: off, the paper's law); ``directional``: at ``freeze_limit`` stop only the
+    components of (19) that push a saturated wheel further into the limit."""
     bounds = np.ascontiguousarray(bounds, dtype=float).reshape(2, 2)
     project = bool(np.any(np.isfinite(bounds)))
-    freeze = freeze_limit is not None
+    if freeze_limit is None:
+        freeze = ADAPT_AT_LIMIT
+    else:
+        freeze = DIRECTIONAL_AT_LIMIT if directional else STOP_AT_LIMIT
     limit = np.inf if freeze_limit is None else float(freeze_limit)
     return LawConstants(
         gains=np.array([k3, *K, *Gamma, h, command_speed, command_rate, limit], dtype=float),
@@ -226,8 +238,9 @@ def cooperative_law(
     a_hat_dot_out,
 ):
     """Laws (13)-(14) / (20)-(21) with ``received`` neighbour broadcasts, then (18)-(19),
-    optionally projected onto ``bounds`` and stopped at the torque limit (beyond the paper:
-    :func:`.adaptive.project_rate`, :func:`.adaptive.freeze_saturated`)."""
+    optionally projected onto ``bounds`` and stopped (wholly or directionally) at the torque
+    limit (beyond the paper: :func:`.adaptive.project_rate`, :func:`.adaptive.freeze_saturated`,
+    :func:`.adaptive.stop_saturating`)."""
     k3, K1, K2, G1, G2, h = gains[0], gains[1], gains[2], gains[3], gains[4], gains[5]
     limit = gains[8]
     corrected, chained_gain, kinematic, adapt = flags[0], flags[1], flags[2], flags[3]
@@ -285,8 +298,19 @@ def cooperative_law(
                 rate, a = a_hat_dot_out[j, i], a_hat[j, i]
                 if (a <= bounds[i, 0] and rate < 0.0) or (a >= bounds[i, 1] and rate > 0.0):
                     a_hat_dot_out[j, i] = 0.0
-        if freeze and (abs(tau_r) >= limit or abs(tau_l) >= limit):
+        if freeze == STOP_AT_LIMIT and (abs(tau_r) >= limit or abs(tau_l) >= limit):
             a_hat_dot_out[j, 0], a_hat_dot_out[j, 1] = 0.0, 0.0
+        elif freeze == DIRECTIONAL_AT_LIMIT:
+            # d tau / d a_hat = Bbar^-1 diag(nu_d'): a component of the rate is stopped if
+            # it raises |tau| of a wheel at the limit (right wheel: +yaw, left: -yaw).
+            cv, cw = 0.5 * R * ndv_dot, R * ndw_dot / (2.0 * L)
+            for tau_k, side in ((tau_r, 1.0), (tau_l, -1.0)):
+                if abs(tau_k) >= limit:
+                    sign = 1.0 if tau_k > 0.0 else -1.0
+                    if sign * cv * a_hat_dot_out[j, 0] > 0.0:
+                        a_hat_dot_out[j, 0] = 0.0
+                    if sign * side * cw * a_hat_dot_out[j, 1] > 0.0:
+                        a_hat_dot_out[j, 1] = 0.0
 
 
 @numba.njit(**_JIT)

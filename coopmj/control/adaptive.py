@@ -37,6 +37,7 @@ __all__ = [
     "freeze_saturated",
     "lyapunov_dynamic",
     "project_rate",
+    "stop_saturating",
     "velocity_loop",
     "wheel_torques",
 ]
@@ -93,6 +94,31 @@ def freeze_saturated(a_hat_dot: np.ndarray, tau: np.ndarray, limit: float) -> np
     velocity error it leaves is not one that a_hat can explain)."""
     saturated = np.any(np.abs(tau) >= limit, axis=-1, keepdims=True)
     return np.where(saturated, 0.0, a_hat_dot)
+
+
+def stop_saturating(
+    a_hat_dot: np.ndarray,
+    tau: np.ndarray,
+    nu_d_dot: np.ndarray,
+    R: np.ndarray,
+    L: np.ndarray,
+    limit: float,
+) -> np.ndarray:
+    """(19) stopped only where it would drive a saturated wheel further into its limit
+    (directional conditional integration, beyond the paper; docs/robust_adaptation.md).
+
+    The estimates enter the torques of (18) through tau = Bbar^-1 diag(nu_d') a_hat, so
+    component i of a_hat' changes wheel k's torque at the rate c_ki a_hat'_i with
+    c_k = (R nu_d,v' / 2, +-R nu_d,w' / (2 L)) (+ right wheel, - left). For every wheel with
+    |tau_k| >= ``limit``, a component with sign(tau_k) c_ki a_hat'_i > 0 is set to 0; the
+    others, which lower |tau_k| or leave it, keep (19)'s rate. ``R``, ``L`` (m,)."""
+    cv = (0.5 * R * nu_d_dot[..., 0])[..., None]  # (m, 1), the same for both wheels
+    cw = (R * nu_d_dot[..., 1] / (2 * L))[..., None] * np.array([1.0, -1.0])  # (m, 2)
+    push = np.sign(tau) * (np.abs(tau) >= limit)  # (m, 2): +-1 at the limit, else 0
+    raises_v = np.any(push * cv * a_hat_dot[..., :1] > 0, axis=-1)
+    raises_w = np.any(push * cw * a_hat_dot[..., 1:] > 0, axis=-1)
+    stopped = np.stack([raises_v, raises_w], axis=-1)
+    return np.where(stopped, 0.0, a_hat_dot)
 
 
 def velocity_loop(nu: np.ndarray, nu_d: np.ndarray, K: np.ndarray) -> np.ndarray:

@@ -83,7 +83,9 @@ class ControllerCfg:
     """Soft limits on nu_d (beyond the paper); None: nu_d = P^-1 eta exactly, as in (18)."""
     estimate_bounds: EstimateBoundsCfg | None = None
     """Projection of (19) onto a box (beyond the paper); null: the paper's unprojected law."""
-    adapt_when_saturated: bool = True
+    adapt_when_saturated: bool | Literal["directional"] = True
     """False stops (19) for a robot while one of its wheels is at the torque limit
-    (conditional integration, beyond the paper); true: the paper's law, which keeps
-    adapting. No effect without a known torque limit."""
+    (conditional integration, beyond the paper); ``directional`` stops only the components
+    of (19) that would drive a saturated wheel further into its limit (directional
+    conditional integration); true: the paper's law, which keeps adapting. No effect
+    without a known torque limit (docs/robust_adaptation.md)."""

@@ -101,7 +101,7 @@ class CooperativeController:
         reference implementation; both compute the same outputs to rounding.
     torque_limit
         The actuators' limit |tau| <= torque_limit [N m] per wheel, which
-        ``cfg.adapt_when_saturated = False`` needs to know when to stop (19); None: no
+        ``cfg.adapt_when_saturated`` (false or directional) needs to know when to stop (19); None: no
         limit known (the law then never stops adapting).
     """
 
@@ -141,8 +141,11 @@ class CooperativeController:
         without ``cfg.estimate_bounds`` (projection is then the identity)."""
         self.torque_limit = torque_limit
         self._freeze_limit = (
-            None if cfg.adapt_when_saturated or torque_limit is None else float(torque_limit)
+            None
+            if cfg.adapt_when_saturated is True or torque_limit is None
+            else float(torque_limit)
         )
+        self._directional = cfg.adapt_when_saturated == "directional"
         self._kernels = None
         self.compiled_law: LawConstants | None = None
         """The law's constants as the kernels of :mod:`._compiled` take them (if compiled)."""
@@ -172,6 +175,7 @@ class CooperativeController:
                 adjacency=graph.adjacency,
                 command_speed=math.inf if p.command_limits is None else p.command_limits.speed,
                 command_rate=math.inf if p.command_limits is None else p.command_limits.rate,
+                directional=self._directional,
             )
 
     @property
@@ -222,7 +226,11 @@ class CooperativeController:
         tau = adaptive.wheel_torques(force, self.R, self.L)
         if p.estimate_bounds is not None:
             a_hat_dot = adaptive.project_rate(a_hat, a_hat_dot, self.estimate_bounds)
-        if self._freeze_limit is not None:
+        if self._freeze_limit is not None and self._directional:
+            a_hat_dot = adaptive.stop_saturating(
+                a_hat_dot, tau, nu_d_dot, self.R, self.L, self._freeze_limit
+            )
+        elif self._freeze_limit is not None:
             a_hat_dot = adaptive.freeze_saturated(a_hat_dot, tau, self._freeze_limit)
         return ControlOutput.from_fields(
             s,

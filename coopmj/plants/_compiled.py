@@ -47,7 +47,7 @@ from ..control._compiled import cache_while_current, evaluate_current, record_sh
 
 SOURCES = (Path(layout.__file__), Path(law.__file__))
 """The files other than this one whose contents the kernels compile in."""
-SOURCES_SHA256 = "fe445426c6e77587a09fc290bd4603efce840d4b978792434568463c346e75c2"
+SOURCES_SHA256 = "382d9a6cbbc95ed492a9488147a5d2b1fb7e7d246324abc3a715c9c80fc30638"
 """Their :func:`..control._compiled.sources_sha256` when this file was last updated."""
 
 _JIT = dict(cache=cache_while_current(__name__, SOURCES, SOURCES_SHA256), nogil=True)
@@ -108,6 +108,8 @@ class LoopArgs(NamedTuple):
     """The warning counters at the start: any rise stops the run."""
     limit: float
     """Torque limit (inf: none)."""
+    back_emf: float
+    """The motors' back-EMF constant limit / no-load speed [N m s] (0: no speed limit)."""
     dt: float
     """Control period."""
     state: np.ndarray
@@ -291,20 +293,29 @@ def integrate_estimates(a_hat_dot, dt, bounds, state):
 
 
 @numba.njit(**_JIT)
-def hold(tau, limit, robot_adr, ctrl, state):
-    """The law's wheel torques, clipped to +-limit, into ``ctrl`` and ``state`` (with the
-    wheels at the limit flagged) for the coming control period. Returns False, with nothing
-    held, if a torque is not finite."""
+def hold(tau, limit, back_emf, robot_adr, qvel, ctrl, state):
+    """The law's wheel torques into ``ctrl`` and ``state`` (with the wheels at the limit
+    flagged) for the coming control period. Returns False, with nothing held, if a torque
+    is not finite.
+
+    Without a speed limit (``back_emf`` 0) a torque is clipped to +-limit. With one, the
+    motor is a DC motor whose drive voltage is bounded (beyond the paper,
+    docs/motor_speed_limit.md): the actuator delivers ``ctrl - back_emf * omega`` (MuJoCo's
+    affine bias), so the drive adds the back-EMF of the wheel speed omega read now and
+    clips the sum (the voltage) to +-limit: the law's torque is delivered at the start of
+    the period while it lies in [-limit - k omega, limit - k omega], and no torque at all
+    at the no-load speed limit / k."""
     for j in range(tau.shape[0]):
         if not (math.isfinite(tau[j, 0]) and math.isfinite(tau[j, 1])):
             return False
     for j in range(tau.shape[0]):
         for k in range(2):
-            x = tau[j, k]
+            emf = back_emf * qvel[robot_adr[j, ADR_WHEEL_QVEL + k]] if back_emf > 0.0 else 0.0
+            x = tau[j, k] + emf
             at_limit = x >= limit or x <= -limit
             if at_limit:
                 x = limit if x > 0 else -limit
-            state[j, TORQUE + k] = x
+            state[j, TORQUE + k] = x - emf
             state[j, SATURATED + k] = 1.0 if at_limit else 0.0
             ctrl[robot_adr[j, ADR_CTRL + k]] = x
     return True
@@ -331,6 +342,7 @@ def control_period(
     slip_threshold,
     warnings0,
     limit,
+    back_emf,
     dt,
     state,
     counters,
@@ -389,7 +401,7 @@ def control_period(
         out,
         s,
     )
-    return hold(out[:, layout.TAU : layout.TAU + 2], limit, robot_adr, ctrl, state)
+    return hold(out[:, layout.TAU : layout.TAU + 2], limit, back_emf, robot_adr, qvel, ctrl, state)
 
 
 @intrinsic
@@ -452,6 +464,7 @@ def run_periods(
     slip_threshold,
     warnings0,
     limit,
+    back_emf,
     dt,
     state,
     counters,
@@ -524,6 +537,7 @@ def run_periods(
             slip_threshold,
             warnings0,
             limit,
+            back_emf,
             dt,
             state,
             counters,

@@ -45,7 +45,7 @@ SOURCES = (
     Path(delay.__file__),
 )
 """The files other than this one whose contents the kernels compile in."""
-SOURCES_SHA256 = "36d81e907b528c99712378d690aa435f53115f09411647dcd481830a5b3edac2"
+SOURCES_SHA256 = "4a10af169cbdc3a7cb0ae50e063665280fff7eb8f6a466c6b85c4bccf54bc5d7"
 """Their :func:`..control._compiled.sources_sha256` when this file was last updated."""
 
 # error_model="numpy": a division by zero gives inf or NaN, as in scipy's numpy arithmetic,

@@ -63,6 +63,7 @@ class PlantMetrics(TypedDict, total=False):
 
     # the MuJoCo plant: physics honesty
     torque_limit: float | None  # [N m]; None: unlimited
+    no_load_speed: float | None  # [rad/s] the motors' speed limit; None: none
     torque_saturation_fraction: float  # of control periods with a clipped wheel
     torque_saturation_fraction_wheels: float  # of wheel-periods clipped
     wheel_slip_peak: float  # [m/s]

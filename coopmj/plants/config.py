@@ -97,6 +97,10 @@ class MujocoPlantCfg:
     """Control period [s], a multiple of ``physics_dt``: torques are held over it."""
     torque_limit: float | None = None
     """Per-wheel motor torque limit [N m]; None: unlimited."""
+    no_load_speed: float | None = None
+    """The motors' no-load speed [rad/s] (needs ``torque_limit``): a DC motor's torque-speed
+    line, the torque falling from the limit at rest to 0 at this wheel speed (back-EMF,
+    beyond the paper); None: no speed limit, the torque is only clipped to the limit."""
     noise: NoiseCfg = field(default_factory=NoiseCfg)
     """Sensor noise on what the controller measures."""
     noise_seed: int = 0

@@ -60,6 +60,24 @@ _REFERENCE_BLOCK = 256
 """Control instants whose reference is computed together (one vectorised call)."""
 
 
+def motor_back_emf(model: mujoco.MjModel, index, cfg: MujocoPlantCfg) -> float:
+    """The motors' back-EMF constant k = torque_limit / no_load_speed [N m s] (0 without a
+    speed limit), set into ``model``: each motor becomes MuJoCo's affine actuator
+    ``ctrl - k omega`` on its wheel hinge (velocity-dependent bias, integrated implicitly by
+    ``implicitfast`` like any actuator damping), so that a wheel spinning free under a
+    voltage-limited drive tends to the no-load speed instead of running away. The drive's
+    side (adding k omega to the command, clipping the voltage) is :func:`._compiled.hold`."""
+    if cfg.no_load_speed is None:
+        return 0.0
+    if cfg.torque_limit is None:
+        raise ValueError("no_load_speed needs a torque_limit (the stall torque)")
+    k = float(cfg.torque_limit) / float(cfg.no_load_speed)
+    ids = np.asarray(index.actuator_id).reshape(-1)
+    model.actuator_biastype[ids] = mujoco.mjtBias.mjBIAS_AFFINE
+    model.actuator_biasprm[ids, :3] = (0.0, 0.0, -k)
+    return k
+
+
 @contextmanager
 def mujoco_warnings() -> Iterator[list[str]]:
     """Collect MuJoCo's warning texts into the yielded list, instead of MuJoCo printing them
@@ -120,6 +138,7 @@ class MujocoPlant:
         self._substeps = int(round(cfg.control_dt / cfg.physics_dt))
         self._dt = cfg.control_dt
         self._limit = cfg.torque_limit
+        self._back_emf = motor_back_emf(self.model, self.index, cfg)
         self._noise = cfg.noise
         self._rng = np.random.default_rng([cfg.noise_seed, 1])
         self._k = 0  # control steps taken; time = k * control_dt, no drift
@@ -178,6 +197,7 @@ class MujocoPlant:
             slip_threshold=SLIP_THRESHOLD,
             warnings0=self._warnings0,
             limit=np.inf if self._limit is None else float(self._limit),
+            back_emf=self._back_emf,
             dt=self._dt,
             state=self._state,
             counters=self._counters,
@@ -466,6 +486,7 @@ class MujocoPlant:
         saturated_steps, saturated_wheels, slip_peak, slip_over, contact = self._counters
         return {
             "torque_limit": self._limit,
+            "no_load_speed": self.cfg.no_load_speed,
             "torque_saturation_fraction": saturated_steps / steps,
             "torque_saturation_fraction_wheels": saturated_wheels / wheels,
             "wheel_slip_peak": float(slip_peak),

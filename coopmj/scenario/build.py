@@ -183,6 +183,7 @@ def plant_cfg(
             physics_dt=s.physics_dt,
             control_dt=s.control_dt,
             torque_limit=s.robots.torque_limit,
+            no_load_speed=s.robots.no_load_speed,
             noise=s.sensing.noise,
             # A stream of its own: noise never shifts the draws of the true parameters.
             noise_seed=s.seed,

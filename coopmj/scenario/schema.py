@@ -104,6 +104,11 @@ class RobotsCfg:
     torque_limit: float | None = bound(None, gt=0.0)
     """Per-wheel motor torque limit [N m] (MuJoCo plant); None: unlimited. Default by plant:
     ideal None, mujoco 0.5 (:data:`PLANT_DEFAULTS`)."""
+    no_load_speed: float | None = bound(None, gt=0.0)
+    """The motors' no-load wheel speed [rad/s] (MuJoCo plant, needs ``torque_limit``, the
+    stall torque): the torque available falls linearly with the wheel speed, to 0 at this
+    speed (a DC motor's back-EMF under a bounded drive voltage, beyond the paper,
+    docs/motor_speed_limit.md). None: no speed limit, only the torque clip."""
 
 
 @dataclass(kw_only=True)

@@ -224,6 +224,14 @@ def validate(s: Scenario) -> None:
             "robots.torque_limit",
             "is applied by the MuJoCo plant only; allowed with plant: ideal: null",
         )
+    if s.robots.no_load_speed is not None and (
+        s.plant != "mujoco" or s.robots.torque_limit is None
+    ):
+        raise ScenarioError(
+            "robots.no_load_speed",
+            "is the speed limit of the MuJoCo plant's motors, whose stall torque is "
+            "robots.torque_limit; allowed: null, or with plant: mujoco and a torque_limit",
+        )
     if s.expect is not None and s.expect.after >= s.duration:
         raise ScenarioError(
             "expect.after", f"got {s.expect.after:g}; allowed: < duration ({s.duration:g})"

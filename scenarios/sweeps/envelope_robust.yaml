@@ -1,7 +1,10 @@
 # The grid of envelope.yaml (the paper's law) with the robust options beyond the paper on:
 # projection of (19) onto a box that holds every robot's effective mass and inertia, (19)
-# stopped while a wheel is at the torque limit (docs/robust_adaptation.md), and soft
-# command limits on nu_d (docs/command_limits.md). With the stiff wheel contacts the paper's
+# stopped in the components that would drive a wheel at the torque limit further into it
+# (directional conditional integration, docs/robust_adaptation.md), soft command limits on
+# nu_d (docs/command_limits.md), and motors with a speed limit (back-EMF, no-load speed
+# 60 rad/s, docs/motor_speed_limit.md): a plant option, so unlike the others it changes the
+# robot, not the law; without it 26 points went unstable with the wheels spinning free. With the stiff wheel contacts the paper's
 # gains and the limits alone (1.5 m/s, 1 rad/s) went unstable at 19 s on the main job;
 # with (19) also stopped at the limit they converge (README, "Beyond the paper").
 # 3 x 2 x 3 x 3 x 3 = 162 points of 60 s simulated; success = the base's expect (formation < 5 cm,
@@ -9,11 +12,12 @@
 #   coopmj sweep scenarios/sweeps/envelope_robust.yaml   # -> runs/sweeps/envelope-robust/
 base: ../mujoco_circle.yaml
 name: envelope-robust
-description: the operating envelope of envelope.yaml with projection, conditional integration and command limits on
+description: the operating envelope of envelope.yaml with projection, directional conditional integration, command limits and speed-limited motors
 set:
   controller.estimate_bounds: {mass: [0.2, 40.0], inertia: [0.005, 0.5]}
   controller.command_limits: {speed: 1.5, rate: 1.0}
-  controller.adapt_when_saturated: false
+  controller.adapt_when_saturated: directional
+  robots.no_load_speed: 60.0
 zip:
   - {graph.weight: [0.1, 0.3, 1.0], controller.mu: [0.1, 0.3, 1.0]}
   - {controller.K: [[10.0, 1.0], [20.0, 2.0]]}

@@ -1,18 +1,20 @@
-# mass_uncertainty.yaml with both options beyond the paper (docs/robust_adaptation.md):
-# (19) projected onto a box of estimates, and stopped for a robot while one of its wheels
-# is at the 0.5 N m torque limit (conditional integration). The box must hold every initial
+# mass_uncertainty.yaml with the options beyond the paper (docs/robust_adaptation.md):
+# (19) projected onto a box of estimates, and stopped in the components that would drive a
+# wheel at the 0.5 N m torque limit further into it (directional conditional integration),
+# on motors with a speed limit (back-EMF, no-load speed 60 rad/s, docs/motor_speed_limit.md;
+# a plant option: it changes the robot, not the law). The box must hold every initial
 # estimate of the axis (0.25-32 kg) and the effective parameters (true mass 0.4-7.6 kg plus
 # the wheels' spin inertia), so it is wide; what it removes is the negative and runaway
-# estimates. Same 120 points as the plain sweep; measured 101/120 (plain: 103/120):
-# stopping (19) at the limit freezes a 32 kg initial estimate in runs that saturate from
-# the start (docs/robust_adaptation.md).
+# estimates. Same 120 points as the plain sweep. Measured: see docs/robust_adaptation.md
+# (the earlier pair, box + adapt_when_saturated: false on unlimited motors, 98/120).
 #   coopmj sweep scenarios/sweeps/mass_uncertainty_robust.yaml  # -> runs/sweeps/mass-uncertainty-robust/
 base: ../mujoco_circle.yaml
 name: mass-uncertainty-robust
-description: the mass-uncertainty sweep with projection of (19) and no adaptation at the torque limit
+description: the mass-uncertainty sweep with projection of (19), directional conditional integration and speed-limited motors
 set:
   controller.estimate_bounds: {mass: [0.2, 40.0], inertia: [0.005, 0.5]}
-  controller.adapt_when_saturated: false
+  controller.adapt_when_saturated: directional
+  robots.no_load_speed: 60.0
 axes:
   robots.mass.spread: [0.0, 0.25, 0.5, 0.75, 0.9]
   controller.initial_estimates.mass: [0.25, 1.0, 4.0, 8.0, 16.0, 32.0]
