@@ -58,7 +58,11 @@ def main() -> None:
         axes,
         (
             ("the paper's law", args.plain),
-            ("projection + conditional integration + command limits", args.robust),
+            (
+                "projection + directional cond. integration + command limits,\n"
+                "motors speed-limited (60 rad/s)",
+                args.robust,
+            ),
         ),
         strict=True,
     ):
