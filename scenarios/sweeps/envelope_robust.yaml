@@ -4,9 +4,14 @@
 # (directional conditional integration, docs/robust_adaptation.md), soft command limits on
 # nu_d (docs/command_limits.md), and motors with a speed limit (back-EMF, no-load speed
 # 60 rad/s, docs/motor_speed_limit.md): a plant option, so unlike the others it changes the
-# robot, not the law; without it 26 points went unstable with the wheels spinning free. With the stiff wheel contacts the paper's
-# gains and the limits alone (1.5 m/s, 1 rad/s) went unstable at 19 s on the main job;
-# with (19) also stopped at the limit they converge (README, "Beyond the paper").
+# robot, not the law; without it 26 points went unstable with the wheels spinning free.
+# With the stiff wheel contacts the paper's gains and the limits alone (1.5 m/s, 1 rad/s)
+# went unstable at 19 s on the main job; with (19) also stopped at the limit they converge
+# (README, "Beyond the paper").
+# Measured: 143/162 (88 %; the earlier set, a full stop at the limit on unlimited motors:
+# 123/162). Every point converges; the 19 that fail all start 1.5 m off on the 4 m circle
+# at 0.25 rad/s and settle below 5 cm at 50.04-53.2 s, after the window opens at 50 s
+# (docs/robust_adaptation.md).
 # 3 x 2 x 3 x 3 x 3 = 162 points of 60 s simulated; success = the base's expect (formation < 5 cm,
 # centroid < 10 cm from 50 s on).
 #   coopmj sweep scenarios/sweeps/envelope_robust.yaml   # -> runs/sweeps/envelope-robust/
