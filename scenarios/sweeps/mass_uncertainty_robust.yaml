@@ -5,8 +5,9 @@
 # a plant option: it changes the robot, not the law). The box must hold every initial
 # estimate of the axis (0.25-32 kg) and the effective parameters (true mass 0.4-7.6 kg plus
 # the wheels' spin inertia), so it is wide; what it removes is the negative and runaway
-# estimates. Same 120 points as the plain sweep. Measured: see docs/robust_adaptation.md
-# (the earlier pair, box + adapt_when_saturated: false on unlimited motors, 98/120).
+# estimates. Same 120 points as the plain sweep. Measured: 120/120 (the earlier pair, box +
+# adapt_when_saturated: false on unlimited motors: 98/120; on speed-limited motors the full
+# stop passes 21 of those 22, the directional stop all; docs/robust_adaptation.md).
 #   coopmj sweep scenarios/sweeps/mass_uncertainty_robust.yaml  # -> runs/sweeps/mass-uncertainty-robust/
 base: ../mujoco_circle.yaml
 name: mass-uncertainty-robust
