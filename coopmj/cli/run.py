@@ -51,6 +51,17 @@ def summary(metrics: RunMetrics) -> str:
         rows.append(("control steps at the torque limit", metrics["torque_saturation_fraction"]))
     if "wheel_slip_peak" in metrics:
         rows.append(("peak wheel slip [m/s]", metrics["wheel_slip_peak"]))
+    if "network_message_loss_fraction" in metrics:  # a network model's (docs/network.md)
+        rows += [
+            ("messages lost", metrics["network_message_loss_fraction"]),
+            (
+                "message age used, mean / max [s]",
+                f"{metrics['network_message_age_mean']:.3g} / "
+                f"{metrics['network_message_age_max']:.3g}",
+            ),
+            ("link uptime", metrics["network_link_uptime_fraction"]),
+            ("robots active at the end", f"{metrics['robots_active_final']:g}"),
+        ]
     rows += [
         (
             "simulated / wall time [s]",
@@ -89,13 +100,22 @@ def summary(metrics: RunMetrics) -> str:
 
 def warn_feasibility(setup: Setup) -> list[str]:
     """Print on stderr, one line each, what the reference needs beyond the robots' torque
-    limit or traction (:mod:`coopmj.scenario.feasibility`); the exit status is not
-    changed. Returns the warnings."""
+    limit or traction (:mod:`coopmj.scenario.feasibility`) and, with a network model, how
+    connected its graphs stay (:mod:`coopmj.scenario.connectivity`, notes and warnings);
+    the exit status is not changed. Returns the warnings."""
+    from ..scenario.connectivity import connectivity_notes
     from ..scenario.feasibility import feasibility_warnings
 
     warnings = feasibility_warnings(setup.scenario)
     for w in warnings:
         print(f"coopmj: warning: {w}", file=sys.stderr)
+    if setup.network is not None:
+        for line in connectivity_notes(setup.scenario):
+            if line.startswith("warning: "):
+                warnings.append(line.removeprefix("warning: "))
+                print(f"coopmj: {line}", file=sys.stderr)
+            else:
+                print(f"coopmj: note: {line}", file=sys.stderr)
     return warnings
 
 
