@@ -5,7 +5,7 @@ from __future__ import annotations
 import reprlib
 from typing import Any
 
-__all__ = ["ScenarioError", "shown"]
+__all__ = ["ScenarioError", "check_timed_robot", "shown"]
 
 
 class ScenarioError(ValueError):
@@ -46,3 +46,12 @@ def shown(value: Any) -> str:
         half = (SHOWN_CHARS - 3) // 2
         text = f"{text[:half]}...{text[-half:]}"
     return text
+
+
+def check_timed_robot(path: str, robot: int, at: float, robots: int, duration: float) -> None:
+    """Refuse an entry ``path`` (a push, a payload change, a fault) that names a robot the
+    scenario lacks or a time ``at`` not before the run's end."""
+    if robot >= robots:
+        raise ScenarioError(f"{path}.robot", f"got {robot}; allowed: integers 0..{robots - 1}")
+    if at >= duration:
+        raise ScenarioError(f"{path}.at", f"got {at:g}; allowed: < duration ({duration:g})")

@@ -15,7 +15,7 @@ import numpy as np
 from ..control.graph import Graph
 from ..control.network import NetworkSpec
 from ..control.network_events import Fault, GilbertElliott, RandomFailures
-from .errors import ScenarioError, shown
+from .errors import ScenarioError, check_timed_robot, shown
 from .schema import GilbertElliottCfg, LinkFailureCfg, Scenario
 
 __all__ = ["network_keys", "network_spec", "per_link_delays", "union_links", "validate_network"]
@@ -128,14 +128,7 @@ def validate_network(s: Scenario, graph: Graph) -> None:
             "graph.jitter", f"got {s.graph.jitter:g}; allowed: < duration ({s.duration:g})"
         )
     for k, f in enumerate(s.faults):
-        if f.robot >= m:
-            raise ScenarioError(
-                f"faults[{k}].robot", f"got {f.robot}; allowed: integers 0..{m - 1}"
-            )
-        if f.at >= s.duration:
-            raise ScenarioError(
-                f"faults[{k}].at", f"got {f.at:g}; allowed: < duration ({s.duration:g})"
-            )
+        check_timed_robot(f"faults[{k}]", f.robot, f.at, m, s.duration)
     if len({f.robot for f in s.faults}) == m:
         raise ScenarioError("faults", f"every robot fails; allowed: faults on at most {m - 1}")
 

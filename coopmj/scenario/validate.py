@@ -11,7 +11,7 @@ from ..control.command import KNEE
 from ..control.graph import GraphError, make_graph
 from ..control.reference import AssumptionError, Trajectory, check_assumption2, check_times
 from .build import make_trajectory
-from .errors import ScenarioError, shown
+from .errors import ScenarioError, check_timed_robot, shown
 from .limits import check_limits
 from .network import per_link_delays, validate_network
 from .schema import DisturbanceCfg, PayloadCfg, Scenario
@@ -108,14 +108,7 @@ def _events(s: Scenario) -> None:
                 key, "act on the MuJoCo plant only; allowed with plant: ideal: [] (none)"
             )
         for k, e in enumerate(events):
-            if e.robot >= m:
-                raise ScenarioError(
-                    f"{key}[{k}].robot", f"got {e.robot}; allowed: integers 0..{m - 1}"
-                )
-            if e.at >= s.duration:
-                raise ScenarioError(
-                    f"{key}[{k}].at", f"got {e.at:g}; allowed: < duration ({s.duration:g})"
-                )
+            check_timed_robot(f"{key}[{k}]", e.robot, e.at, m, s.duration)
     for k, d in enumerate(s.disturbances):
         if len(d.force) != 2:
             raise ScenarioError(
