@@ -387,3 +387,24 @@ def test_the_network_sweep_spans_loss_delay_and_jitter_and_every_point_builds():
         g = point.scenario["graph"]
         assert (setup.network is not None) == bool(g["packet_loss"] or g["jitter"])
         assert list(setup.mu) == [0.1, 0.0, 0.0, 0.0, 0.0]
+
+
+def test_the_lyapunov_sums_count_only_active_robots(mj):
+    """With a robot removed, V of Theorem 1 and that of Lemma 3 sum over the robots left:
+    equal to the per-robot terms of the active robots, and (the removed robot parks while
+    the reference moves on) smaller than the sum over all of them once it has fallen
+    behind."""
+    from coopmj.control.adaptive import lyapunov_dynamic
+    from coopmj.control.kinematic import lyapunov_kinematic
+    from coopmj.scenario import build, load_scenario
+    from coopmj.sim.runner import simulate
+
+    mj["faults"] = [{"robot": 3, "at": 1.0, "kind": "remove"}]
+    setup = build(load_scenario(mj))
+    ts = simulate(setup, progress=False).timeseries
+    a_tilde = ts.params_true - ts.estimates
+    per_robot = lyapunov_dynamic(ts.z, ts.e_nu, a_tilde, ts.params_true, setup.controller.Gamma)
+    assert np.allclose(ts.lyapunov, (per_robot * ts.robot_active).sum(-1))
+    assert np.allclose(ts.lyapunov_kinematic, (lyapunov_kinematic(ts.z) * ts.robot_active).sum(-1))
+    late = ts.time > 2.0
+    assert np.all(per_robot[late].sum(-1) > ts.lyapunov[late])

@@ -159,7 +159,10 @@ class Recorder:
         reference = self.trajectory.jet(t).pose if len(t) else np.zeros((0, 3))
         a_tilde = params_true - estimates
         active = a.get("robot_active")
-        if active is not None:  # faults: the errors count only the active robots
+        # With faults the errors and the Lyapunov sums count only the active robots: a
+        # removed robot's z grows as the reference moves on, and is no longer the law's.
+        w = 1.0 if active is None else active
+        if active is not None:
             formation, centroid, heading = _active_errors(pose, self.offsets, reference, active)
         else:
             formation = _formation_errors(pose, self.offsets)
@@ -178,8 +181,8 @@ class Recorder:
             **{name: a[name] for name in self._extras},  # the plant's diagnostics
             links=self.links,
             reference=reference,
-            lyapunov=lyapunov_dynamic(z, e_nu, a_tilde, params_true, self.Gamma).sum(-1),
-            lyapunov_kinematic=lyapunov_kinematic(z).sum(-1),
+            lyapunov=(lyapunov_dynamic(z, e_nu, a_tilde, params_true, self.Gamma) * w).sum(-1),
+            lyapunov_kinematic=(lyapunov_kinematic(z) * w).sum(-1),
             formation_error=formation,
             centroid_error=centroid,
             heading_error=heading,

@@ -210,13 +210,13 @@ class Timeseries:
     lyapunov: np.ndarray = _series(
         ("n",),
         "V = 1/2 (|z|^2 + e_nu^T Mbar e_nu + a_tilde^T Gamma^-1 a_tilde) of Theorem 1, "
-        "summed over robots; its terms have different units",
+        "summed over robots (the active ones, with faults); its terms have different units",
         unit="mixed",
         kind="derived",
     )
     lyapunov_kinematic: np.ndarray = _series(
         ("n",),
-        "1/2 sum |z|^2 of Lemma 3, summed over robots",
+        "1/2 sum |z|^2 of Lemma 3, summed over robots (the active ones, with faults)",
         unit="mixed (rad^2, m^2)",
         kind="derived",
     )
