@@ -356,3 +356,22 @@ def test_plot_draws_the_network_figure_of_a_network_run(run_dir, capsys):
     assert main(["plot", str(run_dir)]) == 0
     assert _files(run_dir, "png") == {f"{stem}.png" for stem in (*FIGURES, "network")}
     assert "network.png" in capsys.readouterr().out
+
+
+def test_the_paths_centroid_is_the_one_the_centroid_error_measures(mj):
+    """The centroid drawn in paths is that of eq. (24), as the centroid error measures it:
+    with a robot removed (it parks while the others drive on), the active robots' mean less
+    the mean of their offsets, at the recorded centroid error from the reference."""
+    from coopmj.figures.inputs import FigureInputs
+    from coopmj.figures.paths import formation_centre
+    from coopmj.scenario import build, load_scenario
+    from coopmj.sim.runner import simulate
+
+    mj["faults"] = [{"robot": 3, "at": 1.0, "kind": "remove"}]
+    setup = build(load_scenario(mj))
+    ts = simulate(setup, progress=False).timeseries
+    centre = formation_centre(ts, FigureInputs.of(setup, {}))
+    distance = np.linalg.norm(centre - ts.reference[:, :2], axis=1)
+    assert np.allclose(distance, ts.centroid_error, atol=1e-12)
+    all_robots = np.linalg.norm(ts.pose[:, :, :2].mean(axis=1) - ts.reference[:, :2], axis=1)
+    assert np.max(all_robots - ts.centroid_error) > 0.1  # the parked robot would show
