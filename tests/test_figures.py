@@ -375,3 +375,18 @@ def test_the_paths_centroid_is_the_one_the_centroid_error_measures(mj):
     assert np.allclose(distance, ts.centroid_error, atol=1e-12)
     all_robots = np.linalg.norm(ts.pose[:, :, :2].mean(axis=1) - ts.reference[:, :2], axis=1)
     assert np.max(all_robots - ts.centroid_error) > 0.1  # the parked robot would show
+
+
+def test_the_network_figure_marks_max_age(net4):
+    """With graph.max_age the message-age panel draws it as a line: older held messages
+    are no longer used (their ages still grow in the record)."""
+    import dataclasses
+
+    from coopmj.figures import network
+
+    ts, inputs = net4
+    lines = lambda fig: [ln for ln in fig.axes[1].get_lines() if set(ln.get_ydata()) == {0.25}]  # noqa: E731
+    assert not lines(network.draw(ts, inputs))
+    fig = network.draw(ts, dataclasses.replace(inputs, max_age=0.25))
+    assert len(lines(fig)) == 1
+    assert any("max_age 0.25 s" in t.get_text() for t in fig.axes[1].texts)

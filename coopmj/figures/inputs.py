@@ -31,6 +31,7 @@ class FigureInputs:
     bounds: Mapping[str, float] = field(default_factory=dict)
     torque_limit: float | None = None  # [N m] per wheel; None: unlimited
     slip_threshold: float | None = None  # [m/s] the MuJoCo plant's traction threshold
+    max_age: float | None = None  # [s] graph.max_age: older held messages are not used
 
     @classmethod
     def of(cls, setup: Setup, metrics: Mapping[str, Any]) -> FigureInputs:
@@ -51,4 +52,5 @@ class FigureInputs:
             bounds=bounds,
             torque_limit=None if limit is None else float(limit),
             slip_threshold=None if slip is None else float(slip),
+            max_age=setup.scenario.graph.max_age,
         )

@@ -62,6 +62,15 @@ def draw(ts: Timeseries, inputs: FigureInputs) -> Figure:
             age_ax.plot(t, positive(age[:, j]) if log else age[:, j], color=colours[j], lw=0.9)
         if log:
             age_ax.set_yscale("log")
+        if inputs.max_age is not None:
+            age_ax.axhline(inputs.max_age, color="k", ls=":", lw=1.0)
+            age_ax.annotate(
+                f"max_age {inputs.max_age:g} s: older messages are not used",
+                (t[0], inputs.max_age),
+                xytext=(2, 2),
+                textcoords="offset points",
+                fontsize=7,
+            )
     age_ax.set_title(
         "stalest message each robot holds over its links that are up (gap: no such message)",
         fontsize=9,
