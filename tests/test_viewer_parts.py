@@ -514,3 +514,25 @@ def test_live_viewer_draws_a_real_network_run(mj):
         assert "| robots dropped out | 3 |" in viewer.readout(frame)
     finally:
         server.stop()
+
+
+def test_the_message_age_chart_marks_max_age(mj):
+    """With graph.max_age the viewer's message-age chart carries it as a constant series,
+    as the torque chart carries the torque limit."""
+    import viser
+
+    from coopmj.viz.viewer import LiveSource, Viewer
+
+    mj["graph"]["max_age"] = 0.3
+    mj["faults"] = [{"robot": 1, "at": 0.5, "kind": "stop_broadcasting"}]
+    source = LiveSource(build(load_scenario(mj)))
+    server = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    try:
+        viewer = Viewer(server, source, "live")
+        source.advance_to(1.0, np.inf, viewer._sample)
+        frame = source.frame()
+        viewer._push_plots(frame)
+        x, *ages = viewer.plots.series(frame.t)[4]
+        assert len(ages) == 4 + 1 and np.all(ages[-1] == 0.3)
+    finally:
+        server.stop()

@@ -146,6 +146,7 @@ class Plots:
     ):
         self.m, self.setup = setup.size, setup
         self.limit = setup.scenario.robots.torque_limit
+        self.max_age = setup.scenario.graph.max_age  # older held messages are not used
         self.recording = None if recording is None else _recording_columns(recording)
         if recording is not None:
             network = recording.links is not None and recording.link_active is not None
@@ -203,9 +204,12 @@ class Plots:
             chart(torque, "wheel torque, larger of each robot's two [N m]"),
         ]
         if self.network:
-            charts.append(
-                chart(per_robot("age", 1.5), "message age: stalest held over links up [s]")
-            )
+            ages = per_robot("age", 1.5)
+            if self.max_age is not None:
+                ages.append(
+                    {"label": "max_age", "stroke": "rgb(0,0,0)", "width": 1, "dash": (2, 4)}
+                )
+            charts.append(chart(ages, "message age: stalest held over links up [s]"))
         return charts
 
     def series(self, t: float) -> list[tuple[np.ndarray, ...]]:
@@ -222,6 +226,8 @@ class Plots:
         ]
         if self.network:
             groups.append(list(cols[3 + 5 * m : 3 + 6 * m]))
+            if self.max_age is not None:
+                groups[4].append(np.full(len(x), float(self.max_age)))
         if self.limit is not None:
             groups[3].append(np.full(len(x), float(self.limit)))
         if self.recording is None:
