@@ -42,6 +42,16 @@ def run4():
     return result.timeseries, FigureInputs.of(setup, result.metrics)
 
 
+@pytest.fixture(autouse=True)
+def _close_figures():
+    """Close what a test drew: the tests inspect figures from the drawing modules, which
+    leave closing to their caller (figures.style.save); left open, they pile up."""
+    yield
+    import matplotlib.pyplot as plt
+
+    plt.close("all")
+
+
 def _labels(fig) -> list[str]:
     return [t.get_text() for leg in fig.legends for t in leg.get_texts()]
 
@@ -386,7 +396,14 @@ def test_the_network_figure_marks_max_age(net4):
 
     ts, inputs = net4
     lines = lambda fig: [ln for ln in fig.axes[1].get_lines() if set(ln.get_ydata()) == {0.25}]  # noqa: E731
-    assert not lines(network.draw(ts, inputs))
+    import matplotlib.pyplot as plt
+
+    plain = network.draw(ts, inputs)
     fig = network.draw(ts, dataclasses.replace(inputs, max_age=0.25))
-    assert len(lines(fig)) == 1
-    assert any("max_age 0.25 s" in t.get_text() for t in fig.axes[1].texts)
+    try:
+        assert not lines(plain)
+        assert len(lines(fig)) == 1
+        assert any("max_age 0.25 s" in t.get_text() for t in fig.axes[1].texts)
+    finally:
+        plt.close(plain)
+        plt.close(fig)
