@@ -280,10 +280,13 @@ class CooperativeController:
         a_hat = np.ascontiguousarray(a_hat, dtype=float)
         out = np.empty((m, WIDTH))
         s = np.empty((m, 2), complex)
+        if self.network is None and self.history is None:
+            k.evaluate_current(pose, nu, a_hat, ref, *law, out, s)
+            return ControlOutput(out, s)
+        q3, delta = np.empty(m, complex), np.empty(m, complex)
+        z = np.empty((m, 3), complex)
+        k.local_terms(pose, nu, ref, law.gains, law.robot, q3, z, delta, s)
         if self.network is not None:
-            q3, delta = np.empty(m, complex), np.empty(m, complex)
-            z = np.empty((m, 3), complex)
-            k.local_terms(pose, nu, ref, law.gains, law.robot, q3, z, delta, s)
             # Per-link values: entry k of row j is what j holds of its k-th neighbour, so
             # the kernel reads them in order (cols = arange) with the contributing weights
             # and the weighted degree over the links that contribute now.
@@ -295,15 +298,11 @@ class CooperativeController:
                 robot=robot, indptr=net.indptr, cols=self._entry_cols, weights=weights
             )
             k.finish_law(nu, a_hat, ref, *links, q3, z, delta, s, held, out)
-        elif self.history is None:
-            k.evaluate_current(pose, nu, a_hat, ref, *law, out, s)
         else:
-            q3, delta = np.empty(m, complex), np.empty(m, complex)
-            z = np.empty((m, 3), complex)
-            k.local_terms(pose, nu, ref, law.gains, law.robot, q3, z, delta, s)
             # The history's compiled twin: the values of history.received without numpy's
             # per-call cost (the ideal plant's snapshots read the history every sample).
             h, received = self.history, np.empty((m, 2), complex)
+            assert h is not None
             self._read_history(*h.buffers(), h.delays, h.derivative_scale, t, s, received)
             k.finish_law(nu, a_hat, ref, *law, q3, z, delta, s, received, out)
         return ControlOutput(out, s)
