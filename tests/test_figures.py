@@ -372,15 +372,16 @@ def test_the_paths_centroid_is_the_one_the_centroid_error_measures(mj):
     """The centroid drawn in paths is that of eq. (24), as the centroid error measures it:
     with a robot removed (it parks while the others drive on), the active robots' mean less
     the mean of their offsets, at the recorded centroid error from the reference."""
-    from coopmj.figures.inputs import FigureInputs
-    from coopmj.figures.paths import formation_centre
     from coopmj.scenario import build, load_scenario
     from coopmj.sim.runner import simulate
 
     mj["faults"] = [{"robot": 3, "at": 1.0, "kind": "remove"}]
     setup = build(load_scenario(mj))
     ts = simulate(setup, progress=False).timeseries
-    centre = formation_centre(ts, FigureInputs.of(setup, {}))
+    fig = paths.draw(ts, FigureInputs.of(setup, {}))
+    black = [ln for ln in fig.axes[0].get_lines() if isinstance(ln.get_color(), str)]
+    (line,) = [ln for ln in black if ln.get_color() == "k"]  # the centroid alone is black
+    centre = np.column_stack([line.get_xdata(), line.get_ydata()])
     distance = np.linalg.norm(centre - ts.reference[:, :2], axis=1)
     assert np.allclose(distance, ts.centroid_error, atol=1e-12)
     all_robots = np.linalg.norm(ts.pose[:, :, :2].mean(axis=1) - ts.reference[:, :2], axis=1)

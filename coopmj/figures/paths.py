@@ -18,12 +18,13 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
+from ..sim.errors import formation_centre
 from ..sim.timeseries import Timeseries
 from ..viz.network_state import dropout_indices
 from .inputs import FigureInputs
 from .style import NEUTRAL, finish_axis, new_figure, robot_colours, robot_key
 
-__all__ = ["SNAPSHOTS", "draw", "formation_centre", "snapshot_edges"]
+__all__ = ["SNAPSHOTS", "draw", "snapshot_edges"]
 
 SNAPSHOTS = 6
 """Times at which the formation is drawn on the paths, evenly spaced from start to end."""
@@ -54,23 +55,14 @@ def _ends(ax: Axes, xy: np.ndarray, colours: np.ndarray) -> None:
                    edgecolors="k", linewidths=0.6, zorder=4)  # fmt: skip
 
 
-def formation_centre(ts: Timeseries, inputs: FigureInputs) -> np.ndarray:
-    """(n, 2) the centroid of eq. (24), which follows the reference: the robots' mean
-    position or, with faults, the active robots' mean less the mean of their offsets
-    (their slots are kept, so their offsets no longer sum to zero)."""
-    xy = ts.pose[:, :, :2]
-    if ts.robot_active is None:
-        return xy.mean(axis=1)
-    w = ts.robot_active / np.maximum(ts.robot_active.sum(axis=1, keepdims=True), 1.0)
-    return np.einsum("nm,nmk->nk", w, xy) - w @ np.asarray(inputs.offsets, float)
-
-
 def _world(ax: Axes, ts: Timeseries, inputs: FigureInputs, colours: np.ndarray) -> None:
     t, pose, ref = ts.time, ts.pose, ts.reference
     ax.plot(ref[:, 0], ref[:, 1], color=NEUTRAL, lw=1, ls="--")
     for j in range(pose.shape[1]):
         ax.plot(pose[:, j, 0], pose[:, j, 1], color=colours[j], lw=0.7, alpha=0.8)
-    ax.plot(*formation_centre(ts, inputs).T, color="k", lw=1.2)
+    # eq. (24)'s centroid: with faults, that of the active robots less their offsets' mean
+    centre = formation_centre(ts.pose, np.asarray(inputs.offsets, float), ts.robot_active)
+    ax.plot(*centre.T, color="k", lw=1.2)
     for frac in np.linspace(0, 1, SNAPSHOTS):
         k = min(len(t) - 1, int(round(frac * (len(t) - 1))))
         xy = pose[k, :, :2]

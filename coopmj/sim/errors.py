@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["centroid_error", "formation_error", "heading_spread"]
+__all__ = ["centroid_error", "formation_centre", "formation_error", "heading_spread"]
 
 
 def formation_error(pose: np.ndarray, offsets: np.ndarray) -> float:
@@ -37,3 +37,18 @@ def heading_spread(pose: np.ndarray) -> float:
 def centroid_error(pose: np.ndarray, reference_xy: np.ndarray) -> float:
     """||mean_j (x_j, y_j) - (x_d, y_d)||, eq. (24)."""
     return float(np.linalg.norm(pose[:, :2].mean(axis=0) - reference_xy))
+
+
+def formation_centre(
+    pose: np.ndarray, offsets: np.ndarray, active: np.ndarray | None = None
+) -> np.ndarray:
+    """(n, 2) the centroid that eq. (24) compares with the reference, per sample of ``pose``
+    (n, m, 3): the robots' mean position or, with ``active`` (n, m) 0/1 (faults), the active
+    robots' mean less the mean of their offsets (they keep their slots, so their offsets no
+    longer sum to zero)."""
+    xy = pose[:, :, :2]
+    if active is None:
+        return xy.mean(axis=1)
+    on = active > 0.5
+    count = np.maximum(on.sum(axis=1), 1)[:, None]
+    return np.where(on[..., None], xy - offsets, 0.0).sum(axis=1) / count

@@ -16,7 +16,7 @@ from ..control.kinematic import lyapunov_kinematic
 from ..plants.base import Plant, Samples, Snapshot
 from ..scenario.build import Setup
 from .convergence import estimate_error, excitation
-from .errors import centroid_error, formation_error, heading_spread
+from .errors import centroid_error, formation_centre, formation_error, heading_spread
 from .timeseries import Timeseries
 
 __all__ = ["Recorder", "sample_errors"]
@@ -57,17 +57,16 @@ def _active_errors(
     (``active`` (n, m) 0/1): the robots that dropped out keep their slots, so the centroid
     of the active ones is compared with the reference plus the mean of their offsets."""
     on = active > 0.5
-    e = pose[:, :, :2] - offsets  # slot errors: equal for all robots in formation
-    count = np.maximum(on.sum(axis=1), 1)[:, None]
-    centre = np.where(on[..., None], e, 0.0).sum(axis=1) / count
+    centre = formation_centre(pose, offsets, active)
     centroid = np.linalg.norm(centre - reference[:, :2], axis=-1)
     theta = pose[:, :, 2]
     heading = np.where(on, theta, -np.inf).max(axis=1) - np.where(on, theta, np.inf).min(axis=1)
-    formation = np.empty(len(pose))
-    for k in range(len(pose)):  # a few robots (faults are per robot): pairs are cheap
-        p = e[k][on[k]]
-        d = p[:, None, :] - p[None, :, :]
-        formation[k] = np.sqrt(np.einsum("ijk,ijk->ij", d, d).max()) if len(p) else 0.0
+    formation = np.array(
+        [
+            formation_error(p[a], offsets[a]) if a.any() else 0.0
+            for p, a in zip(pose, on, strict=True)
+        ]
+    )
     return formation, centroid, heading
 
 
