@@ -14,7 +14,14 @@ from ..fields import bound
 from .adaptive import GainFrame
 from .kinematic import KinematicLaw
 
-__all__ = ["CommandLimitsCfg", "ControllerCfg", "Dynamics", "EstimateBoundsCfg", "EstimatesCfg"]
+__all__ = [
+    "CommandLimitsCfg",
+    "ControllerCfg",
+    "CreepAdaptationCfg",
+    "Dynamics",
+    "EstimateBoundsCfg",
+    "EstimatesCfg",
+]
 
 Dynamics = Literal["adaptive", "kinematic"]
 """``adaptive``: torques from (18)-(19); ``kinematic``: the ablation without them."""
@@ -54,6 +61,18 @@ class EstimateBoundsCfg:
 
 
 @dataclass(kw_only=True)
+class CreepAdaptationCfg:
+    """Adaptive rejection of a lateral wheel creep (beyond the paper; docs/creep.md): each
+    robot estimates theta_j in a creep d_j = w1 theta_j of its q3 channel, adapted by
+    theta_hat' = gain w1 (z3 + k3 w1 z2) and projected onto [-limit, limit]."""
+
+    gain: float = bound(gt=0.0)
+    """Adaptation gain gamma_c > 0 [1/s]."""
+    limit: float = bound(gt=0.0)
+    """|theta_hat_j| <= limit [m] (projection; the true theta must lie inside)."""
+
+
+@dataclass(kw_only=True)
 class ControllerCfg:
     """Gains and options of the cooperative controller (``mu`` scalar or one per robot; K and
     Gamma are the diagonals of K_j and Gamma_j, the same for every robot)."""
@@ -89,3 +108,6 @@ class ControllerCfg:
     of (19) that would drive a saturated wheel further into its limit (directional
     conditional integration); true: the paper's law, which keeps adapting. No effect
     without a known torque limit (docs/robust_adaptation.md)."""
+    creep_adaptation: CreepAdaptationCfg | None = None
+    """Estimate and cancel a lateral wheel creep in the kinematic law (beyond the paper,
+    MuJoCo plant only; docs/creep.md); null: the paper's law (13)-(14) exactly."""

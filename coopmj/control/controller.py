@@ -23,7 +23,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from . import adaptive, command, kinematic
+from . import adaptive, command, creep, kinematic
 from .chained import body_to_chained_inputs, chained_rates, to_chained
 from .config import ControllerCfg
 from .delay import MessageHistory
@@ -110,6 +110,11 @@ class CooperativeController:
         paper) instead of ``delays`` (which must then be None): each evaluation sends the
         broadcasts of its instant and combines the values each robot holds; None: the
         paper's communication.
+
+    With ``cfg.creep_adaptation`` (beyond the paper, :mod:`.creep`) the controller carries
+    one more estimate per robot, theta_hat_j, which it integrates itself (explicit Euler
+    between :meth:`commit` calls, as the MuJoCo plant integrates a_hat); that option
+    runs in the numpy implementation whatever ``compiled`` says.
     """
 
     def __init__(
@@ -158,6 +163,11 @@ class CooperativeController:
             else float(torque_limit)
         )
         self._directional = cfg.adapt_when_saturated == "directional"
+        self.creep = cfg.creep_adaptation
+        # theta_hat and its rate at the last commit, and that instant (docs/creep.md)
+        self._creep_state = (np.zeros(m), np.zeros(m), 0.0)
+        self._creep_pending = self._creep_state
+        compiled = compiled and self.creep is None  # the kernels have no creep estimate
         self._kernels = None
         self.compiled_law: LawConstants | None = None
         """The law's constants as the kernels of :mod:`._compiled` take them (if compiled)."""
@@ -223,7 +233,25 @@ class CooperativeController:
         w1_dot = jet.w1_dot + 1j * _H * jet.w1_ddot
         w2 = jet.w2 + 1j * _H * jet.w2_dot
 
-        z = kinematic.tracking_errors(qc, qdc, w1, p.k)
+        theta_hat, theta_hat_dot = 0.0, 0.0
+        if self.creep is not None:
+            # theta_hat enters z2, so its lift needs its rate, which needs z: take z's
+            # real part first (it does not depend on the lifts), then lift theta_hat.
+            theta = self.creep_estimate(t)
+            rate = creep.creep_rate(
+                kinematic.tracking_errors(q, jet.qd, jet.w1, p.k, theta),
+                jet.w1,
+                p.k,
+                self.creep.gain,
+            )
+            rate = creep.project_creep_rate(theta, rate, self.creep.limit)
+            theta_hat = theta + 1j * _H * rate
+        z = kinematic.tracking_errors(qc, qdc, w1, p.k, theta_hat)
+        if self.creep is not None:
+            theta_hat_dot = creep.project_creep_rate(
+                theta, creep.creep_rate(z, w1, p.k, self.creep.gain), self.creep.limit
+            )  # real part: ``rate``; imaginary: h theta_hat''
+            self._creep_pending = (theta, rate, t)
         delta = kinematic.coupling(qc, z, w1, p.k)
         s = kinematic.consensus_state(z, delta)
         if self.network is not None:
@@ -232,7 +260,7 @@ class CooperativeController:
         else:
             received = None if self.history is None else self.history.received(t, s)
             dis = self.graph.disagreement(s, received)
-        eta = kinematic.kinematic_law(z, s, dis, self.mu, p.k, w1, w1_dot, w2, p.law)
+        eta = kinematic.kinematic_law(z, s, dis, self.mu, p.k, w1, w1_dot, w2, p.law, theta_hat_dot)
         nu_d = adaptive.desired_velocity(qc, eta)
         if p.command_limits is not None:  # on the complex lift: nu_d' stays exact
             nu_d = command.limit_command(nu_d, p.command_limits.speed, p.command_limits.rate)
@@ -307,7 +335,18 @@ class CooperativeController:
             k.finish_law(nu, a_hat, ref, *law, q3, z, delta, s, received, out)
         return ControlOutput(out, s)
 
+    def creep_estimate(self, t: float) -> np.ndarray:
+        """theta_hat_j at time t >= the last commit (docs/creep.md): the committed value
+        moved on by its rate then (explicit Euler), within the projection's limits."""
+        theta, rate, t0 = self._creep_state
+        if self.creep is None:
+            return theta
+        return np.clip(theta + (t - t0) * rate, -self.creep.limit, self.creep.limit)
+
     def commit(self, t: float, output: ControlOutput) -> None:
-        """Record the broadcasts of an accepted step at time t (needed only with delays)."""
+        """Record the broadcasts of an accepted step at time t (needed only with delays),
+        and the creep estimate of the evaluation at t (with ``creep_adaptation``)."""
         if self.history is not None:
             self.history.push(t, output.broadcast)
+        if self.creep is not None:
+            self._creep_state = self._creep_pending

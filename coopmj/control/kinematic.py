@@ -32,11 +32,16 @@ __all__ = [
 KinematicLaw = Literal["paper", "corrected"]
 
 
-def tracking_errors(q: np.ndarray, qd: np.ndarray, w1: np.ndarray, k3: float) -> np.ndarray:
-    """Tracking errors z_j = q_j - q_d - phi_j, eqs. (9)-(10) with n = 3 (phi_2 = -k3 w1 z3)."""
+def tracking_errors(
+    q: np.ndarray, qd: np.ndarray, w1: np.ndarray, k3: float, theta_hat=0.0
+) -> np.ndarray:
+    """Tracking errors z_j = q_j - q_d - phi_j, eqs. (9)-(10) with n = 3 (phi_2 = -k3 w1 z3).
+
+    ``theta_hat`` (m,) is the creep estimate of :mod:`.creep` (beyond the paper), which adds
+    -theta_hat to phi_2; 0 (the default) is the paper's phi_2."""
     z1 = q[..., 0] - qd[..., 0]
     z3 = q[..., 2] - qd[..., 2]
-    z2 = q[..., 1] - qd[..., 1] + k3 * w1 * z3
+    z2 = q[..., 1] - qd[..., 1] + k3 * w1 * z3 + theta_hat
     return stack_last(z1, z2, z3)
 
 
@@ -61,6 +66,7 @@ def kinematic_law(
     w1_dot,
     w2,
     law: KinematicLaw = "corrected",
+    theta_hat_dot=0.0,
 ) -> np.ndarray:
     """Cooperative kinematic law eta_j = (eta1_j, eta2_j): eqs. (13)-(14), or (20)-(21) when
     ``disagreement`` was formed from delayed neighbour values.
@@ -68,7 +74,8 @@ def kinematic_law(
     ``disagreement`` is sum_i b_ji (s_j - s_i) (see :meth:`Graph.disagreement`). With
     ``law="corrected"`` eta2 gains the backstepping term -w1 z3 that cancels the cross term
     w1 z2 z3 left in V' (docs/math.md section 3, erratum to Lemma 3); ``law="paper"`` is (14) as
-    printed.
+    printed. ``theta_hat_dot`` is the creep estimate's rate (:mod:`.creep`, beyond the paper),
+    which eta2 cancels: 0 (the default) is the paper's law.
     """
     z2, z3 = z[..., 1], z[..., 2]
     eta1 = -disagreement[..., 0] - mu * s[..., 0] + w1
@@ -78,6 +85,7 @@ def kinematic_law(
         - k3 * z3 * w1_dot
         - k3 * w1 * (-k3 * w1 * w1 * z3 + w1 * z2)
         + w2
+        - theta_hat_dot
     )
     if law == "corrected":
         eta2 = eta2 - w1 * z3

@@ -137,6 +137,8 @@ class MujocoPlant:
         self._network = controller.network
         if self._network is not None:
             self.extra_shapes.update(self._network.extra_shapes)
+        if controller.creep is not None:  # its own estimate, beside a_hat (docs/creep.md)
+            self.extra_shapes["creep_estimate"] = (m,)
         # What the reduced model (6) sees: wheel spin inertia adds to mass and inertia.
         m_eff, i_eff = effective_parameters(self.model, self.index)
         self._params = np.column_stack([m_eff, i_eff])
@@ -490,6 +492,8 @@ class MujocoPlant:
         extras = {"wheel_slip": slip, "saturated": saturated, "floor_contact": contact}
         if self._network is not None:
             extras.update(self._network.record())
+        if self.controller.creep is not None:
+            extras["creep_estimate"] = self.controller.creep_estimate(self.time)
         return Snapshot(
             self.time,
             pose,

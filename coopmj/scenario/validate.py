@@ -228,6 +228,12 @@ def validate(s: Scenario) -> None:
             "is the speed limit of the MuJoCo plant's motors, whose stall torque is "
             "robots.torque_limit; allowed: null, or with plant: mujoco and a torque_limit",
         )
+    if s.controller.creep_adaptation is not None and s.plant != "mujoco":
+        raise ScenarioError(
+            "controller.creep_adaptation",
+            "estimates the wheel creep of the MuJoCo plant (the ideal plant has none); "
+            "allowed with plant: ideal: null",
+        )
     if s.expect is not None and s.expect.after >= s.duration:
         raise ScenarioError(
             "expect.after", f"got {s.expect.after:g}; allowed: < duration ({s.duration:g})"

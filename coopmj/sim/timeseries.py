@@ -156,6 +156,14 @@ class Timeseries:
         kind="diagnostic",
         optional=True,
     )
+    creep_estimate: np.ndarray | None = _series(
+        ("n", "m"),
+        "theta_hat_j, each robot's estimate of its lateral creep per unit reference turn "
+        "rate, d_j = w1 theta_j (controller.creep_adaptation only; docs/creep.md)",
+        unit="m",
+        kind="recorded",
+        optional=True,
+    )
     # -- the network model's record (None without one: graph.packet_loss, jitter, switching,
     # per-link delays or faults; docs/network.md)
     links: np.ndarray | None = _series(
