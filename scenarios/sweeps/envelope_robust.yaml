@@ -23,6 +23,7 @@ set:
   controller.command_limits: {speed: 1.5, rate: 1.0}
   controller.adapt_when_saturated: directional
   robots.no_load_speed: 60.0
+  controller.creep_adaptation: {gain: 1.0, limit: 0.003}
 zip:
   - {graph.weight: [0.1, 0.3, 1.0], controller.mu: [0.1, 0.3, 1.0]}
   - {controller.K: [[10.0, 1.0], [20.0, 2.0]]}
