@@ -82,6 +82,24 @@ CASES = [
     ),
     ("unknown integrator backend", "integrator", {"backend": "fortran"}, "integrator.backend"),
     ("noise on the ideal plant", "sensing", {"noise": {"position": 0.01}}, "sensing.noise"),
+    (
+        "creep adaptation on the ideal plant",
+        "controller.creep_adaptation",
+        {"gain": 1.0, "limit": 0.003},
+        "controller.creep_adaptation",
+    ),
+    (
+        "creep adaptation without a limit",
+        "controller.creep_adaptation",
+        {"gain": 1.0},
+        "controller.creep_adaptation.limit",
+    ),
+    (
+        "negative creep gain",
+        "controller.creep_adaptation",
+        {"gain": -1.0, "limit": 0.003},
+        "controller.creep_adaptation.gain",
+    ),
     ("unknown noise key", "sensing", {"noise": {"positon": 0.01}}, "sensing.noise.positon"),
     (
         "estimate bounds reversed",

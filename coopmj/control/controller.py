@@ -233,7 +233,8 @@ class CooperativeController:
         w1_dot = jet.w1_dot + 1j * _H * jet.w1_ddot
         w2 = jet.w2 + 1j * _H * jet.w2_dot
 
-        theta_hat, theta_hat_dot = 0.0, 0.0
+        theta_hat: float | np.ndarray = 0.0  # creep estimate (docs/creep.md), lifted
+        theta_hat_dot: float | np.ndarray = 0.0
         if self.creep is not None:
             # theta_hat enters z2, so its lift needs its rate, which needs z: take z's
             # real part first (it does not depend on the lifts), then lift theta_hat.
