@@ -16,7 +16,18 @@ import numpy as np
 import scipy.sparse as sp
 from scipy.sparse.csgraph import connected_components
 
-__all__ = ["Graph", "GraphError", "Topology", "make_graph"]
+__all__ = ["Graph", "GraphError", "Topology", "make_graph", "unreachable"]
+
+
+def unreachable(m: int, links: np.ndarray, robots: np.ndarray | None = None) -> list[int]:
+    """The robots (of ``robots``, default all m) that the undirected ``links`` (k, 2)
+    between them do not connect to the first of them."""
+    keep = np.arange(m) if robots is None else np.asarray(robots)
+    links = np.asarray(links, dtype=np.int64).reshape(-1, 2)
+    ij = links[np.isin(links[:, 0], keep) & np.isin(links[:, 1], keep)]
+    adj = sp.csr_array((np.ones(len(ij)), (ij[:, 0], ij[:, 1])), shape=(m, m))
+    _, labels = connected_components(adj, directed=False)
+    return [int(j) for j in keep if labels[j] != labels[keep[0]]]
 
 
 class GraphError(ValueError):
@@ -70,9 +81,8 @@ class Graph:
         if np.any(~np.isfinite(self.weights)) or np.any(self.weights <= 0):
             k = int(np.flatnonzero(~(self.weights > 0))[0])
             raise GraphError(f"edge {k} has weight {self.weights[k]:g}; weights must be > 0")
-        n_comp, labels = connected_components(self.adjacency, directed=False)
-        if n_comp > 1:
-            apart = np.flatnonzero(labels != labels[0]).tolist()
+        apart = unreachable(self.size, self.edges)
+        if apart:
             raise GraphError(
                 f"the graph is not connected (Assumption 1): robots {apart} "
                 f"cannot be reached from robot 0"

@@ -177,8 +177,8 @@ class Network:
         self._k = k
         faults = self.faults
         up = self._links.active(k)
-        if spec.faults:
-            removed = faults.removed(k)
+        removed = faults.removed(k) if spec.faults else None
+        if removed is not None:
             if removed.any():
                 up &= ~(removed[spec.links[:, 0]] | removed[spec.links[:, 1]])
         ch_up = up[self._link_of]
@@ -221,10 +221,10 @@ class Network:
         )
         self.link_active = up.astype(float)
         self.message_age = np.where(np.isfinite(age), age, np.nan).reshape(-1, 2)
-        if spec.faults:  # (without faults: all active, as initialised)
+        if removed is not None:  # faults (without: all active, as initialised)
             self.robot_active = faults.active(k).astype(float)
             self.halted = faults.halted(k)
-            self.parked = faults.removed(k)
+            self.parked = removed
         self._periods += 1
         self._up_periods += up
         return held.copy(), weights.copy(), degree.copy()

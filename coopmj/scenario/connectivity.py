@@ -18,24 +18,12 @@ and ``run`` print them on stderr, one each, and keep their exit status:
 from __future__ import annotations
 
 import numpy as np
-import scipy.sparse as sp
-from scipy.sparse.csgraph import connected_components
 
-from ..control.graph import make_graph
+from ..control.graph import make_graph, unreachable
 from .network import union_links
 from .schema import LinkFailureCfg, Scenario
 
 __all__ = ["connectivity_notes"]
-
-
-def _apart(m: int, links: np.ndarray, robots: np.ndarray | None = None) -> list[int]:
-    """The robots (of ``robots``, default all) not connected to the first of them."""
-    keep = np.arange(m) if robots is None else robots
-    inside = np.isin(links[:, 0], keep) & np.isin(links[:, 1], keep)
-    ij = links[inside]
-    adj = sp.csr_array((np.ones(len(ij)), (ij[:, 0], ij[:, 1])), shape=(m, m))
-    _, labels = connected_components(adj, directed=False)
-    return [int(j) for j in keep if labels[j] != labels[keep[0]]]
 
 
 def connectivity_notes(s: Scenario) -> list[str]:
@@ -56,14 +44,14 @@ def connectivity_notes(s: Scenario) -> list[str]:
         ends = [p[0] for p in phases[1:]] + [s.duration]
         for k, (start, up, name) in enumerate(phases):
             span = f"t = {start:g}-{ends[k]:g} s"
-            apart = _apart(m, up)
+            apart = unreachable(m, up)
             if not apart:
                 notes.append(f"{name} ({span}): connected")
                 continue
             joint = None
             for last in range(k + 1, len(phases)):
                 union = np.concatenate([p[1] for p in phases[k : last + 1]])
-                if not _apart(m, union):
+                if not unreachable(m, union):
                     joint = last
                     break
             if joint is None:
@@ -94,7 +82,7 @@ def connectivity_notes(s: Scenario) -> list[str]:
             if start <= settled:
                 up = pairs
         remaining = np.array(sorted(set(range(m)) - {f.robot for f in s.faults}))
-        apart = _apart(m, up, remaining)
+        apart = unreachable(m, up, remaining)
         who = f"the {len(remaining)} robots without a fault ({remaining.tolist()})"
         if apart:
             notes.append(

@@ -86,7 +86,7 @@ def recorded(ts: Timeseries, k: int) -> NetworkState | None:
 def live(setup: Setup, extras: Mapping[str, np.ndarray]) -> NetworkState | None:
     """The state a live snapshot reports (its ``extras``, with ``setup.links``); None
     without a network model (no ``links``, or a plant that does not report them)."""
-    links = getattr(setup, "links", None)
+    links = setup.links
     if links is None or "link_active" not in extras:
         return None
     links = _links(links)
