@@ -59,8 +59,8 @@ def main() -> None:
         (
             ("the paper's law", args.plain),
             (
-                "projection + directional cond. integration + command limits,\n"
-                "motors speed-limited (60 rad/s)",
+                "projection + directional cond. integration + command limits\n"
+                "+ creep adaptation, motors speed-limited (60 rad/s)",
                 args.robust,
             ),
         ),

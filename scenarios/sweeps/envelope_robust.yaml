@@ -4,20 +4,19 @@
 # (directional conditional integration, docs/robust_adaptation.md), soft command limits on
 # nu_d (docs/command_limits.md), and motors with a speed limit (back-EMF, no-load speed
 # 60 rad/s, docs/motor_speed_limit.md): a plant option, so unlike the others it changes the
-# robot, not the law; without it 26 points went unstable with the wheels spinning free.
-# With the stiff wheel contacts the paper's gains and the limits alone (1.5 m/s, 1 rad/s)
-# went unstable at 19 s on the main job; with (19) also stopped at the limit they converge
-# (README, "Beyond the paper").
-# Measured: 143/162 (88 %; the earlier set, a full stop at the limit on unlimited motors:
-# 123/162). Every point converges; the 19 that fail all start 1.5 m off on the 4 m circle
-# at 0.25 rad/s and settle below 5 cm at 50.04-53.2 s, after the window opens at 50 s
-# (docs/robust_adaptation.md).
+# robot, not the law; without it 26 points went unstable with the wheels spinning free; and
+# creep adaptation (docs/creep.md), which estimates the wheels' sideways creep and also speeds
+# up the kinematic law's slow lateral mode, which the points from 1.5 m on the 4 m circle wait on.
+# Measured: 160/162 (99 %). Without creep adaptation: 143/162 (88 %), all 19 failures from
+# 1.5 m on the 4 m circle, converging 0.04-3.2 s after the window opens. The two left (b = mu
+# = 1, K = (10, 1), 1.5 m, 4 m circle, seed 0, at both torque limits) settle below 5 cm at
+# 50.10 and 50.16 s (docs/robust_adaptation.md).
 # 3 x 2 x 3 x 3 x 3 = 162 points of 60 s simulated; success = the base's expect (formation < 5 cm,
 # centroid < 10 cm from 50 s on).
 #   coopmj sweep scenarios/sweeps/envelope_robust.yaml   # -> runs/sweeps/envelope-robust/
 base: ../mujoco_circle.yaml
 name: envelope-robust
-description: the operating envelope of envelope.yaml with projection, directional conditional integration, command limits and speed-limited motors
+description: the operating envelope of envelope.yaml with projection, directional conditional integration, command limits, creep adaptation and speed-limited motors
 set:
   controller.estimate_bounds: {mass: [0.2, 40.0], inertia: [0.005, 0.5]}
   controller.command_limits: {speed: 1.5, rate: 1.0}
