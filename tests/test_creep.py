@@ -123,3 +123,19 @@ def test_mujoco_main_job_needs_the_creep_estimate_for_its_centroid():
     tail = ts.time >= 110.0
     assert ts.centroid_error[tail].max() > 0.005
     assert ts.formation_error[tail].max() < 0.01
+
+
+def test_a_halted_robot_stops_adapting_its_creep_estimate():
+    """As with a_hat (docs/network.md): from its fault on, a stopped robot's theta_hat
+    stays where it was, while the others' keep moving."""
+    overrides = [
+        "duration=3",
+        "controller.creep_adaptation={gain: 1.0, limit: 1.0}",  # no robot at its limit
+        "faults=[{robot: 1, at: 1.0, kind: stop_moving}]",
+    ]
+    setup = build(load_scenario(SCENARIOS / "mujoco_dropout.yaml", overrides=overrides))
+    ts = simulate(setup, progress=False).timeseries
+    after = ts.time >= 1.05
+    theta = ts.creep_estimate[after]
+    assert np.ptp(theta[:, 1]) == 0.0
+    assert np.ptp(theta[:, [0, 2, 3, 4]], axis=0).min() > 0.0

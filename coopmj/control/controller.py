@@ -350,4 +350,7 @@ class CooperativeController:
         if self.history is not None:
             self.history.push(t, output.broadcast)
         if self.creep is not None:
-            self._creep_state = self._creep_pending
+            theta, rate, t0 = self._creep_pending
+            if self.network is not None and self.network.halted.any():
+                rate = np.where(self.network.halted, 0.0, rate)  # halted robots stop adapting
+            self._creep_state = (theta, rate, t0)
