@@ -2,7 +2,7 @@
 # (back-EMF, no-load speed 60 rad/s, docs/motor_speed_limit.md), the motors of
 # envelope_robust.yaml: it separates what the plant option does from what the control
 # options do. Measured: 109/162 (67 %; unlimited motors, envelope.yaml: 82/162; with the
-# robust control options too, envelope_robust.yaml: 143/162). No point goes unstable; 46 of
+# robust control options too, envelope_robust.yaml: 160/162). No point goes unstable; 46 of
 # the 53 failures never converge, most with the wheels at the limit on over half of the
 # control periods (b = mu = 1: 22 % pass), 7 converge after 50 s (docs/robust_adaptation.md).
 #   coopmj sweep scenarios/sweeps/envelope_motor.yaml    # -> runs/sweeps/envelope-motor/
