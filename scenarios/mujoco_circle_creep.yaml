@@ -3,7 +3,8 @@
 # d_j = w1 theta_j, and cancels it in the kinematic law. MuJoCo's wheels creep outward at
 # 0.48 mm/s on this circle (docs/contact.md), which leaves the paper's law a steady centroid
 # bias of 6.2 mm; with the estimate it tends to zero. limit: theta = v x (creep per unit
-# lateral acceleration) is about 1-2 mm at 0.75-1.25 m/s with these contacts; 3 mm holds it.
+# lateral acceleration, 1.9 ms with these contacts) is 1.9 mm at the 1 m/s every robot runs;
+# 3 mm holds it.
 # Run to 120 s: over 50-60 s the law's own transient at these gains is 9.8 mm of centroid
 # and 18 mm of formation error even on the ideal plant; over 110-120 s it is below 0.1 mm,
 # so what is left there is what the plant adds.
