@@ -82,9 +82,12 @@ def project_rate(a_hat: np.ndarray, a_hat_dot: np.ndarray, bounds: np.ndarray) -
     is 0 where a_hat is at (or beyond) a bound and the unprojected rate points out of the
     box; elsewhere the rate is unchanged. With diagonal Gamma this is the Gamma^-1-weighted
     orthogonal projection onto the box's tangent cone, so V' <= 0 of Theorem 1 still holds
-    while the true parameters lie in the box (docs/robust_adaptation.md)."""
+    while the true parameters lie in the box (docs/robust_adaptation.md). Any estimate
+    with a box per last-axis component serves, such as the creep estimate of :mod:`.creep`
+    (one row, [-limit, limit])."""
     lo, hi = bounds[:, 0], bounds[:, 1]
-    outward = ((a_hat <= lo) & (a_hat_dot < 0)) | ((a_hat >= hi) & (a_hat_dot > 0))
+    rate = np.real(a_hat_dot)  # the sign of the rate itself, also for a complex lift
+    outward = ((a_hat <= lo) & (rate < 0)) | ((a_hat >= hi) & (rate > 0))
     return np.where(outward, 0.0, a_hat_dot)
 
 

@@ -164,6 +164,8 @@ class CooperativeController:
         )
         self._directional = cfg.adapt_when_saturated == "directional"
         self.creep = cfg.creep_adaptation
+        limit = math.inf if self.creep is None else self.creep.limit
+        self._creep_box = np.array([[-limit, limit]])  # projection of theta_hat (one row)
         # theta_hat and its rate at the last commit, and that instant (docs/creep.md)
         self._creep_state = (np.zeros(m), np.zeros(m), 0.0)
         self._creep_pending = self._creep_state
@@ -245,12 +247,12 @@ class CooperativeController:
                 p.k,
                 self.creep.gain,
             )
-            rate = creep.project_creep_rate(theta, rate, self.creep.limit)
+            rate = adaptive.project_rate(theta, rate, self._creep_box)
             theta_hat = theta + 1j * _H * rate
         z = kinematic.tracking_errors(qc, qdc, w1, p.k, theta_hat)
         if self.creep is not None:
-            theta_hat_dot = creep.project_creep_rate(
-                theta, creep.creep_rate(z, w1, p.k, self.creep.gain), self.creep.limit
+            theta_hat_dot = adaptive.project_rate(
+                theta, creep.creep_rate(z, w1, p.k, self.creep.gain), self._creep_box
             )  # real part: ``rate``; imaginary: h theta_hat''
             self._creep_pending = (theta, rate, t)
         delta = kinematic.coupling(qc, z, w1, p.k)

@@ -17,8 +17,8 @@ and eta2 gains -theta_hat_j'. Then, with theta_tilde = theta - theta_hat,
 and the gradient law theta_hat' = gamma_c w1 (z3 + k3 w1 z2) cancels the theta_tilde terms
 in the derivative of V + sum_j theta_tilde_j^2 / (2 gamma_c), V that of Lemma 3 and
 Theorem 1, so V' <= 0 still holds for a constant theta (docs/math.md section 12).
-Projection onto [-limit, limit] keeps that (the standard argument of project_rate in
-:mod:`.adaptive`) while the true theta lies inside.
+Projection onto [-limit, limit] (:func:`.adaptive.project_rate`, the same operator as for
+a_hat) keeps that while the true theta lies inside.
 
 Every function broadcasts over robots and accepts the complex lift of the controller.
 """
@@ -27,15 +27,9 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["creep_rate", "project_creep_rate"]
+__all__ = ["creep_rate"]
 
 
 def creep_rate(z: np.ndarray, w1, k3: float, gain: float) -> np.ndarray:
     """theta_hat_j' = gamma_c w1 (z3 + k3 w1 z2), the gradient of V along the creep."""
     return gain * w1 * (z[..., 2] + k3 * w1 * z[..., 1])
-
-
-def project_creep_rate(theta_hat: np.ndarray, rate: np.ndarray, limit: float) -> np.ndarray:
-    """``rate`` with the components that would take theta_hat past +-limit set to 0."""
-    outward = ((theta_hat >= limit) & (rate.real > 0)) | ((theta_hat <= -limit) & (rate.real < 0))
-    return np.where(outward, 0.0, rate)
