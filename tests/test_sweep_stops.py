@@ -28,7 +28,10 @@ from .test_sweep import _write_spec
 
 AXES = {"seed": [0, 1, 2], "controller.initial_estimates.mass": [1.0, 4.0]}
 N_POINTS = 6
-DURATION = 4.0  # about a second of wall time per point on this machine: time to interrupt
+DURATION = 100.0
+"""Simulated seconds per point: about a quarter second of wall time on the ideal plant here,
+which leaves the test time to stop the sweep between two points. At 4 s a point took 20 ms,
+and CI's loaded host once stored every point between two polls of the store."""
 
 STOP_WITHIN = 180.0
 """Seconds a stopped sweep may take to say so and exit: it writes its tables first (pandas,
@@ -115,9 +118,9 @@ def spec(tmp_path) -> Path:
 
 
 def test_lost_scheduler_one_line_and_same_command_resumes(tmp_path):
-    # Four points, not six: this test runs the sweep twice.
-    spec = _write_spec(tmp_path, axes={**AXES, "seed": [0, 1]}, duration=DURATION)
-    n_points = 4
+    # The sweep runs twice here; eight points leave time to kill the scheduler in between.
+    spec = _write_spec(tmp_path, axes={**AXES, "seed": [0, 1, 2, 3]}, duration=DURATION)
+    n_points = 8
     port, out = _free_port(), tmp_path / "out"
     address = f"tcp://127.0.0.1:{port}"
     # All three at once: the client and the worker retry until the scheduler answers.
