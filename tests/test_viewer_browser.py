@@ -177,7 +177,10 @@ def _open(browser, url: str):
     context = browser.new_context(viewport=VIEWPORT)
     page = context.new_page()
     page.set_default_timeout(TIMEOUT_MS)
-    page.goto(url, wait_until="domcontentloaded")
+    # A fixed pixel ratio: viser lowers the canvas's resolution when frames are slow (960 x
+    # 600 became 840 x 525 under SwiftShader here), which moves every grid line a little in
+    # the pixel comparisons below although the view stands still.
+    page.goto(f"{url}?fixedDpr=1", wait_until="domcontentloaded")
     page.wait_for_function(f"({JS_CANVAS})().n > 50", timeout=TIMEOUT_MS, polling=250)
     return context, page
 
