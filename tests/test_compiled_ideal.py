@@ -57,28 +57,40 @@ def test_compiled_reference_matches_numpy(traj):
         np.testing.assert_allclose(out, expected, rtol=1e-12, atol=1e-12 * np.abs(expected).max())
 
 
-def test_compiled_history_matches_numpy():
+@pytest.mark.parametrize("step_nodes", [1, 3], ids=["samples", "steps of three"])
+def test_compiled_history_matches_numpy(step_nodes):
     """push and received on the history's own buffers read what MessageHistory reads:
-    before the first delay, between samples, past the last one (closed by the current
-    values), with a zero delay, and after the buffers were compacted."""
+    before the first delay, between samples (cubics) or inside steps (degree 7), past the
+    last one (closed by the current values), with a zero delay, and after the buffers
+    were compacted."""
     rng = np.random.default_rng(4)
     delays, h = np.array([0.0, 0.03, 0.1, 0.07]), 1e-30
-    reference, twin = MessageHistory(delays, h, capacity=16), MessageHistory(delays, h, capacity=16)
+    reference, twin = (
+        MessageHistory(delays, h, capacity=16, step_nodes=step_nodes) for _ in range(2)
+    )
     t = 0.0
-    for _ in range(60):
+
+    def store(t):
         s = rng.normal(size=(4, 2)) + 1j * h * rng.normal(size=(4, 2))
         reference.push(t, s)
-        twin.make_room(t)
         assert push(*twin.buffers(), t, s)
+
+    store(t)
+    for _ in range(60):
+        step = rng.uniform(0.002, 0.015)
+        reference.make_room(t)
+        twin.make_room(t)
+        for node in range(1, step_nodes + 1):
+            store(t + step * node / step_nodes)
+        t += step
         assert len(twin) == len(reference)
         current = rng.normal(size=(4, 2)) + 1j * h * rng.normal(size=(4, 2))
-        for query in (t, t + 0.004, t + 0.011):
+        for query in (t, t + 0.004, t + 0.011, t - 0.0013):
             got = np.empty((4, 2), complex)
-            received(*twin.buffers(), delays, h, query, current, got)
+            received(*twin.buffers(), delays, h, step_nodes, query, current, got)
             expected = reference.received(query, current)
             np.testing.assert_allclose(got.real, expected.real, rtol=1e-12, atol=1e-12)
             np.testing.assert_allclose(got.imag / h, expected.imag / h, rtol=1e-10, atol=1e-10)
-        t += rng.uniform(0.002, 0.015)
 
 
 @pytest.mark.parametrize("variant", list(VARIANTS))
@@ -117,19 +129,15 @@ def test_compiled_and_scipy_paths_give_the_same_run(small, variant):
     assert fast._compiled is not None and ref._compiled is None
     scale = np.abs(ref._y).max()
     np.testing.assert_allclose(fast._y, ref._y, rtol=1e-6, atol=1e-6 * scale)
-    # With delays the broadcasts are stored at the solver's steps and interpolated between
-    # them; near the kinks of the delayed signal (t = delta_i) an accept/reject decision can
-    # flip with the order of floating-point sums, and the two paths then interpolate from
-    # different samples. Their delayed torques differ by that interpolation error (about
-    # 1e-5 of their range here), the state stays within 1e-6.
-    tol = 1e-4 if variant == "delays" else 1e-6
+    tol = 1e-6  # delays too: both store the broadcasts at the same nodes of each step
     for name in ("pose", "velocity", "estimates", "torque"):
         x, y = getattr(a.timeseries, name), getattr(b.timeseries, name)
         np.testing.assert_allclose(x, y, rtol=tol, atol=tol * np.abs(y).max(), err_msg=name)
     for key in ("formation_error_final", "centroid_error_final", "lyapunov_final"):
         assert a.metrics[key] == pytest.approx(b.metrics[key], rel=tol), key
-    # Dense output only for the steps that hold a record time: fewer evaluations.
-    assert a.metrics["rhs_evaluations"] < b.metrics["rhs_evaluations"]
+    if variant != "delays":  # (with delays every step needs its dense output)
+        # Dense output only for the steps that hold a record time: fewer evaluations.
+        assert a.metrics["rhs_evaluations"] < b.metrics["rhs_evaluations"]
     if variant == "box and limits":  # the projection and the command limits acted
         est = a.timeseries.estimates
         assert np.isclose(est[..., 0].min(), BOX["mass"][0])

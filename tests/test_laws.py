@@ -208,3 +208,38 @@ def test_history_delivers_delayed_values_and_rates():
     early.push(0.0, signal(0.0))
     early.push(0.02, signal(0.02))
     np.testing.assert_allclose(early.received(0.04, signal(0.04))[2], signal(0.0)[2])
+
+
+def test_history_of_solver_steps_reproduces_degree_seven():
+    """Fed three samples per solver step (the ideal plant's), the history interpolates each
+    step with one degree-7 polynomial: a degree-7 signal comes back exactly, value and rate,
+    anywhere inside the stored steps and after compaction; a cubic between samples would
+    miss it."""
+    from coopmj.control.delay import MessageHistory
+
+    h = 1e-30
+    poly = np.polynomial.Polynomial([0.3, -1.0, 2.0, 0.5, -0.7, 0.2, 1.1, -0.4])
+    rate = poly.deriv()
+
+    def signal(t):
+        return np.full((3, 2), poly(t) + 1j * h * rate(t))
+
+    delays = np.array([0.0, 0.5, 3.0])
+    steps, cubic = MessageHistory(delays, h, capacity=16, step_nodes=3), MessageHistory(delays, h)
+    t = 0.0
+    steps.push(t, signal(t))
+    cubic.push(t, signal(t))
+    for step in np.tile([0.13, 0.21, 0.08], 30):
+        steps.make_room(t)
+        for k in (1, 2, 3):
+            steps.push(t + step * k / 3, signal(t + step * k / 3))
+        cubic.push(t + step, signal(t + step))
+        t += step
+    for d in (0.017, 0.561, 2.999):  # queries t - d - delta_i inside the stored steps
+        got = steps.received(t - d, signal(t - d))
+        miss = cubic.received(t - d, signal(t - d))
+        for i, delay in enumerate(delays):
+            want = signal(t - d - delay)[i, 0]
+            np.testing.assert_allclose(got[i].real, want.real, rtol=1e-12)
+            np.testing.assert_allclose(got[i].imag / h, want.imag / h, rtol=1e-10)
+            assert abs(miss[i, 0].real - want.real) > 1e-10 * abs(want.real)

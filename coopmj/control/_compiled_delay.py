@@ -4,8 +4,9 @@ reads the delayed ones at every Runge-Kutta stage (laws (20)-(21), Theorem 2).
 
 The kernels work on the history's own buffers (:meth:`.delay.MessageHistory.buffers`), so
 the Python object and the kernels see one history; :mod:`.delay` is the readable
-definition (cubic Hermite interpolation from values and derivatives) and the tests check
-both read the same values to rounding.
+definition (Hermite interpolation from values and derivatives: cubic between samples, or
+degree 7 over a solver step's four nodes) and the tests check both read the same values
+to rounding.
 
 Its kernels compile in nothing from other files, so numba's own cache (keyed on this
 file) is enough: no fence (see :func:`._compiled.cache_while_current`).
@@ -36,18 +37,34 @@ def push(times, values, count, t, s):
 
 
 @numba.njit(cache=True, nogil=True)
-def received(times, values, count, delays, h, t, current, out):
+def received(times, values, count, delays, h, step_nodes, t, current, out):
     """:meth:`.delay.MessageHistory.received`: what each sender's neighbours hold at time t,
     s_i(t - delta_i) with its derivative as the imaginary part over ``h``, into ``out``;
     ``current`` are the values at t itself (not stored), which close the interval after
-    the last stored sample."""
+    the last stored sample; ``step_nodes`` the history's (1 or 3)."""
     n = count[0]
     if n == 0:
         out[:, :] = current
         return
     stored = times[:n]
+    lag = np.empty((4, 4))
     for i in range(delays.shape[0]):
         query = t - delays[i]
+        if step_nodes == 3 and n >= 4 and stored[0] < query <= stored[n - 1]:
+            first = np.searchsorted(stored, query, side="left") - 1
+            first -= first % 3
+            _lagrange(stored, first, query, lag)
+            for k in range(out.shape[1]):
+                value, slope = 0.0, 0.0
+                for q in range(4):
+                    v = values[first + q, i, k]
+                    x, dx = v.real, v.imag / h
+                    L, dL, c, d = lag[q, 0], lag[q, 1], lag[q, 2], lag[q, 3]
+                    a = x * (1 - 2 * c * d) + dx * d
+                    value += a * L * L
+                    slope += (dx - 2 * c * x) * L * L + a * 2 * L * dL
+                out[i, k] = value + 1j * h * slope
+            continue
         idx = np.searchsorted(stored, query, side="right")
         past = idx < n
         lo = min(max(idx - 1, 0), n - 1)
@@ -78,3 +95,31 @@ def received(times, values, count, delays, h, t, current, out):
             )
             rate = slope / safe if span > 0 else v_hi.imag / h
             out[i, k] = value + 1j * h * rate
+
+
+@numba.njit(cache=True, nogil=True)
+def _lagrange(times, first, t, out):
+    """For :func:`.delay.hermite7` on the step whose nodes start at sample ``first``: row q
+    of ``out`` (4, 4) gets L_q(t), L_q'(t), L_q'(t_q) and t - t_q."""
+    for q in range(4):
+        tq = times[first + q]
+        den, c = 1.0, 0.0
+        f0 = f1 = f2 = 0.0
+        slot = 0
+        for r in range(4):
+            if r == q:
+                continue
+            tr = times[first + r]
+            den *= tq - tr
+            c += 1.0 / (tq - tr)
+            if slot == 0:
+                f0 = t - tr
+            elif slot == 1:
+                f1 = t - tr
+            else:
+                f2 = t - tr
+            slot += 1
+        out[q, 0] = f0 * f1 * f2 / den
+        out[q, 1] = (f1 * f2 + f0 * f2 + f0 * f1) / den
+        out[q, 2] = c
+        out[q, 3] = t - tq

@@ -110,6 +110,10 @@ class CooperativeController:
         paper) instead of ``delays`` (which must then be None): each evaluation sends the
         broadcasts of its instant and combines the values each robot holds; None: the
         paper's communication.
+    delay_step_nodes
+        How the plant commits broadcasts, which sets how the delay history interpolates
+        them (:class:`.delay.MessageHistory`): 1, once per control period (MuJoCo); 3,
+        three times per solver step (the ideal plant).
 
     With ``cfg.creep_adaptation`` (beyond the paper, :mod:`.creep`) the controller carries
     one more estimate per robot, theta_hat_j, which it integrates itself (explicit Euler
@@ -129,6 +133,7 @@ class CooperativeController:
         compiled: bool = True,
         torque_limit: float | None = None,
         network: NetworkSpec | None = None,
+        delay_step_nodes: int = 1,
     ):
         m = graph.size
         self.cfg = cfg
@@ -142,7 +147,9 @@ class CooperativeController:
         self.trajectory = trajectory
         delays = None if delays is None else np.broadcast_to(np.asarray(delays, float), (m,))
         self.history = (
-            MessageHistory(delays, _H) if delays is not None and np.any(delays > 0) else None
+            MessageHistory(delays, _H, step_nodes=delay_step_nodes)
+            if delays is not None and np.any(delays > 0)
+            else None
         )
         if network is not None and self.history is not None:
             raise ValueError("a network model carries its own delays: pass delays=None")
@@ -334,7 +341,9 @@ class CooperativeController:
             # per-call cost (the ideal plant's snapshots read the history every sample).
             h, received = self.history, np.empty((m, 2), complex)
             assert h is not None
-            self._read_history(*h.buffers(), h.delays, h.derivative_scale, t, s, received)
+            self._read_history(
+                *h.buffers(), h.delays, h.derivative_scale, h.step_nodes, t, s, received
+            )
             k.finish_law(nu, a_hat, ref, *law, q3, z, delta, s, received, out)
         return ControlOutput(out, s)
 

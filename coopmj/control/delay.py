@@ -3,26 +3,44 @@
 Each robot i broadcasts s_i = (z1_i + Delta_i, z2_i) (with its time derivative carried as
 the imaginary part, see :mod:`coopmj.control.controller`); its neighbours use it delta_i
 seconds later. The buffer keeps just enough past to cover the largest delay and
-interpolates between stored samples with cubic Hermite polynomials built from the values
-and their time derivatives, so the delayed signal stays smooth (an adaptive ODE solver
-then keeps long steps) and its derivative is that of the interpolant. Before t = delta_i the earliest value is used
-(docs/math.md section 5).
+interpolates the stored samples with Hermite polynomials built from the values and their
+time derivatives; the delayed derivative is that of the interpolant. Before t = delta_i
+the earliest value is used (docs/math.md section 5).
+
+How it interpolates depends on how the samples come (``step_nodes``):
+
+- 1, one sample per control period (the MuJoCo plant): a cubic between consecutive samples.
+- 3, three samples per step of the ideal plant's solver (two inside the step, from its
+  dense output, and its end): a degree-7 polynomial over the step's four nodes, as
+  accurate as the solver's own dense output. A cubic's error there (its second
+  derivative jumps at every sample) reached the right-hand side delta_i later as a kink
+  in every step, and the solver cut its steps to resolve each one.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["MessageHistory"]
+__all__ = ["MessageHistory", "hermite7"]
 
 
 class MessageHistory:
     """Past broadcasts of m robots, each received ``delays[i]`` seconds late."""
 
     def __init__(
-        self, delays: np.ndarray, derivative_scale: float, width: int = 2, capacity: int = 1024
+        self,
+        delays: np.ndarray,
+        derivative_scale: float,
+        width: int = 2,
+        capacity: int = 1024,
+        step_nodes: int = 1,
     ):
-        """``derivative_scale`` h: a stored value x + i h x' carries its derivative x'."""
+        """``derivative_scale`` h: a stored value x + i h x' carries its derivative x'.
+        ``step_nodes``: samples pushed per step, 1 or 3 (see the module docstring); with
+        3 the first sample stands alone and every step then pushes exactly three."""
+        if step_nodes not in (1, 3):
+            raise ValueError(f"step_nodes: got {step_nodes}; allowed: 1 or 3")
+        self.step_nodes = step_nodes
         self.delays = np.asarray(delays, dtype=float)
         self._h = float(derivative_scale)
         self._horizon = float(self.delays.max())
@@ -54,8 +72,9 @@ class MessageHistory:
         return self._times, self._values, self._count
 
     def make_room(self, t: float) -> None:
-        """Make room for a sample at time t if the buffers are full (as :meth:`push` does)."""
-        if self._n == len(self._times):
+        """Make room for a step's samples from time t on if the buffers cannot hold them
+        (as :meth:`push` does for one)."""
+        if self._n + self.step_nodes > len(self._times):
             self._compact(t)
 
     def push(self, t: float, values: np.ndarray) -> None:
@@ -70,8 +89,10 @@ class MessageHistory:
         self._n += 1
 
     def _compact(self, t: float) -> None:
-        # Keep one sample older than t - horizon so interpolation at the edge stays exact.
+        # Keep one sample older than t - horizon so interpolation at the edge stays exact
+        # (with steps of three: the whole step holding that sample).
         keep_from = max(0, int(np.searchsorted(self._times[: self._n], t - self._horizon)) - 1)
+        keep_from -= keep_from % self.step_nodes
         kept = self._n - keep_from
         if kept > len(self._times) // 2:
             grow = len(self._times) * 2
@@ -96,6 +117,7 @@ class MessageHistory:
         if n == 0:
             return current.copy()
         times = self._times[:n]
+
         # Append (t, current) virtually as the newest sample.
         idx = np.searchsorted(times, query, side="right")  # first stored sample after query
         past = idx < n
@@ -124,4 +146,41 @@ class MessageHistory:
             + (3 * u2 - 2 * u) * d1
         )
         rate = np.where(dt > 0, slope / safe[:, None], v_hi.imag / self._h)
-        return value + 1j * self._h * rate
+        out = value + 1j * self._h * rate
+        if self.step_nodes == 3:
+            self._inside_steps(query, out)
+        return out
+
+    def _inside_steps(self, query: np.ndarray, values: np.ndarray) -> None:
+        """Overwrite, in ``values``, the rows whose query falls inside the stored steps
+        with the degree-7 Hermite interpolant of the step holding it."""
+        n = self._n
+        times = self._times[:n]
+        for i, tq in enumerate(query):
+            if n < 4 or not times[0] < tq <= times[n - 1]:
+                continue  # before the first sample or past the last: as the cubic reads
+            first = int(np.searchsorted(times, tq, side="left")) - 1
+            first -= first % 3
+            x = self._values[first : first + 4, i]
+            values[i] = hermite7(times[first : first + 4], x.real, x.imag / self._h, tq, self._h)
+
+
+def hermite7(nodes: np.ndarray, x: np.ndarray, dx: np.ndarray, t: float, h: float) -> np.ndarray:
+    """The degree-7 polynomial through values ``x`` (4, w) and derivatives ``dx`` (4, w) at
+    a step's four ``nodes``, at time t: its value + i h its derivative (w,).
+
+    Hermite's form on the cubic Lagrange polynomials L_q of the nodes (well conditioned,
+    unlike monomials): p = sum_q [x_q (1 - 2 L_q'(t_q) (t - t_q)) + x'_q (t - t_q)] L_q^2."""
+    value, slope = np.zeros(x.shape[1:]), np.zeros(x.shape[1:])
+    for q in range(4):
+        others = [nodes[r] for r in range(4) if r != q]
+        den = np.prod([nodes[q] - o for o in others])
+        f = [t - o for o in others]
+        lag = f[0] * f[1] * f[2] / den
+        lag_slope = (f[1] * f[2] + f[0] * f[2] + f[0] * f[1]) / den
+        c = sum(1.0 / (nodes[q] - o) for o in others)  # L_q'(t_q)
+        d = t - nodes[q]
+        a = x[q] * (1 - 2 * c * d) + dx[q] * d
+        value += a * lag * lag
+        slope += (dx[q] - 2 * c * x[q]) * lag * lag + a * 2 * lag * lag_slope
+    return value + 1j * h * slope

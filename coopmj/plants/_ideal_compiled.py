@@ -45,7 +45,7 @@ SOURCES = (
     Path(delay.__file__),
 )
 """The files other than this one whose contents the kernels compile in."""
-SOURCES_SHA256 = "4a10af169cbdc3a7cb0ae50e063665280fff7eb8f6a466c6b85c4bccf54bc5d7"
+SOURCES_SHA256 = "f5608cc1dbec556f495bd9863d4275a5bb6a3278cf3804c7d8c88c8aeadff7d0"
 """Their :func:`..control._compiled.sources_sha256` when this file was last updated."""
 
 # error_model="numpy": a division by zero gives inf or NaN, as in scipy's numpy arithmetic,
@@ -67,6 +67,8 @@ SOLVER_WIDTH = 10
 
 # advance()'s outcomes.
 OK, TOO_SMALL_STEP, NOT_FINITE, FINISHED, HISTORY_FULL = range(5)
+NODES = 3
+"""Broadcasts stored per accepted step with delays (``MessageHistory(step_nodes=3)``)."""
 TOO_SMALL_MESSAGE = "Required step size is less than spacing between numbers."
 """scipy's message for a step that would be below the spacing of floats."""
 
@@ -150,10 +152,11 @@ def rhs(t, y, model, clip, refp, hist, law, w, dydt):
     I_j omega' = L (tau_r - tau_l) / R, and the update (19) of the estimates.
 
     ``model`` (m, 4): true mass and inertia, the wheels' R and L; ``refp`` the packed
-    reference; ``hist`` (times, values, count, delays, h) the broadcast history (``count``
-    of -1: no delays, every broadcast received at once); ``law`` the ``LawConstants``."""
+    reference; ``hist`` (times, values, count, delays, h, step_nodes) the broadcast
+    history (``count`` of -1: no delays, every broadcast received at once); ``law`` the
+    ``LawConstants``."""
     gains, flags, bounds, robot, indptr, cols, weights = law
-    times, values, count, delays, h = hist
+    times, values, count, delays, h, step_nodes = hist
     pose, nu, a_hat, ref, out, s, got, q3, z, delta = w
     m = pose.shape[0]
     split(y, bounds, clip, pose, nu, a_hat)
@@ -164,7 +167,7 @@ def rhs(t, y, model, clip, refp, hist, law, w, dydt):
         )
     else:
         local_terms(pose, nu, ref, gains, robot, q3, z, delta, s)
-        received(times, values, count, delays, h, t, s, got)
+        received(times, values, count, delays, h, step_nodes, t, s, got)
         finish_law(
             nu,
             a_hat,
@@ -365,7 +368,7 @@ def commit(t, y, refp, hist, law, w):
     """Store the broadcasts at an accepted step's (t, y) in the history (delays only):
     :meth:`.ideal.IdealPlant`'s commit. Returns False if the history is full."""
     gains, _, bounds, robot, _, _, _ = law
-    times, values, count, _, _ = hist
+    times, values, count, _, _, _ = hist
     pose, nu, a_hat, ref, _, s, _, q3, z, delta = w
     split(y, bounds, False, pose, nu, a_hat)  # s_j does not depend on the estimates
     chained_reference(refp, t, ref)
@@ -376,8 +379,9 @@ def commit(t, y, refp, hist, law, w):
 @numba.njit(**_JIT)
 def advance(t_end, solver, y, f, y_old, K, F, tab, model, clip, refp, hist, law, y_out):
     """:meth:`.ideal.IdealPlant.advance`: step until t >= t_end (less 1e-12), storing the
-    broadcasts of each accepted step, then the state at t_end into ``y_out`` (the dense
-    output if t_end falls inside the last step). Returns :data:`OK`, or why it stopped:
+    broadcasts of each accepted step (at a third and two thirds of it, from its dense
+    output, and at its end), then the state at t_end into ``y_out`` (the dense output if
+    t_end falls inside the last step). Returns :data:`OK`, or why it stopped:
     :data:`TOO_SMALL_STEP`, :data:`NOT_FINITE` (the state after a step), :data:`FINISHED`
     (t_bound reached before t_end), :data:`HISTORY_FULL` (make room, then call again)."""
     delayed = hist[2][0] >= 0
@@ -386,7 +390,7 @@ def advance(t_end, solver, y, f, y_old, K, F, tab, model, clip, refp, hist, law,
     while solver[T] < t_end - 1e-12:
         if solver[T] >= solver[T_BOUND]:
             return FINISHED
-        if delayed and hist[2][0] == hist[0].shape[0]:
+        if delayed and hist[2][0] + NODES > hist[0].shape[0]:
             return HISTORY_FULL
         if not step(solver, y, f, y_old, K, tab, model, clip, refp, hist, law, w, ytmp):
             return TOO_SMALL_STEP
@@ -394,11 +398,15 @@ def advance(t_end, solver, y, f, y_old, K, F, tab, model, clip, refp, hist, law,
             if not math.isfinite(y[i]):
                 return NOT_FINITE
         solver[DENSE] = 0.0
-        if t_end < solver[T]:  # before the commit, as scipy's path builds it
+        if delayed or t_end < solver[T]:  # before the commit, as scipy's path builds it
             dense_coefficients(
                 solver, y, f, y_old, K, F, tab, model, clip, refp, hist, law, w, ytmp
             )
         if delayed:
+            for k in range(1, NODES):
+                t_node = solver[T_OLD] + solver[H_PREV] * k / NODES
+                dense_value(solver, y_old, F, t_node, ytmp)
+                commit(t_node, ytmp, refp, hist, law, w)
             commit(solver[T], y, refp, hist, law, w)
     if solver[DENSE] and t_end < solver[T]:
         dense_value(solver, y_old, F, t_end, y_out)

@@ -65,6 +65,7 @@ class CompiledDop853:
             np.full(1, -1, np.int64),  # a count of -1: every broadcast received at once
             np.zeros(m),
             1.0,
+            1,
         )
         n = y0.size
         self.y = np.array(y0, dtype=float)
@@ -89,7 +90,7 @@ class CompiledDop853:
             hist = self._no_history
         else:
             times, values, count = h.buffers()
-            hist = (times, values, count, h.delays, h.derivative_scale)
+            hist = (times, values, count, h.delays, h.derivative_scale, h.step_nodes)
         return self._model, self._clip, self._ref, hist, self._law
 
     @property

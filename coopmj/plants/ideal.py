@@ -62,6 +62,11 @@ class IdealPlant:
     ):
         self.cfg = cfg
         self.controller = controller
+        if controller.history is not None and controller.history.step_nodes != 3:
+            raise ValueError(
+                "the ideal plant commits three broadcasts per step: build its controller "
+                "with delay_step_nodes=3"
+            )
         self._m = initial.size
         self._params = np.column_stack([cfg.mass, cfg.inertia])
         box = controller.estimate_bounds
@@ -141,7 +146,15 @@ class IdealPlant:
                 raise SimulationDiverged(
                     f"ideal plant diverged at t = {solver.t:.6g} s: {message or 'non-finite state'}"
                 )
-            self._dense = solver.dense_output()
+            self._dense = dense = solver.dense_output()
+            if self.controller.history is not None:
+                # Two broadcasts inside the step, from its dense output (MessageHistory
+                # interpolates each step's four with one degree-7 polynomial), as the
+                # compiled path does.
+                t_old, h = dense.t_old, dense.t - dense.t_old
+                for k in (1, 2):
+                    t_node = t_old + h * k / 3
+                    self._commit(t_node, dense(t_node))
             self._commit(solver.t, solver.y)
         if self._dense is not None and t_end < solver.t:
             self._y = self._dense(t_end)

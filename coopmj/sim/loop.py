@@ -49,6 +49,7 @@ def build_controller(setup: Setup, *, compiled: bool = True) -> CooperativeContr
         compiled=compiled,
         network=setup.network,
         torque_limit=setup.plant.torque_limit if isinstance(setup.plant, MujocoPlantCfg) else None,
+        delay_step_nodes=1 if isinstance(setup.plant, MujocoPlantCfg) else 3,
     )
 
 
