@@ -255,7 +255,17 @@ def ideal_plant(repeat: int, quick: bool) -> list[dict]:
             }
         )
     plain, delayed = rows
-    delayed["delay_ratio_cpu"] = delayed["compiled_cpu_s"] / plain["compiled_cpu_s"]
+    # The delay ratio from pairs run back to back (delayed, then plain), the median of the
+    # pairs' ratios: the medians above come from runs seconds apart, which a shared host's
+    # changing load moves by tens of percent.
+    pairs = [
+        _ideal_run(IDEAL_SCENARIOS[1], "compiled", duration)["cpu_s"]
+        / _ideal_run(IDEAL_SCENARIOS[0], "compiled", duration)["cpu_s"]
+        for _ in range(repeat)
+    ]
+    delayed["delay_ratio_cpu"] = float(np.median(pairs))
+    delayed["delay_ratio_cpu_range"] = [float(min(pairs)), float(max(pairs))]
+    delayed["delay_ratio_cpu_of_medians"] = delayed["compiled_cpu_s"] / plain["compiled_cpu_s"]
     delayed["delay_ratio_cpu_scipy"] = delayed["scipy_cpu_s"] / plain["scipy_cpu_s"]
     return rows
 
@@ -263,15 +273,20 @@ def ideal_plant(repeat: int, quick: bool) -> list[dict]:
 def ideal_table(rows: list[dict]) -> list[str]:
     lines = [
         "| scenario | simulated [s] | compiled CPU [s] | scipy CPU [s] | speedup | "
-        "RHS evaluations, compiled / scipy | final formation error, relative difference |",
-        "|" + "---|" * 7,
+        "RHS evaluations, compiled / scipy | final formation error, relative difference | "
+        "compiled CPU over the run without delays (back-to-back pairs: median, range) |",
+        "|" + "---|" * 8,
     ]
     for r in rows:
+        ratio = "-"
+        if "delay_ratio_cpu" in r:
+            low, high = r["delay_ratio_cpu_range"]
+            ratio = f"{r['delay_ratio_cpu']:.2f}x ({low:.2f}-{high:.2f}x)"
         lines.append(
             f"| {r['scenario']} | {r['sim_s']:g} | {r['compiled_cpu_s']:.2f} | "
             f"{r['scipy_cpu_s']:.2f} | {r['speedup_cpu']:.1f}x | "
             f"{r['compiled_rhs_evaluations']} / {r['scipy_rhs_evaluations']} | "
-            f"{r['formation_error_final_rel_diff']:.1e} |"
+            f"{r['formation_error_final_rel_diff']:.1e} | {ratio} |"
         )
     return lines
 
@@ -384,8 +399,10 @@ def main() -> None:
         delayed = ideal[1]
         print("\n".join(["", "ideal plant, compiled integrator against scipy's:", *ideal_lines]))
         print(
-            f"with delays / without, compiled: {delayed['delay_ratio_cpu']:.2f}x CPU "
-            f"(scipy: {delayed['delay_ratio_cpu_scipy']:.2f}x)"
+            f"with delays / without, compiled: {delayed['delay_ratio_cpu']:.2f}x CPU, median of "
+            f"back-to-back pairs ({delayed['delay_ratio_cpu_range'][0]:.2f}-"
+            f"{delayed['delay_ratio_cpu_range'][1]:.2f}x; scipy: "
+            f"{delayed['delay_ratio_cpu_scipy']:.2f}x)"
         )
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)
