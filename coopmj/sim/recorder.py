@@ -42,9 +42,12 @@ def sample_errors(snap: Snapshot, offsets: np.ndarray, trajectory) -> dict[str, 
 
 
 def _formation_errors(pose: np.ndarray, offsets: np.ndarray) -> np.ndarray:
-    """:func:`formation_error` of every sample (n, m, 3): all at once for a few robots."""
+    """:func:`formation_error` of every sample (n, m, 3): all at once for a few robots,
+    in one compiled pass for many (:mod:`._compiled_errors`)."""
     if pose.shape[1] > 64:
-        return np.array([formation_error(p, offsets) for p in pose])
+        from ._compiled_errors import formation_errors  # numba: only for many robots
+
+        return formation_errors(np.ascontiguousarray(pose, dtype=float), np.asarray(offsets, float))
     e = pose[:, :, :2] - offsets
     d = e[:, :, None, :] - e[:, None, :, :]
     return np.sqrt(np.einsum("nijk,nijk->nij", d, d).max(axis=(1, 2))) if len(e) else np.zeros(0)

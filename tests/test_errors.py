@@ -1,0 +1,37 @@
+"""The formation error (22) as the recorder computes it, for few and for many robots: the
+largest distance between two robots' offset-corrected positions, whichever path (all pairs
+at once in numpy up to 64 robots, the compiled pass beyond, the convex hull per sample)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from coopmj.sim.errors import formation_error
+from coopmj.sim.recorder import _formation_errors
+
+
+def _brute(pose: np.ndarray, offsets: np.ndarray) -> np.ndarray:
+    e = pose[:, :, :2] - offsets
+    d = np.linalg.norm(e[:, :, None, :] - e[:, None, :, :], axis=-1)
+    return d.max(axis=(1, 2))
+
+
+@pytest.mark.parametrize("m", [2, 5, 64, 65, 130])
+def test_series_is_the_largest_pairwise_distance(m):
+    rng = np.random.default_rng(m)
+    pose, offsets = rng.normal(size=(40, m, 3)), rng.normal(size=(m, 2))
+    series = _formation_errors(pose, offsets)
+    np.testing.assert_allclose(series, _brute(pose, offsets), rtol=1e-12)
+    np.testing.assert_allclose(series, [formation_error(p, offsets) for p in pose], rtol=1e-12)
+
+
+def test_robots_on_a_circle_in_their_slots_have_the_circle_as_error():
+    """100 robots in their slots, each then moved onto a circle of radius 0.3 about its
+    slot (opposite ones opposite): the error is the circle's diameter."""
+    m = 100
+    angle = 2 * np.pi * np.arange(m) / m
+    offsets = np.column_stack([np.cos(angle), np.sin(angle)]) * 5.0
+    moved = offsets + 0.3 * np.column_stack([np.cos(angle), np.sin(angle)])
+    pose = np.concatenate([moved, np.zeros((m, 1))], axis=1)[None]
+    assert _formation_errors(pose, offsets)[0] == pytest.approx(0.6, rel=1e-12)
