@@ -150,8 +150,8 @@ def pack_law(
 ) -> LawConstants:
     """The constants of laws (13)-(14) / (20)-(21) and (18)-(19) for m robots, packed;
     ``bounds`` (2, 2) the projection box of (19) (infinite: none), ``freeze_limit`` the
-    torque limit at which (19) stops (None: never), ``adjacency`` a scipy CSR matrix (the
-    graph's weighted adjacency); ``command_speed``, ``command_rate`` the soft limits on
+    torque limit at which (19) stops (None: never), ``adjacency`` the graph's weighted
+    adjacency in CSR layout (:class:`.graph.Csr`, or a scipy CSR matrix); ``command_speed``, ``command_rate`` the soft limits on
     nu_d (inf: off, the paper's law); ``directional``: at ``freeze_limit`` stop only the
     components of (19) that push a saturated wheel further into the limit."""
     bounds = np.ascontiguousarray(bounds, dtype=float).reshape(2, 2)

@@ -203,7 +203,7 @@ class CooperativeController:
                 R=self.R,
                 L=self.L,
                 degree=graph.degree,
-                adjacency=graph.adjacency,
+                adjacency=graph.csr,
                 command_speed=math.inf if p.command_limits is None else p.command_limits.speed,
                 command_rate=math.inf if p.command_limits is None else p.command_limits.rate,
                 directional=self._directional,

@@ -3,6 +3,11 @@
 The graph is undirected with weights b_ji = b_ij > 0. Laws (13)-(14) and (20)-(21) only ever
 need sum_i b_ji (s_j - s_i) over robot j's neighbours, computed here as deg * s - A s with a
 sparse adjacency A, so the cost per step is linear in the number of edges.
+
+The adjacency is built here in numpy, in scipy's CSR layout (:class:`Csr`): importing
+scipy.sparse costs a quarter of a second, more than a short MuJoCo run's whole loop, so it
+is imported only where a scipy matrix is asked for (:attr:`Graph.adjacency`,
+:meth:`Graph.laplacian`) or an eigenvalue problem is too large for dense numpy.
 """
 
 from __future__ import annotations
@@ -10,24 +15,58 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cached_property
-from typing import Literal
+from typing import TYPE_CHECKING, Literal, NamedTuple
 
 import numpy as np
-import scipy.sparse as sp
-from scipy.sparse.csgraph import connected_components
 
-__all__ = ["Graph", "GraphError", "Topology", "make_graph", "unreachable"]
+if TYPE_CHECKING:
+    import scipy.sparse as sp
+
+__all__ = ["Csr", "Graph", "GraphError", "Topology", "make_graph", "unreachable"]
+
+
+class Csr(NamedTuple):
+    """A sparse matrix's arrays in scipy's CSR layout (and names): row j's column indices
+    and values are ``indices`` and ``data`` [indptr[j]:indptr[j + 1]], sorted by column."""
+
+    indptr: np.ndarray
+    indices: np.ndarray
+    data: np.ndarray
+
+
+def symmetric_csr(size: int, pairs: np.ndarray, weights: np.ndarray) -> Csr:
+    """The symmetric matrix with ``weights`` at (i, j) and (j, i) for each of ``pairs``
+    (k, 2), as scipy's ``csr_array((data, (rows, cols)))`` lays it out."""
+    pairs = np.asarray(pairs, dtype=np.int64).reshape(-1, 2)
+    rows = np.concatenate([pairs[:, 0], pairs[:, 1]])
+    cols = np.concatenate([pairs[:, 1], pairs[:, 0]])
+    data = np.concatenate([weights, weights]).astype(float)
+    order = np.lexsort((cols, rows))
+    indptr = np.zeros(size + 1, dtype=np.int64)
+    np.cumsum(np.bincount(rows, minlength=size), out=indptr[1:])
+    return Csr(indptr, cols[order].astype(np.int32), data[order])
 
 
 def unreachable(m: int, links: np.ndarray, robots: np.ndarray | None = None) -> list[int]:
     """The robots (of ``robots``, default all m) that the undirected ``links`` (k, 2)
-    between them do not connect to the first of them."""
+    between them do not connect to the first of them (breadth-first search)."""
     keep = np.arange(m) if robots is None else np.asarray(robots)
     links = np.asarray(links, dtype=np.int64).reshape(-1, 2)
     ij = links[np.isin(links[:, 0], keep) & np.isin(links[:, 1], keep)]
-    adj = sp.csr_array((np.ones(len(ij)), (ij[:, 0], ij[:, 1])), shape=(m, m))
-    _, labels = connected_components(adj, directed=False)
-    return [int(j) for j in keep if labels[j] != labels[keep[0]]]
+    csr = symmetric_csr(m, ij, np.ones(len(ij)))
+    indptr, indices = csr.indptr.tolist(), csr.indices.tolist()
+    seen = np.zeros(m, dtype=bool)
+    seen[keep[0]] = True
+    frontier = [int(keep[0])]
+    while frontier:
+        nxt = []
+        for j in frontier:
+            for i in indices[indptr[j] : indptr[j + 1]]:
+                if not seen[i]:
+                    seen[i] = True
+                    nxt.append(i)
+        frontier = nxt
+    return [int(j) for j in keep if not seen[j]]
 
 
 class GraphError(ValueError):
@@ -44,29 +83,53 @@ class Graph:
     weights: np.ndarray  # (E,) float
 
     @cached_property
+    def csr(self) -> Csr:
+        """Symmetric weighted adjacency B = [b_ji], as CSR arrays (what the kernels read)."""
+        return symmetric_csr(self.size, self.edges, self.weights)
+
+    @cached_property
     def adjacency(self) -> sp.csr_array:
-        """Symmetric weighted adjacency B = [b_ji], sparse."""
-        i, j = self.edges[:, 0], self.edges[:, 1]
-        rows, cols = np.concatenate([i, j]), np.concatenate([j, i])
-        data = np.concatenate([self.weights, self.weights])
-        return sp.csr_array((data, (rows, cols)), shape=(self.size, self.size))
+        """B as a scipy sparse matrix (imports scipy.sparse)."""
+        import scipy.sparse as sp
+
+        return sp.csr_array(tuple(self.csr)[::-1], shape=(self.size, self.size))
 
     @cached_property
     def degree(self) -> np.ndarray:
-        return np.asarray(self.adjacency.sum(axis=1)).ravel()
+        """sum_i b_ji per robot j (summed in row order, as scipy's row sums are)."""
+        rows = np.repeat(np.arange(self.size), np.diff(self.csr.indptr))
+        return np.bincount(rows, weights=self.csr.data, minlength=self.size)
 
     def laplacian(self) -> sp.csr_array:
-        """L = diag(B 1) - B, the Laplacian in the proofs of Lemma 3 and Theorem 1."""
+        """L = diag(B 1) - B, the Laplacian in the proofs of Lemma 3 and Theorem 1 (scipy)."""
+        import scipy.sparse as sp
+
         return sp.diags_array(self.degree) - self.adjacency
 
     def algebraic_connectivity(self) -> float:
         """lambda_2(L): positive iff the graph is connected; larger means faster consensus."""
-        return float(_smallest_eigenvalues(self.laplacian(), 2)[1]) if self.size > 1 else 0.0
+        return (
+            float(self._smallest_eigenvalues(np.zeros(self.size), 2)[1]) if self.size > 1 else 0.0
+        )
 
     def damped_min_eigenvalue(self, mu: np.ndarray) -> float:
         """lambda_min(L + diag(mu)): the paper's law (14) keeps V' <= 0 only when it exceeds
         1 / (4 k3) (the Lemma 3 erratum in docs/math.md section 3)."""
-        return float(_smallest_eigenvalues(self.laplacian() + sp.diags_array(mu), 1)[0])
+        return float(self._smallest_eigenvalues(np.asarray(mu, dtype=float), 1)[0])
+
+    def _smallest_eigenvalues(self, shift: np.ndarray, k: int) -> np.ndarray:
+        """The k smallest eigenvalues of L + diag(shift): dense numpy up to 2000 robots."""
+        if self.size > 2000:
+            import scipy.sparse as sp
+            from scipy.sparse.linalg import eigsh
+
+            matrix = (self.laplacian() + sp.diags_array(shift)).tocsc()
+            return np.sort(eigsh(matrix, k=k, sigma=-1e-6, which="LM", return_eigenvectors=False))
+        dense = np.zeros((self.size, self.size))
+        rows = np.repeat(np.arange(self.size), np.diff(self.csr.indptr))
+        dense[rows, self.csr.indices] = -self.csr.data
+        dense[np.diag_indices(self.size)] += self.degree + shift
+        return np.linalg.eigvalsh(dense)[:k]
 
     def validate(self, mu: np.ndarray) -> None:
         """Assumption 1: symmetric (by construction), positive weights, no self-loops,
@@ -100,31 +163,14 @@ class Graph:
         deg = self.degree.reshape((-1,) + (1,) * (s_own.ndim - 1))
         return deg * s_own - self._neighbour_sum(s_received)
 
-    @cached_property
-    def _csr(self) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
-        """Row starts, columns and weights of B; None if a robot has no neighbour (reduceat
-        cannot express an empty row)."""
-        a = self.adjacency
-        if len(a.indices) == 0 or np.any(np.diff(a.indptr) == 0):
-            return None
-        return a.indptr[:-1].copy(), a.indices.copy(), a.data.copy()
-
     def _neighbour_sum(self, s: np.ndarray) -> np.ndarray:
         """sum_i b_ji s_i per robot j: a CSR product by reduceat, linear in the edges and
         without scipy.sparse's per-call overhead (which dominates for a few robots)."""
-        if self._csr is None:
-            return self.adjacency @ s
-        starts, cols, weights = self._csr
+        indptr, cols, weights = self.csr
+        if len(cols) == 0 or np.any(np.diff(indptr) == 0):
+            return self.adjacency @ s  # reduceat cannot express an empty row
         terms = s[cols] * weights.reshape((-1,) + (1,) * (s.ndim - 1))
-        return np.add.reduceat(terms, starts, axis=0)
-
-
-def _smallest_eigenvalues(matrix: sp.sparray, k: int) -> np.ndarray:
-    if matrix.shape[0] <= 2000:
-        return np.linalg.eigvalsh(matrix.toarray())[:k]
-    from scipy.sparse.linalg import eigsh
-
-    return np.sort(eigsh(matrix.tocsc(), k=k, sigma=-1e-6, which="LM", return_eigenvectors=False))
+        return np.add.reduceat(terms, indptr[:-1], axis=0)
 
 
 Topology = Literal["ring", "line", "star", "complete", "custom"]

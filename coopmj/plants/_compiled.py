@@ -47,7 +47,7 @@ from ..control._compiled import cache_while_current, evaluate_current, record_sh
 
 SOURCES = (Path(layout.__file__), Path(law.__file__))
 """The files other than this one whose contents the kernels compile in."""
-SOURCES_SHA256 = "382d9a6cbbc95ed492a9488147a5d2b1fb7e7d246324abc3a715c9c80fc30638"
+SOURCES_SHA256 = "fdc6268aff2c98a003851d37784024a73751e2c33dcab0b54748fd589347e8c4"
 """Their :func:`..control._compiled.sources_sha256` when this file was last updated."""
 
 _JIT = dict(cache=cache_while_current(__name__, SOURCES, SOURCES_SHA256), nogil=True)

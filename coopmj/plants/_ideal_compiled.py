@@ -45,7 +45,7 @@ SOURCES = (
     Path(delay.__file__),
 )
 """The files other than this one whose contents the kernels compile in."""
-SOURCES_SHA256 = "f5608cc1dbec556f495bd9863d4275a5bb6a3278cf3804c7d8c88c8aeadff7d0"
+SOURCES_SHA256 = "0fdf5c26f7137010631bc87c7079486b6c82d170760fabd659df0e9938d3bf19"
 """Their :func:`..control._compiled.sources_sha256` when this file was last updated."""
 
 # error_model="numpy": a division by zero gives inf or NaN, as in scipy's numpy arithmetic,
