@@ -5,6 +5,7 @@ example: halving its tolerances changes the final errors by under 1 %. With the 
 import copy
 
 import numpy as np
+import pytest
 import yaml
 
 from coopmj.scenario import build, load_scenario
@@ -55,3 +56,28 @@ def test_delays_cost_at_most_one_and_a_half_times_the_evaluations():
     plain = _paper(20.0)["rhs_evaluations"]
     delayed = _paper(20.0, "paper_fig3_delays")["rhs_evaluations"]
     assert delayed <= 1.5 * plain, (delayed, plain)
+
+
+def _with_history_of(data, step_nodes):
+    from coopmj.control.controller import CooperativeController
+
+    data["graph"]["delays"] = 0.05
+    setup = build(load_scenario(data))
+    controller = build_controller(setup)
+    controller.history = type(controller.history)(
+        controller.history.delays, controller.history.derivative_scale, step_nodes=step_nodes
+    )
+    assert isinstance(controller, CooperativeController)
+    return setup, controller
+
+
+def test_ideal_plant_refuses_a_history_of_one_sample_per_step(small):
+    setup, controller = _with_history_of(small, 1)
+    with pytest.raises(ValueError, match="delay_step_nodes=3"):
+        make_plant(setup, controller)
+
+
+def test_mujoco_plant_refuses_a_history_of_steps(mj):
+    setup, controller = _with_history_of(mj, 3)
+    with pytest.raises(ValueError, match="delay_step_nodes=1"):
+        make_plant(setup, controller)

@@ -117,7 +117,6 @@ class MessageHistory:
         if n == 0:
             return current.copy()
         times = self._times[:n]
-
         # Append (t, current) virtually as the newest sample.
         idx = np.searchsorted(times, query, side="right")  # first stored sample after query
         past = idx < n

@@ -121,6 +121,11 @@ class MujocoPlant:
         robot: mujoco.MjSpec | None = None,
     ):
         m = initial.size
+        if controller.history is not None and controller.history.step_nodes != 1:
+            raise ValueError(
+                "the MuJoCo plant commits one broadcast per control period: build its "
+                "controller with delay_step_nodes=1"
+            )
         self.cfg, self.controller = cfg, controller
         self.model, self.index = compose_scene(
             robot_spec() if robot is None else robot, cfg.mass, cfg.inertia, initial.pose
