@@ -35,3 +35,13 @@ def test_robots_on_a_circle_in_their_slots_have_the_circle_as_error():
     moved = offsets + 0.3 * np.column_stack([np.cos(angle), np.sin(angle)])
     pose = np.concatenate([moved, np.zeros((m, 1))], axis=1)[None]
     assert _formation_errors(pose, offsets)[0] == pytest.approx(0.6, rel=1e-12)
+
+
+@pytest.mark.parametrize("m", [5, 100])
+def test_a_sample_with_a_non_finite_pose_has_no_error(m):
+    """A diverged sample's error is NaN on every path, not the largest of the finite ones."""
+    rng = np.random.default_rng(1)
+    pose, offsets = rng.normal(size=(3, m, 3)), rng.normal(size=(m, 2))
+    pose[1, m // 2, 0] = np.nan
+    series = _formation_errors(pose, offsets)
+    assert np.isnan(series[1]) and np.isfinite(series[[0, 2]]).all()

@@ -95,8 +95,8 @@ class IdealPlant:
 
     @property
     def evaluations(self) -> int:
-        """Right-hand side evaluations so far (the compiled path builds the dense output
-        only for the steps that hold a requested time, so it counts fewer)."""
+        """Right-hand side evaluations so far (without delays the compiled path builds the
+        dense output only for the steps that hold a requested time, so it counts fewer)."""
         if self._compiled is not None:
             return self._compiled.evaluations
         return self._evaluations

@@ -28,9 +28,14 @@ def formation_errors(pose: np.ndarray, offsets: np.ndarray) -> np.ndarray:
     out = np.zeros(n)
     ex, ey = np.empty(m), np.empty(m)
     for k in range(n):
+        finite = True
         for j in range(m):
             ex[j] = pose[k, j, 0] - offsets[j, 0]
             ey[j] = pose[k, j, 1] - offsets[j, 1]
+            finite = finite and math.isfinite(ex[j]) and math.isfinite(ey[j])
+        if not finite:  # a diverged sample: NaN, as numpy's max over it gives
+            out[k] = math.nan
+            continue
         best = 0.0
         for j in range(m):
             for i in range(j + 1, m):
