@@ -33,6 +33,10 @@ class Csr(NamedTuple):
     indices: np.ndarray
     data: np.ndarray
 
+    def rows(self) -> np.ndarray:
+        """The row index of every entry (what a COO matrix calls ``row``)."""
+        return np.repeat(np.arange(len(self.indptr) - 1), np.diff(self.indptr))
+
 
 def symmetric_csr(size: int, pairs: np.ndarray, weights: np.ndarray) -> Csr:
     """The symmetric matrix with ``weights`` at (i, j) and (j, i) for each of ``pairs``
@@ -97,8 +101,7 @@ class Graph:
     @cached_property
     def degree(self) -> np.ndarray:
         """sum_i b_ji per robot j (summed in row order, as scipy's row sums are)."""
-        rows = np.repeat(np.arange(self.size), np.diff(self.csr.indptr))
-        return np.bincount(rows, weights=self.csr.data, minlength=self.size)
+        return np.bincount(self.csr.rows(), weights=self.csr.data, minlength=self.size)
 
     def laplacian(self) -> sp.csr_array:
         """L = diag(B 1) - B, the Laplacian in the proofs of Lemma 3 and Theorem 1 (scipy)."""
@@ -126,8 +129,7 @@ class Graph:
             matrix = (self.laplacian() + sp.diags_array(shift)).tocsc()
             return np.sort(eigsh(matrix, k=k, sigma=-1e-6, which="LM", return_eigenvectors=False))
         dense = np.zeros((self.size, self.size))
-        rows = np.repeat(np.arange(self.size), np.diff(self.csr.indptr))
-        dense[rows, self.csr.indices] = -self.csr.data
+        dense[self.csr.rows(), self.csr.indices] = -self.csr.data
         dense[np.diag_indices(self.size)] += self.degree + shift
         return np.linalg.eigvalsh(dense)[:k]
 
