@@ -50,9 +50,9 @@ def received(times, values, count, delays, h, step_nodes, t, current, out):
     lag = np.empty((4, 4))
     for i in range(delays.shape[0]):
         query = t - delays[i]
-        if step_nodes == 3 and n >= 4 and stored[0] < query <= stored[n - 1]:
+        if step_nodes != 1 and n >= 4 and stored[0] < query <= stored[n - 1]:
             first = np.searchsorted(stored, query, side="left") - 1
-            first -= first % 3
+            first -= first % step_nodes
             _lagrange(stored, first, query, lag)
             for k in range(out.shape[1]):
                 value, slope = 0.0, 0.0

@@ -21,7 +21,11 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["MessageHistory", "hermite7"]
+__all__ = ["SOLVER_STEP_NODES", "MessageHistory", "hermite7"]
+
+SOLVER_STEP_NODES = 3
+"""Samples a solver step stores (``step_nodes`` of the ideal plant's history): with the
+sample ending the step before, the four nodes of its degree-7 polynomial."""
 
 
 class MessageHistory:
@@ -38,8 +42,8 @@ class MessageHistory:
         """``derivative_scale`` h: a stored value x + i h x' carries its derivative x'.
         ``step_nodes``: samples pushed per step, 1 or 3 (see the module docstring); with
         3 the first sample stands alone and every step then pushes exactly three."""
-        if step_nodes not in (1, 3):
-            raise ValueError(f"step_nodes: got {step_nodes}; allowed: 1 or 3")
+        if step_nodes not in (1, SOLVER_STEP_NODES):
+            raise ValueError(f"step_nodes: got {step_nodes}; allowed: 1 or {SOLVER_STEP_NODES}")
         self.step_nodes = step_nodes
         self.delays = np.asarray(delays, dtype=float)
         self._h = float(derivative_scale)
@@ -146,7 +150,7 @@ class MessageHistory:
         )
         rate = np.where(dt > 0, slope / safe[:, None], v_hi.imag / self._h)
         out = value + 1j * self._h * rate
-        if self.step_nodes == 3:
+        if self.step_nodes == SOLVER_STEP_NODES:
             self._inside_steps(query, out)
         return out
 
@@ -159,7 +163,7 @@ class MessageHistory:
             if n < 4 or not times[0] < tq <= times[n - 1]:
                 continue  # before the first sample or past the last: as the cubic reads
             first = int(np.searchsorted(times, tq, side="left")) - 1
-            first -= first % 3
+            first -= first % self.step_nodes
             x = self._values[first : first + 4, i]
             values[i] = hermite7(times[first : first + 4], x.real, x.imag / self._h, tq, self._h)
 

@@ -45,7 +45,7 @@ SOURCES = (
     Path(delay.__file__),
 )
 """The files other than this one whose contents the kernels compile in."""
-SOURCES_SHA256 = "0fdf5c26f7137010631bc87c7079486b6c82d170760fabd659df0e9938d3bf19"
+SOURCES_SHA256 = "2e2db4ec38e7880a07f6056fb13b0b16bc6b7d757d18ef93bba0ec4a9500e001"
 """Their :func:`..control._compiled.sources_sha256` when this file was last updated."""
 
 # error_model="numpy": a division by zero gives inf or NaN, as in scipy's numpy arithmetic,
@@ -67,8 +67,6 @@ SOLVER_WIDTH = 10
 
 # advance()'s outcomes.
 OK, TOO_SMALL_STEP, NOT_FINITE, FINISHED, HISTORY_FULL = range(5)
-NODES = 3
-"""Broadcasts stored per accepted step with delays (``MessageHistory(step_nodes=3)``)."""
 TOO_SMALL_MESSAGE = "Required step size is less than spacing between numbers."
 """scipy's message for a step that would be below the spacing of floats."""
 
@@ -384,13 +382,13 @@ def advance(t_end, solver, y, f, y_old, K, F, tab, model, clip, refp, hist, law,
     t_end falls inside the last step). Returns :data:`OK`, or why it stopped:
     :data:`TOO_SMALL_STEP`, :data:`NOT_FINITE` (the state after a step), :data:`FINISHED`
     (t_bound reached before t_end), :data:`HISTORY_FULL` (make room, then call again)."""
-    delayed = hist[2][0] >= 0
+    delayed, nodes = hist[2][0] >= 0, hist[5]  # nodes: broadcasts stored per step
     w = work_arrays(y.shape[0] // 7)
     ytmp = np.empty(y.shape[0])
     while solver[T] < t_end - 1e-12:
         if solver[T] >= solver[T_BOUND]:
             return FINISHED
-        if delayed and hist[2][0] + NODES > hist[0].shape[0]:
+        if delayed and hist[2][0] + nodes > hist[0].shape[0]:
             return HISTORY_FULL
         if not step(solver, y, f, y_old, K, tab, model, clip, refp, hist, law, w, ytmp):
             return TOO_SMALL_STEP
@@ -403,8 +401,8 @@ def advance(t_end, solver, y, f, y_old, K, F, tab, model, clip, refp, hist, law,
                 solver, y, f, y_old, K, F, tab, model, clip, refp, hist, law, w, ytmp
             )
         if delayed:
-            for k in range(1, NODES):
-                t_node = solver[T_OLD] + solver[H_PREV] * k / NODES
+            for k in range(1, nodes):
+                t_node = solver[T_OLD] + solver[H_PREV] * k / nodes
                 dense_value(solver, y_old, F, t_node, ytmp)
                 commit(t_node, ytmp, refp, hist, law, w)
             commit(solver[T], y, refp, hist, law, w)

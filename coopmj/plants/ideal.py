@@ -29,6 +29,7 @@ from scipy import integrate
 
 from ..control.adaptive import body_forces
 from ..control.controller import CooperativeController
+from ..control.delay import SOLVER_STEP_NODES
 from .base import PlantMetrics, SimulationDiverged, Snapshot
 from .config import IdealPlantCfg, InitialState
 from .dop853 import CompiledDop853
@@ -62,10 +63,10 @@ class IdealPlant:
     ):
         self.cfg = cfg
         self.controller = controller
-        if controller.history is not None and controller.history.step_nodes != 3:
+        if controller.history is not None and controller.history.step_nodes != SOLVER_STEP_NODES:
             raise ValueError(
-                "the ideal plant commits three broadcasts per step: build its controller "
-                "with delay_step_nodes=3"
+                f"the ideal plant commits {SOLVER_STEP_NODES} broadcasts per step: build its "
+                f"controller with delay_step_nodes={SOLVER_STEP_NODES}"
             )
         self._m = initial.size
         self._params = np.column_stack([cfg.mass, cfg.inertia])
@@ -148,12 +149,12 @@ class IdealPlant:
                 )
             self._dense = dense = solver.dense_output()
             if self.controller.history is not None:
-                # Two broadcasts inside the step, from its dense output (MessageHistory
+                # Broadcasts inside the step, from its dense output (MessageHistory
                 # interpolates each step's four with one degree-7 polynomial), as the
                 # compiled path does.
                 t_old, h = dense.t_old, dense.t - dense.t_old
-                for k in (1, 2):
-                    t_node = t_old + h * k / 3
+                for k in range(1, SOLVER_STEP_NODES):
+                    t_node = t_old + h * k / SOLVER_STEP_NODES
                     self._commit(t_node, dense(t_node))
             self._commit(solver.t, solver.y)
         if self._dense is not None and t_end < solver.t:

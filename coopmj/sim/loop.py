@@ -18,6 +18,7 @@ from __future__ import annotations
 from collections.abc import Iterable, Iterator
 
 from ..control.controller import CooperativeController
+from ..control.delay import SOLVER_STEP_NODES
 from ..plants.base import Plant, Snapshot
 from ..plants.config import IdealPlantCfg, MujocoPlantCfg
 from ..scenario.build import Setup
@@ -49,7 +50,7 @@ def build_controller(setup: Setup, *, compiled: bool = True) -> CooperativeContr
         compiled=compiled,
         network=setup.network,
         torque_limit=setup.plant.torque_limit if isinstance(setup.plant, MujocoPlantCfg) else None,
-        delay_step_nodes=1 if isinstance(setup.plant, MujocoPlantCfg) else 3,
+        delay_step_nodes=1 if isinstance(setup.plant, MujocoPlantCfg) else SOLVER_STEP_NODES,
     )
 
 
