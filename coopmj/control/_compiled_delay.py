@@ -44,7 +44,11 @@ def received(times, values, count, delays, h, step_nodes, t, current, out):
     the last stored sample; ``step_nodes`` the history's (1 or 3)."""
     n = count[0]
     if n == 0:
-        out[:, :] = current
+        # Element by element: an array-to-slice assignment would compile numba's formatted
+        # shape-mismatch error, seconds of string code on a first run.
+        for i in range(out.shape[0]):
+            for k in range(out.shape[1]):
+                out[i, k] = current[i, k]
         return
     stored = times[:n]
     lag = np.empty((4, 4))

@@ -404,6 +404,20 @@ def control_period(
     return hold(out[:, layout.TAU : layout.TAU + 2], limit, back_emf, robot_adr, qvel, ctrl, state)
 
 
+@numba.njit(**_JIT)
+def copy_into(target, source):
+    """``target[:, :] = source`` for two arrays of one 2-d shape, element by element.
+
+    Why not the slice assignment: numba compiles, for every array-to-slice assignment, a
+    shape-mismatch error whose message is formatted in compiled string code, and those
+    string routines were 4.3 of the 19 s a first run spent compiling (measured with numba's
+    compile events). The shapes here are equal by construction (the plant allocates the
+    sample buffers from the state's own shapes)."""
+    for i in range(source.shape[0]):
+        for k in range(source.shape[1]):
+            target[i, k] = source[i, k]
+
+
 @intrinsic
 def call_c(typingctx, address, first, second):
     """Call ``void f(void*, void*)`` at ``address`` with two pointers, all three passed as
@@ -553,9 +567,9 @@ def run_periods(
         ):
             return i + 1, BLOCK_DIVERGED, taken
         while taken < marks.shape[0] and marks[taken] == i + 1:
-            taken_state[taken] = state
-            taken_out[taken] = out
-            taken_s[taken] = s
+            copy_into(taken_state[taken], state)
+            copy_into(taken_out[taken], out)
+            copy_into(taken_s[taken], s)
             state[:, CONTACT] = 0.0
             taken += 1
     return n, BLOCK_DONE, taken

@@ -45,7 +45,7 @@ SOURCES = (
     Path(delay.__file__),
 )
 """The files other than this one whose contents the kernels compile in."""
-SOURCES_SHA256 = "2e2db4ec38e7880a07f6056fb13b0b16bc6b7d757d18ef93bba0ec4a9500e001"
+SOURCES_SHA256 = "15afa5c0bb7bbfeefc83c719505102a5221b9cb7ec85bb95c1f8a18e2c88e65a"
 """Their :func:`..control._compiled.sources_sha256` when this file was last updated."""
 
 # error_model="numpy": a division by zero gives inf or NaN, as in scipy's numpy arithmetic,
@@ -273,7 +273,8 @@ def step(solver, y, f, y_old, K, tab, model, clip, refp, hist, law, w, ytmp):
         h = t_new - t
         h_abs = abs(h)
         # rk_step: stages 1..11, the 8th-order solution and f_new = y'(t + h, y_new).
-        K[0, :] = f
+        for i in range(n):  # not K[0, :] = f: see the end of advance
+            K[0, i] = f[i]
         for s in range(1, N_STAGES):
             _stage_state(y, K, A, s, h, ytmp)
             rhs(t + C[s] * h, ytmp, model, clip, refp, hist, law, w, K[s])
@@ -409,5 +410,9 @@ def advance(t_end, solver, y, f, y_old, K, F, tab, model, clip, refp, hist, law,
     if solver[DENSE] and t_end < solver[T]:
         dense_value(solver, y_old, F, t_end, y_out)
     else:
-        y_out[:] = y
+        # Element by element: an array-to-slice assignment compiles numba's formatted
+        # shape-mismatch error, seconds of string code on a first run (numba's compile
+        # events); here the shapes are equal by construction.
+        for i in range(y.shape[0]):
+            y_out[i] = y[i]
     return OK
