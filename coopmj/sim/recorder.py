@@ -53,6 +53,26 @@ def _formation_errors(pose: np.ndarray, offsets: np.ndarray) -> np.ndarray:
     return np.sqrt(np.einsum("nijk,nijk->nij", d, d).max(axis=(1, 2))) if len(e) else np.zeros(0)
 
 
+ROBOT_BLOCK = 64
+"""Robots per pass of the derived per-robot series (:func:`_per_robot`)."""
+
+
+def _per_robot(fn, *arrays: np.ndarray) -> np.ndarray:
+    """``fn(*arrays)`` for (n, m, ...) arrays whose result (n, m) is computed robot by
+    robot, :data:`ROBOT_BLOCK` robots at a time: the same values (``fn`` works on each
+    robot's columns alone), but its temporaries are those of 64 robots. Why: for 500
+    robots and a minute of samples each (n, m, 2) temporary is 24 MB, and the excitation
+    integral alone makes six of them, which were the largest part of a run's peak memory
+    after the series themselves."""
+    m = arrays[0].shape[1]
+    if m <= ROBOT_BLOCK:
+        return fn(*arrays)
+    blocks = range(0, m, ROBOT_BLOCK)
+    return np.concatenate(
+        [fn(*(a[:, j : j + ROBOT_BLOCK] for a in arrays)) for j in blocks], axis=1
+    )
+
+
 def _active_errors(
     pose: np.ndarray, offsets: np.ndarray, reference: np.ndarray, active: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -150,6 +170,10 @@ class Recorder:
             d[name][rows] = samples.extras[name]
         self.n += len(samples)
 
+    def _lyapunov_terms(self, z, e_nu, estimates, params_true) -> np.ndarray:
+        """Each robot's term of V (Theorem 1), a_tilde = a - a_hat."""
+        return lyapunov_dynamic(z, e_nu, params_true - estimates, params_true, self.Gamma)
+
     def timeseries(self) -> Timeseries:
         """The samples recorded so far, with their derived series: views of the recorder's
         arrays, derived once per number of samples."""
@@ -159,7 +183,6 @@ class Recorder:
         t, pose, z, e_nu = a["time"], a["pose"], a["z"], a["e_nu"]
         estimates, params_true = a["estimates"], a["params_true"]
         reference = self.trajectory.jet(t).pose if len(t) else np.zeros((0, 3))
-        a_tilde = params_true - estimates
         active = a.get("robot_active")
         # With faults the errors and the Lyapunov sums count only the active robots: a
         # removed robot's z grows as the reference moves on, and is no longer the law's.
@@ -183,12 +206,14 @@ class Recorder:
             **{name: a[name] for name in self._extras},  # the plant's diagnostics
             links=self.links,
             reference=reference,
-            lyapunov=(lyapunov_dynamic(z, e_nu, a_tilde, params_true, self.Gamma) * w).sum(-1),
-            lyapunov_kinematic=(lyapunov_kinematic(z) * w).sum(-1),
+            lyapunov=(_per_robot(self._lyapunov_terms, z, e_nu, estimates, params_true) * w).sum(
+                -1
+            ),
+            lyapunov_kinematic=(_per_robot(lyapunov_kinematic, z) * w).sum(-1),
             formation_error=formation,
             centroid_error=centroid,
             heading_error=heading,
-            estimate_error=estimate_error(estimates, params_true),
-            excitation=excitation(t, a["nu_d_dot"]),
+            estimate_error=_per_robot(estimate_error, estimates, params_true),
+            excitation=_per_robot(lambda nu_d_dot: excitation(t, nu_d_dot), a["nu_d_dot"]),
         )
         return self._series
