@@ -8,13 +8,18 @@ process, and reads the loop's own wall time from the run's ``metrics.json``:
 - warm: the same command again (median of ``--repeat``), with figures and with
   ``--no-figures``;
 - in one more warm process, the parts timed in order: imports, scenario load and checks,
-  plant build (kernel cache load included), loop, files without figures, figures.
+  plant build (kernel cache load included), loop, files without figures, figures;
+- a large run (``--large``, default 500 robots for 60 s, ring graph, as in
+  ``throughput.py``), ``--no-figures``, in its own process: the files' write time and the
+  process's peak resident memory, with the memory after the imports, after the plant
+  build and at the end of the loop.
 
 Results go into ``benchmarks/results.json`` under ``command`` (other keys are kept), with a
 markdown table under ``command_table``. Times are host-dependent; the ratios (warm run over
 loop, cold over warm) are what the targets are about.
 
 Usage:  python benchmarks/command.py [--out benchmarks/results.json] [--repeat 3]
+                                    [--large 500 60 | --no-large]
 """
 
 from __future__ import annotations
@@ -55,6 +60,52 @@ t6 = time.perf_counter()
 print(json.dumps({"imports": t1 - t0, "load and checks": t2 - t1, "plant build": t3 - t2,
                   "loop": t4 - t3, "files": t5 - t4, "files with figures": t6 - t5}))
 """
+
+
+_LARGE = """
+import json, resource, sys, time
+from pathlib import Path
+
+def peak():  # the process's peak resident memory so far [MB] (Linux: ru_maxrss in KiB)
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+
+from coopmj.cli.load import load_setup
+from coopmj.sim.loop import build_controller, make_plant
+from coopmj.sim.output import RunDirectory
+from coopmj.sim.runner import simulate
+memory = {"imports": peak()}
+setup = load_setup(sys.argv[1])
+plant = make_plant(setup, build_controller(setup))
+memory["plant build"] = peak()
+result = simulate(setup, plant=plant, progress=False)
+memory["loop and metrics"] = peak()
+start = time.perf_counter()
+RunDirectory(sys.argv[2]).write(setup, result, figures=False)
+files = time.perf_counter() - start
+memory["files"] = peak()
+size = sum(p.stat().st_size for p in Path(sys.argv[2]).iterdir()) / 2**20
+print(json.dumps({"files_s": files, "files_mb": size, "loop_s": result.metrics["wall_time_s"],
+                  "diverged": result.diverged, "peak_rss_mb": memory}))
+"""
+
+
+def measure_large(robots: int, duration: float) -> dict:
+    """The large run: files' write time and peak memory (see the module docstring)."""
+    sys.path.insert(0, str(Path(__file__).parent))
+    import yaml
+    from throughput import mujoco_scenario  # the benchmark's grid of robots on a ring
+
+    with tempfile.TemporaryDirectory() as folder:
+        tmp = Path(folder)
+        scenario = tmp / "large.yaml"
+        scenario.write_text(yaml.safe_dump(mujoco_scenario(robots, duration)))
+        out = subprocess.run(
+            [sys.executable, "-c", _LARGE, str(scenario), str(tmp / "run")],
+            check=True,
+            capture_output=True,
+            text=True,
+        ).stdout
+    return {"robots": robots, "duration_s": duration, **json.loads(out)}
 
 
 def _run(args: list[str], env: dict[str, str], out: Path) -> tuple[float, float]:
@@ -118,6 +169,19 @@ def table(c: dict) -> list[str]:
         f"| cold (empty numba cache), `--no-figures` | {c['cold_no_figures_s']:.2f} | "
         f"{c['cold_no_figures_s'] / c['cold_loop_s']:.2f}x ({c['cold_over_warm']:.2f}x the warm run) |",
     ]
+    if "large" in c:
+        big = c["large"]
+        lines += [
+            "",
+            f"| {big['robots']} robots, {big['duration_s']:g} s, `--no-figures` | measured |",
+            "|---|---|",
+            f"| loop | {big['loop_s']:.1f} s |",
+            f"| files written ({big['files_mb']:.0f} MB) | {big['files_s']:.2f} s |",
+            *(
+                f"| peak resident memory after {part} | {mb:.0f} MB |"
+                for part, mb in big["peak_rss_mb"].items()
+            ),
+        ]
     return lines
 
 
@@ -125,8 +189,19 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", default="benchmarks/results.json")
     parser.add_argument("--repeat", type=int, default=3)
+    parser.add_argument(
+        "--large",
+        nargs=2,
+        type=float,
+        default=(500, 60.0),
+        metavar=("ROBOTS", "SECONDS"),
+        help="the large run's robots and duration (default 500 60)",
+    )
+    parser.add_argument("--no-large", action="store_true", help="skip the large run")
     args = parser.parse_args()
     result = measure(args.repeat)
+    if not args.no_large:
+        result["large"] = measure_large(int(args.large[0]), args.large[1])
     lines = table(result)
     print("\n".join(lines))
     out = Path(args.out)
