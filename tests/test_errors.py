@@ -45,3 +45,23 @@ def test_a_sample_with_a_non_finite_pose_has_no_error(m):
     pose[1, m // 2, 0] = np.nan
     series = _formation_errors(pose, offsets)
     assert np.isnan(series[1]) and np.isfinite(series[[0, 2]]).all()
+
+
+@pytest.mark.parametrize("m", [5, 65, 130])
+def test_with_faults_only_the_active_robots_count(m):
+    """A run with faults: each sample's error is that of its active robots alone, 0 with
+    none or one active, on the numpy and the compiled path alike."""
+    rng = np.random.default_rng(m)
+    pose, offsets = rng.normal(size=(40, m, 3)), rng.normal(size=(m, 2))
+    active = (rng.random((40, m)) > 0.3).astype(float)
+    active[0] = 0.0  # nobody left
+    active[1] = 0.0
+    active[1, m // 2] = 1.0  # one robot left
+    pose[2:, :, :][active[2:] < 0.5] = np.nan  # a removed robot's pose plays no part
+    series = _formation_errors(pose, offsets, active)
+    expected = [
+        _brute(p[None, a > 0.5], offsets[a > 0.5])[0] if (a > 0.5).sum() > 1 else 0.0
+        for p, a in zip(pose, active, strict=True)
+    ]
+    np.testing.assert_allclose(series, expected, rtol=1e-12)
+    assert series[0] == 0.0 and series[1] == 0.0

@@ -21,24 +21,30 @@ __all__ = ["formation_errors"]
 
 
 @numba.njit(cache=True, nogil=True)
-def formation_errors(pose: np.ndarray, offsets: np.ndarray) -> np.ndarray:
+def formation_errors(pose: np.ndarray, offsets: np.ndarray, active: np.ndarray) -> np.ndarray:
     """(n,) eq. (22) of every sample of ``pose`` (n, m, 3) with ``offsets`` (m, 2): the
-    largest distance between two of the points e_j = (x_j, y_j) - p_j."""
+    largest distance between two of the points e_j = (x_j, y_j) - p_j. ``active`` (n, m)
+    0/1 (faults) compares only the robots at 1 in each sample (none or one: 0); an empty
+    (0, 0) array compares every robot."""
     n, m = pose.shape[0], pose.shape[1]
+    every = active.shape[0] == 0
     out = np.zeros(n)
     ex, ey = np.empty(m), np.empty(m)
     for k in range(n):
         finite = True
+        count = 0
         for j in range(m):
-            ex[j] = pose[k, j, 0] - offsets[j, 0]
-            ey[j] = pose[k, j, 1] - offsets[j, 1]
-            finite = finite and math.isfinite(ex[j]) and math.isfinite(ey[j])
+            if every or active[k, j] > 0.5:
+                ex[count] = pose[k, j, 0] - offsets[j, 0]
+                ey[count] = pose[k, j, 1] - offsets[j, 1]
+                finite = finite and math.isfinite(ex[count]) and math.isfinite(ey[count])
+                count += 1
         if not finite:  # a diverged sample: NaN, as numpy's max over it gives
             out[k] = math.nan
             continue
         best = 0.0
-        for j in range(m):
-            for i in range(j + 1, m):
+        for j in range(count):
+            for i in range(j + 1, count):
                 dx, dy = ex[i] - ex[j], ey[i] - ey[j]
                 d = dx * dx + dy * dy
                 if d > best:

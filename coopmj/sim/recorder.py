@@ -41,13 +41,28 @@ def sample_errors(snap: Snapshot, offsets: np.ndarray, trajectory) -> dict[str, 
     }
 
 
-def _formation_errors(pose: np.ndarray, offsets: np.ndarray) -> np.ndarray:
-    """:func:`formation_error` of every sample (n, m, 3): all at once for a few robots,
-    in one compiled pass for many (:mod:`._compiled_errors`)."""
+def _formation_errors(
+    pose: np.ndarray, offsets: np.ndarray, active: np.ndarray | None = None
+) -> np.ndarray:
+    """:func:`formation_error` of every sample (n, m, 3), of the robots at 1 in ``active``
+    (n, m) if given (none or one active: 0): in one compiled pass for many robots
+    (:mod:`._compiled_errors`), else all pairs at once, or per sample with ``active``."""
     if pose.shape[1] > 64:
         from ._compiled_errors import formation_errors  # numba: only for many robots
 
-        return formation_errors(np.ascontiguousarray(pose, dtype=float), np.asarray(offsets, float))
+        return formation_errors(
+            np.ascontiguousarray(pose, dtype=float),
+            np.asarray(offsets, float),
+            np.zeros((0, 0)) if active is None else np.ascontiguousarray(active, dtype=float),
+        )
+    if active is not None:
+        on = active > 0.5
+        return np.array(
+            [
+                formation_error(p[a], offsets[a]) if a.any() else 0.0
+                for p, a in zip(pose, on, strict=True)
+            ]
+        )
     e = pose[:, :, :2] - offsets
     d = e[:, :, None, :] - e[:, None, :, :]
     return np.sqrt(np.einsum("nijk,nijk->nij", d, d).max(axis=(1, 2))) if len(e) else np.zeros(0)
@@ -84,13 +99,7 @@ def _active_errors(
     centroid = np.linalg.norm(centre - reference[:, :2], axis=-1)
     theta = pose[:, :, 2]
     heading = np.where(on, theta, -np.inf).max(axis=1) - np.where(on, theta, np.inf).min(axis=1)
-    formation = np.array(
-        [
-            formation_error(p[a], offsets[a]) if a.any() else 0.0
-            for p, a in zip(pose, on, strict=True)
-        ]
-    )
-    return formation, centroid, heading
+    return _formation_errors(pose, offsets, active), centroid, heading
 
 
 class Recorder:
