@@ -408,3 +408,74 @@ def test_the_network_figure_marks_max_age(net4):
     finally:
         plt.close(plain)
         plt.close(fig)
+
+
+# -- drawn in two processes (figures/write.py)
+
+
+@pytest.mark.parametrize("fmt", ["png", "svg"])
+def test_two_processes_write_the_same_files_as_one(run4, tmp_path, fmt):
+    ts, inputs = run4
+    (tmp_path / "one").mkdir()
+    (tmp_path / "two").mkdir()
+    one = write_figures(ts, inputs, tmp_path / "one", fmt, workers=1)
+    two = write_figures(ts, inputs, tmp_path / "two", fmt, workers=2)
+    assert one == two == [f"{stem}.{fmt}" for stem in FIGURES]
+    for name in one:
+        assert (tmp_path / "two" / name).read_bytes() == (tmp_path / "one" / name).read_bytes(), (
+            name
+        )
+
+
+def test_a_figure_failing_in_the_worker_process_is_an_error_here(run4, tmp_path, monkeypatch):
+    """The child draws every other figure (errors is the second): its failure raises in
+    the caller, naming the child's figures, and leaves no process behind."""
+    import os
+
+    from coopmj.figures import write
+
+    ts, inputs = run4
+    children, real_fork = [], os.fork
+
+    def fork():
+        pid = real_fork()
+        children.append(pid)
+        return pid
+
+    def broken(*_):
+        raise ValueError("no data")
+
+    monkeypatch.setattr(write.os, "fork", fork)
+    monkeypatch.setattr(errors, "draw", broken)
+    with pytest.raises(RuntimeError, match="errors, estimate_error, lyapunov"):
+        write_figures(ts, inputs, tmp_path, "png", workers=2)
+    assert len(children) == 1
+    with pytest.raises(ChildProcessError):
+        os.waitpid(children[0], os.WNOHANG)  # reaped: not even a zombie left
+
+
+def test_figures_are_shared_only_by_a_single_threaded_process(monkeypatch):
+    """Forking copies one thread and whatever locks the others held: with another thread
+    alive, or a single core, the figures are drawn here."""
+    import threading
+
+    from coopmj.figures import write
+
+    monkeypatch.setattr(write.os, "sched_getaffinity", lambda _: {0, 1})
+    monkeypatch.setattr(threading, "active_count", lambda: 1)
+    assert write.auto_workers() == 2
+    monkeypatch.setattr(threading, "active_count", lambda: 2)
+    assert write.auto_workers() == 1
+    monkeypatch.setattr(threading, "active_count", lambda: 1)
+    monkeypatch.setattr(write.os, "sched_getaffinity", lambda _: {0})
+    assert write.auto_workers() == 1
+
+
+def test_a_run_with_a_progress_bar_leaves_no_thread_behind(tmp_path):
+    """The run's bar (shown) starts no monitor thread, so the CLI's figures can be shared."""
+    import threading
+
+    before = set(threading.enumerate())
+    setup = build(load_scenario(_scenario(duration=0.2)))
+    simulate(setup, progress=True)
+    assert set(threading.enumerate()) <= before, threading.enumerate()

@@ -1,7 +1,21 @@
-"""Every figure of a run into a folder."""
+"""Every figure of a run into a folder, drawn in two processes where that is safe.
+
+Why two: matplotlib's layout and text measurement make each figure cost a few tenths of a
+second of one core, so the six figures of the main job took about four times its 60 s
+simulation loop. Each figure is independent of the others, so on Linux a forked child
+draws every other one while this process draws the rest (the child inherits the series,
+nothing is copied or pickled). Only a process with no other threads forks (a fork copies
+one thread, and any lock another held); anywhere else, and with ``workers=1``, the figures
+are drawn here one after another. The files are the same either way (a test compares them).
+"""
 
 from __future__ import annotations
 
+import os
+import signal
+import sys
+import threading
+from collections.abc import Callable
 from pathlib import Path
 
 from ..sim.timeseries import Timeseries
@@ -23,9 +37,21 @@ def figures_of(ts: Timeseries) -> tuple[str, ...]:
     return FIGURES + (NETWORK_FIGURES if ts.links is not None else ())
 
 
-def write_figures(ts: Timeseries, inputs: FigureInputs, out: Path, fmt: str = "png") -> list[str]:
+def auto_workers() -> int:
+    """2 where a fork is safe and useful (Linux, this process's only thread, at least two
+    cores it may run on), else 1."""
+    if sys.platform != "linux" or threading.active_count() > 1:
+        return 1
+    return 2 if len(os.sched_getaffinity(0)) >= 2 else 1
+
+
+def write_figures(
+    ts: Timeseries, inputs: FigureInputs, out: Path, fmt: str = "png", workers: int | None = None
+) -> list[str]:
     """Draw every figure of the run (:func:`figures_of`) into ``out`` as ``<stem>.<fmt>``;
-    returns the file names (none for fewer than two samples: there is no curve to draw)."""
+    returns the file names (none for fewer than two samples: there is no curve to draw).
+    ``workers``: 1 draws them here, 2 shares them with a forked child (Linux only; else 1),
+    None chooses (:func:`auto_workers`)."""
     from . import convergence, effort, errors, estimates, lyapunov, network, paths  # matplotlib
 
     if fmt not in FORMATS:
@@ -43,4 +69,42 @@ def write_figures(ts: Timeseries, inputs: FigureInputs, out: Path, fmt: str = "p
         "lyapunov": lyapunov.draw,
         "network": network.draw,
     }
-    return [save(drawers[stem](ts, inputs), Path(out), stem, fmt) for stem in figures_of(ts)]
+
+    def draw(stem: str) -> str:
+        return save(drawers[stem](ts, inputs), Path(out), stem, fmt)
+
+    stems = figures_of(ts)
+    if (auto_workers() if workers is None else workers) < 2 or not hasattr(os, "fork"):
+        for stem in stems:
+            draw(stem)
+    else:
+        _in_two_processes(stems, draw)
+    return [f"{stem}.{fmt}" for stem in stems]
+
+
+def _in_two_processes(stems: tuple[str, ...], draw: Callable[[str], str]) -> None:
+    """Draw ``stems[1::2]`` in a forked child and the others here. A failure in the child
+    raises here, naming its figures; an error or an interrupt here stops the child first,
+    so no process outlives the call."""
+    theirs = stems[1::2]
+    pid = os.fork()
+    if pid == 0:  # the child: draw, then leave at once (no atexit, no parent's cleanup)
+        status = 1
+        try:
+            for stem in theirs:
+                draw(stem)
+            status = 0
+        except BaseException as exc:  # noqa: BLE001 -- reported through the exit status
+            print(f"coopmj: drawing {', '.join(theirs)}: {exc}", file=sys.stderr)
+        finally:
+            os._exit(status)
+    try:
+        for stem in stems[0::2]:
+            draw(stem)
+    except BaseException:
+        os.kill(pid, signal.SIGKILL)
+        os.waitpid(pid, 0)
+        raise
+    _, status = os.waitpid(pid, 0)
+    if os.waitstatus_to_exitcode(status) != 0:
+        raise RuntimeError(f"drawing the figures {', '.join(theirs)} failed in the worker process")

@@ -25,6 +25,14 @@ from .timeseries import Timeseries
 __all__ = ["RunResult", "record_times", "simulate"]
 
 
+class _Bar(tqdm):
+    """The run's progress bar, without tqdm's monitor thread: the bar is set and refreshed
+    by the loop itself, and a thread left running would keep the figures from being drawn
+    in two processes (:mod:`..figures.write` forks only a single-threaded process)."""
+
+    monitor_interval = 0
+
+
 def record_times(setup: Setup) -> np.ndarray:
     s = setup.scenario
     dt = record_period(s)
@@ -86,7 +94,7 @@ def simulate(
     recorder = Recorder.for_run(setup, plant, len(times))
     diverged, interrupted = None, None
     start = time.perf_counter()
-    bar = tqdm(
+    bar = _Bar(
         total=float(times[-1]),
         unit="sim s",
         disable=None if progress is None else not progress,
