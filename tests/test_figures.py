@@ -454,9 +454,10 @@ def test_a_figure_failing_in_the_worker_process_is_an_error_here(run4, tmp_path,
         os.waitpid(children[0], os.WNOHANG)  # reaped: not even a zombie left
 
 
-def test_figures_are_shared_only_by_a_single_threaded_process(monkeypatch):
-    """Forking copies one thread and whatever locks the others held: with another thread
-    alive, or a single core, the figures are drawn here."""
+def test_figures_are_shared_only_by_a_single_threaded_process(monkeypatch, run4, tmp_path):
+    """Forking copies one thread and whatever locks the others held: with another Python
+    thread alive, or a single core, the figures are drawn here, even when two workers are
+    asked for."""
     import threading
 
     from coopmj.figures import write
@@ -466,6 +467,11 @@ def test_figures_are_shared_only_by_a_single_threaded_process(monkeypatch):
     assert write.auto_workers() == 2
     monkeypatch.setattr(threading, "active_count", lambda: 2)
     assert write.auto_workers() == 1
+    forks = []
+    monkeypatch.setattr(write.os, "fork", lambda: forks.append(1))
+    ts, inputs = run4
+    write_figures(ts, inputs, tmp_path, "png", workers=2)  # another thread: drawn here
+    assert not forks and len(list(tmp_path.glob("*.png"))) == len(FIGURES)
     monkeypatch.setattr(threading, "active_count", lambda: 1)
     monkeypatch.setattr(write.os, "sched_getaffinity", lambda _: {0})
     assert write.auto_workers() == 1

@@ -4,9 +4,10 @@ Why two: matplotlib's layout and text measurement make each figure cost a few te
 second of one core, so the six figures of the main job took about four times its 60 s
 simulation loop. Each figure is independent of the others, so on Linux a forked child
 draws every other one while this process draws the rest (the child inherits the series,
-nothing is copied or pickled). Only a process with no other threads forks (a fork copies
-one thread, and any lock another held); anywhere else, and with ``workers=1``, the figures
-are drawn here one after another. The files are the same either way (a test compares them).
+nothing is copied or pickled). Only a process with no other Python thread forks (a fork
+copies one thread, and any lock another held); anywhere else, and with ``workers=1``, the
+figures are drawn here one after another. The files are the same either way (a test
+compares them).
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ import os
 import signal
 import sys
 import threading
+import warnings
 from collections.abc import Callable
 from pathlib import Path
 
@@ -37,12 +39,15 @@ def figures_of(ts: Timeseries) -> tuple[str, ...]:
     return FIGURES + (NETWORK_FIGURES if ts.links is not None else ())
 
 
+def fork_is_safe() -> bool:
+    """Whether this process may fork to draw: Linux, and no Python thread but this one."""
+    return sys.platform == "linux" and threading.active_count() == 1
+
+
 def auto_workers() -> int:
-    """2 where a fork is safe and useful (Linux, this process's only thread, at least two
-    cores it may run on), else 1."""
-    if sys.platform != "linux" or threading.active_count() > 1:
-        return 1
-    return 2 if len(os.sched_getaffinity(0)) >= 2 else 1
+    """2 where a fork is safe (:func:`fork_is_safe`) and useful (at least two cores this
+    process may run on), else 1."""
+    return 2 if fork_is_safe() and len(os.sched_getaffinity(0)) >= 2 else 1
 
 
 def write_figures(
@@ -50,8 +55,8 @@ def write_figures(
 ) -> list[str]:
     """Draw every figure of the run (:func:`figures_of`) into ``out`` as ``<stem>.<fmt>``;
     returns the file names (none for fewer than two samples: there is no curve to draw).
-    ``workers``: 1 draws them here, 2 shares them with a forked child (Linux only; else 1),
-    None chooses (:func:`auto_workers`)."""
+    ``workers``: 1 draws them here, 2 shares them with a forked child where a fork is safe
+    (:func:`fork_is_safe`; else 1), None chooses (:func:`auto_workers`)."""
     from . import convergence, effort, errors, estimates, lyapunov, network, paths  # matplotlib
 
     if fmt not in FORMATS:
@@ -74,7 +79,7 @@ def write_figures(
         return save(drawers[stem](ts, inputs), Path(out), stem, fmt)
 
     stems = figures_of(ts)
-    if (auto_workers() if workers is None else workers) < 2 or not hasattr(os, "fork"):
+    if (auto_workers() if workers is None else workers) < 2 or not fork_is_safe():
         for stem in stems:
             draw(stem)
     else:
@@ -87,7 +92,13 @@ def _in_two_processes(stems: tuple[str, ...], draw: Callable[[str], str]) -> Non
     raises here, naming its figures; an error or an interrupt here stops the child first,
     so no process outlives the call."""
     theirs = stems[1::2]
-    pid = os.fork()
+    with warnings.catch_warnings():
+        # Python 3.12+ warns before any fork of a process with more than one OS thread.
+        # Here there is no other Python thread (fork_is_safe), so the others are
+        # native pools such as numpy's OpenBLAS, started at its import, which handle a
+        # fork themselves; and the child runs nothing but Agg drawing, then os._exit.
+        warnings.filterwarnings("ignore", r".*multi-threaded.*fork", DeprecationWarning)
+        pid = os.fork()
     if pid == 0:  # the child: draw, then leave at once (no atexit, no parent's cleanup)
         status = 1
         try:
