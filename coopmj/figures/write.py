@@ -16,7 +16,6 @@ import os
 import signal
 import sys
 import threading
-import warnings
 from collections.abc import Callable
 from pathlib import Path
 
@@ -92,13 +91,9 @@ def _in_two_processes(stems: tuple[str, ...], draw: Callable[[str], str]) -> Non
     raises here, naming its figures; an error or an interrupt here stops the child first,
     so no process outlives the call."""
     theirs = stems[1::2]
-    with warnings.catch_warnings():
-        # Python 3.12+ warns before any fork of a process with more than one OS thread.
-        # Here there is no other Python thread (fork_is_safe), so the others are
-        # native pools such as numpy's OpenBLAS, started at its import, which handle a
-        # fork themselves; and the child runs nothing but Agg drawing, then os._exit.
-        warnings.filterwarnings("ignore", r".*multi-threaded.*fork", DeprecationWarning)
-        pid = os.fork()
+    # The only other threads here are native pools such as numpy's OpenBLAS (started at its
+    # import), which handle a fork themselves; the child runs nothing but Agg drawing.
+    pid = os.fork()
     if pid == 0:  # the child: draw, then leave at once (no atexit, no parent's cleanup)
         status = 1
         try:
