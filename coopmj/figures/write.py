@@ -1,8 +1,8 @@
 """Every figure of a run into a folder, drawn in two processes where that is safe.
 
 Why two: matplotlib's layout and text measurement make each figure cost a few tenths of a
-second of one core, so the six figures of the main job took about four times its 60 s
-simulation loop. Each figure is independent of the others, so on Linux a forked child
+second of one core, so the six figures of the main job took four to five times the wall
+time of its 60 s simulation loop. Each figure is independent of the others, so on Linux a forked child
 draws every other one while this process draws the rest (the child inherits the series,
 nothing is copied or pickled). Only a process with no other Python thread forks (a fork
 copies one thread, and any lock another held); anywhere else, and with ``workers=1``, the

@@ -202,6 +202,7 @@ class Recorder:
             formation = _formation_errors(pose, self.offsets)
             centroid = np.linalg.norm(pose[:, :, :2].mean(axis=1) - reference[:, :2], axis=-1)
             heading = pose[:, :, 2].max(axis=1) - pose[:, :, 2].min(axis=1)  # eq. (23)
+        v_terms = _per_robot(self._lyapunov_terms, z, e_nu, estimates, params_true)
         self._series = Timeseries(
             time=t,
             pose=pose,
@@ -215,9 +216,7 @@ class Recorder:
             **{name: a[name] for name in self._extras},  # the plant's diagnostics
             links=self.links,
             reference=reference,
-            lyapunov=(_per_robot(self._lyapunov_terms, z, e_nu, estimates, params_true) * w).sum(
-                -1
-            ),
+            lyapunov=(v_terms * w).sum(-1),
             lyapunov_kinematic=(_per_robot(lyapunov_kinematic, z) * w).sum(-1),
             formation_error=formation,
             centroid_error=centroid,
