@@ -165,12 +165,17 @@ class Graph:
         deg = self.degree.reshape((-1,) + (1,) * (s_own.ndim - 1))
         return deg * s_own - self._neighbour_sum(s_received)
 
+    @cached_property
+    def _every_robot_linked(self) -> bool:
+        """Whether every row of B has an entry: reduceat cannot express an empty row."""
+        return bool(len(self.csr.indices) and np.all(np.diff(self.csr.indptr) > 0))
+
     def _neighbour_sum(self, s: np.ndarray) -> np.ndarray:
         """sum_i b_ji s_i per robot j: a CSR product by reduceat, linear in the edges and
         without scipy.sparse's per-call overhead (which dominates for a few robots)."""
+        if not self._every_robot_linked:
+            return self.adjacency @ s
         indptr, cols, weights = self.csr
-        if len(cols) == 0 or np.any(np.diff(indptr) == 0):
-            return self.adjacency @ s  # reduceat cannot express an empty row
         terms = s[cols] * weights.reshape((-1,) + (1,) * (s.ndim - 1))
         return np.add.reduceat(terms, indptr[:-1], axis=0)
 
