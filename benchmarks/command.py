@@ -10,9 +10,11 @@ process, and reads the loop's own wall time from the run's ``metrics.json``:
 - in one more warm process, the parts timed in order: imports, scenario load and checks,
   plant build (kernel cache load included), loop, files without figures, figures;
 - a large run (``--large``, default 500 robots for 60 s, ring graph, as in
-  ``throughput.py``), ``--no-figures``, in its own process: the files' write time and the
-  process's peak resident memory, with the memory after the imports, after the plant
-  build and at the end of the loop.
+  ``throughput.py``), ``--no-figures``, in its own process, the way ``coopmj run`` records
+  it (its series spooled in the run directory's staging folder): the files' write time
+  and the process's peak resident memory, with the memory after the imports, after the
+  plant build and at the end of the loop; then ``coopmj run`` itself on the same
+  scenario, for its wall time and peak resident memory.
 
 Results go into ``benchmarks/results.json`` under ``command`` (other keys are kept), with a
 markdown table under ``command_table``. Times are host-dependent; the ratios (warm run over
@@ -75,12 +77,13 @@ from coopmj.sim.output import RunDirectory
 from coopmj.sim.runner import simulate
 memory = {"imports": peak()}
 setup = load_setup(sys.argv[1])
+out = RunDirectory(Path(sys.argv[2]))  # as the CLI does: the series spool in its staging
 plant = make_plant(setup, build_controller(setup))
 memory["plant build"] = peak()
-result = simulate(setup, plant=plant, progress=False)
+result = simulate(setup, plant=plant, progress=False, spool=out.spool)
 memory["loop and metrics"] = peak()
 start = time.perf_counter()
-RunDirectory(sys.argv[2]).write(setup, result, figures=False)
+out.write(setup, result, figures=False)
 files = time.perf_counter() - start
 memory["files"] = peak()
 size = sum(p.stat().st_size for p in Path(sys.argv[2]).iterdir()) / 2**20
@@ -105,7 +108,22 @@ def measure_large(robots: int, duration: float) -> dict:
             capture_output=True,
             text=True,
         ).stdout
-    return {"robots": robots, "duration_s": duration, **json.loads(out)}
+        # The command itself, as a user runs it: its wall time and its peak (wait4's).
+        start = time.perf_counter()
+        command = [sys.executable, "-m", "coopmj.cli", "run", str(scenario), "--quiet"]
+        proc = subprocess.Popen([*command, "--no-figures", "--out", str(tmp / "cli")])
+        _, status, usage = os.wait4(proc.pid, 0)
+        proc.returncode = os.waitstatus_to_exitcode(status)
+        if proc.returncode != 0:
+            raise RuntimeError(f"coopmj run exited with {proc.returncode}")
+        wall = time.perf_counter() - start
+    return {
+        "robots": robots,
+        "duration_s": duration,
+        **json.loads(out),
+        "command_s": wall,
+        "command_peak_rss_mb": usage.ru_maxrss / 1024,
+    }
 
 
 def _run(args: list[str], env: dict[str, str], out: Path) -> tuple[float, float]:
@@ -182,6 +200,11 @@ def table(c: dict) -> list[str]:
                 for part, mb in big["peak_rss_mb"].items()
             ),
         ]
+        if "command_peak_rss_mb" in big:
+            lines.append(
+                f"| the command `coopmj run --no-figures`: wall, peak resident memory | "
+                f"{big['command_s']:.1f} s, {big['command_peak_rss_mb']:.0f} MB |"
+            )
     return lines
 
 

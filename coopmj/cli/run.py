@@ -183,6 +183,7 @@ def _cmd_run(args) -> int:
                 progress=None if not args.quiet else False,
                 on_sample=hook,
                 keep_on_interrupt=True,
+                spool=out.spool,  # a large run's series wait on disk, not in memory
             )
         if finish is not None:
             finish()

@@ -50,6 +50,7 @@ from ._compiled import (
 from .base import PlantMetrics, Samples, SimulationDiverged, Snapshot
 from .config import InitialState, MujocoPlantCfg
 from .events import EventSchedule
+from .heap import trim_heap
 from .scene import compose_scene, effective_parameters, read_states, robot_spec, settle
 
 __all__ = ["MujocoPlant", "SLIP_THRESHOLD", "mujoco_warnings"]
@@ -131,6 +132,7 @@ class MujocoPlant:
             robot_spec() if robot is None else robot, cfg.mass, cfg.inertia, initial.pose
         )
         self.model.opt.timestep = cfg.physics_dt
+        trim_heap()  # the compiler's freed memory (100 MB at 500 robots): see .heap
         self.data = mujoco.MjData(self.model)
         settle(self.model, self.data)
         self._set_velocity(initial.nu)

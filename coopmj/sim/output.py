@@ -27,6 +27,9 @@ from .series_doc import DESCRIPTION_FILE, run_description
 
 __all__ = ["OutputError", "RunDirectory", "write_run"]
 
+SPOOL_FOLDER = ".series"
+"""The staging directory's folder for a recorder's spool (:attr:`RunDirectory.spool`)."""
+
 
 class OutputError(ValueError):
     """The run directory cannot be written where asked; the message names the path."""
@@ -99,6 +102,13 @@ class RunDirectory:
         )
 
     @property
+    def spool(self) -> Path:
+        """A folder in the staging directory for a recorder's spool
+        (:func:`coopmj.sim.runner.simulate`'s ``spool``): removed before the directory is
+        moved into place, with the rest on :meth:`discard`."""
+        return self.staging / SPOOL_FOLDER
+
+    @property
     def staging(self) -> Path:
         """The hidden directory the files are written into until :meth:`write_files` moves
         it into place (``compare --out`` fills it row by row before that)."""
@@ -138,6 +148,7 @@ class RunDirectory:
         # rename() is atomic on one file system, and staging is a sibling of path. A
         # directory that is there (empty, or forced) is first moved aside, so that at
         # every instant path is either the old run or the new one.
+        shutil.rmtree(staging / SPOOL_FOLDER, ignore_errors=True)  # saved into the npz
         give_usual_mode(staging)
         old = None
         if self.path.exists():

@@ -3,11 +3,19 @@
 Each sample stores only what the plant reports (copies into preallocated arrays); the
 derived series (errors, Lyapunov functions, reference, estimate error, excitation) are
 computed once, vectorised, when the time series is read, which keeps logging cheap inside
-the loop. A run that stops early
-keeps what it recorded: :meth:`Recorder.timeseries` holds only the samples taken so far.
+the loop. A run that stops early keeps what it recorded: :meth:`Recorder.timeseries` holds
+only the samples taken so far.
+
+Given a spool folder (the CLI gives one in its run directory's staging folder), a recorder
+whose series would exceed :data:`SPOOL_ABOVE` keeps only a block of samples in memory and
+appends full blocks to files there (:mod:`.spool`); the time series it hands over maps
+those files, and the derived series are computed from them a chunk at a time. The values
+are the same, bit for bit (``tests/test_spool.py``).
 """
 
 from __future__ import annotations
+
+from pathlib import Path
 
 import numpy as np
 
@@ -17,6 +25,7 @@ from ..plants.base import Plant, Samples, Snapshot
 from ..scenario.build import Setup
 from .convergence import estimate_error, excitation
 from .errors import centroid_error, formation_centre, formation_error, heading_spread
+from .spool import Spool
 from .timeseries import Timeseries
 
 __all__ = ["Recorder", "sample_errors"]
@@ -68,6 +77,17 @@ def _formation_errors(
     return np.sqrt(np.einsum("nijk,nijk->nij", d, d).max(axis=(1, 2))) if len(e) else np.zeros(0)
 
 
+SPOOL_ABOVE = 64 << 20
+"""Bytes of series above which a recorder given a spool folder uses it (the CLI gives its
+run directory's staging folder): smaller runs are recorded in memory, as without one."""
+
+SPOOL_BLOCK_BYTES = 8 << 20
+"""Bytes of samples a spooling recorder keeps in memory before appending them to its files
+(and reads back at a time to derive the series)."""
+
+_DERIVED_FROM = ("pose", "z", "e_nu", "estimates", "params_true", "robot_active")
+"""The recorded series that :meth:`Recorder._derived` reads."""
+
 ROBOT_BLOCK = 64
 """Robots per pass of the derived per-robot series (:func:`_per_robot`)."""
 
@@ -115,6 +135,7 @@ class Recorder:
         Gamma: np.ndarray,
         extras: dict[str, tuple] | None = None,
         links: np.ndarray | None = None,
+        spool: Path | None = None,
     ):
         self.offsets, self.trajectory, self.Gamma = offsets, trajectory, Gamma
         self.links = None if links is None else np.asarray(links, dtype=float)
@@ -132,14 +153,25 @@ class Recorder:
             "nu_d_dot": (m, 2),
         }
         shapes.update(extras or {})
-        self._data = {k: np.full((n_samples,) + tuple(s), np.nan) for k, s in shapes.items()}
         self._extras = tuple(extras or ())
         self._series: Timeseries | None = None
+        row_bytes = 8 * sum(int(np.prod(s, dtype=np.int64)) for s in shapes.values())
+        self._spool = None
+        if spool is not None and n_samples * row_bytes > SPOOL_ABOVE:
+            self._spool = Spool(spool, shapes)
+            rows = max(1, SPOOL_BLOCK_BYTES // row_bytes)  # the block kept in memory
+        else:
+            rows = n_samples
+        self._data = {k: np.full((rows,) + tuple(s), np.nan) for k, s in shapes.items()}
+        self._row = 0
+        """The next row of ``_data`` (``n``, without a spool)."""
 
     @classmethod
-    def for_run(cls, setup: Setup, plant: Plant, n_samples: int) -> Recorder:
+    def for_run(
+        cls, setup: Setup, plant: Plant, n_samples: int, spool: Path | None = None
+    ) -> Recorder:
         """A recorder of ``n_samples`` samples of ``plant`` running ``setup`` (the runner's,
-        and the benchmark's)."""
+        and the benchmark's), spooling into ``spool`` if its series would be large."""
         return cls(
             n_samples,
             setup.size,
@@ -148,11 +180,28 @@ class Recorder:
             np.asarray(setup.controller.Gamma, float),
             plant.extra_shapes,
             setup.links,
+            spool,
         )
+
+    def _rows(self, count: int) -> int:
+        """The first of ``count`` free rows of ``_data``: with a spool, the block is first
+        written out if they do not fit (and grown if it is smaller than ``count``)."""
+        if self._spool is not None and self._row + count > len(self._data["time"]):
+            self._write_block()
+            if count > len(self._data["time"]):
+                self._data = {
+                    k: np.full((count,) + v.shape[1:], np.nan) for k, v in self._data.items()
+                }
+        return self._row
+
+    def _write_block(self) -> None:
+        if self._spool is not None and self._row:
+            self._spool.append({k: v[: self._row] for k, v in self._data.items()})
+            self._row = 0
 
     def add(self, snap: Snapshot) -> None:
         """Record one snapshot."""
-        k, d = self.n, self._data
+        k, d = self._rows(1), self._data
         out = snap.control
         d["time"][k] = snap.t
         d["pose"][k], d["velocity"][k], d["torque"][k] = snap.pose, snap.nu, snap.tau
@@ -160,11 +209,12 @@ class Recorder:
         d["params_true"][k], d["nu_d_dot"][k] = snap.params_true, out.nu_d_dot
         for name in self._extras:
             d[name][k] = snap.extras[name]
+        self._row += 1
         self.n += 1
 
     def add_samples(self, samples: Samples) -> None:
         """Record consecutive snapshots at once (a few array copies for the lot)."""
-        k, d = self.n, self._data
+        k, d = self._rows(len(samples)), self._data
         rows = slice(k, k + len(samples))
         out = samples.control
         d["time"][rows] = samples.t
@@ -177,21 +227,18 @@ class Recorder:
         d["params_true"][rows], d["nu_d_dot"][rows] = samples.params_true, out.nu_d_dot
         for name in self._extras:
             d[name][rows] = samples.extras[name]
+        self._row += len(samples)
         self.n += len(samples)
 
     def _lyapunov_terms(self, z, e_nu, estimates, params_true) -> np.ndarray:
         """Each robot's term of V (Theorem 1), a_tilde = a - a_hat."""
         return lyapunov_dynamic(z, e_nu, params_true - estimates, params_true, self.Gamma)
 
-    def timeseries(self) -> Timeseries:
-        """The samples recorded so far, with their derived series: views of the recorder's
-        arrays, derived once per number of samples."""
-        if self._series is not None and len(self._series) == self.n:
-            return self._series
-        a = {k: v[: self.n] for k, v in self._data.items()}
-        t, pose, z, e_nu = a["time"], a["pose"], a["z"], a["e_nu"]
+    def _derived(self, a: dict[str, np.ndarray], reference: np.ndarray) -> dict[str, np.ndarray]:
+        """The derived series that each sample gives alone (all but the excitation), of the
+        recorded rows ``a`` and their ``reference`` poses."""
+        pose, z, e_nu = a["pose"], a["z"], a["e_nu"]
         estimates, params_true = a["estimates"], a["params_true"]
-        reference = self.trajectory.jet(t).pose if len(t) else np.zeros((0, 3))
         active = a.get("robot_active")
         # With faults the errors and the Lyapunov sums count only the active robots: a
         # removed robot's z grows as the reference moves on, and is no longer the law's.
@@ -203,25 +250,70 @@ class Recorder:
             centroid = np.linalg.norm(pose[:, :, :2].mean(axis=1) - reference[:, :2], axis=-1)
             heading = pose[:, :, 2].max(axis=1) - pose[:, :, 2].min(axis=1)  # eq. (23)
         v_terms = _per_robot(self._lyapunov_terms, z, e_nu, estimates, params_true)
+        return {
+            "lyapunov": (v_terms * w).sum(-1),
+            "lyapunov_kinematic": (_per_robot(lyapunov_kinematic, z) * w).sum(-1),
+            "formation_error": formation,
+            "centroid_error": centroid,
+            "heading_error": heading,
+            "estimate_error": _per_robot(estimate_error, estimates, params_true),
+        }
+
+    def _reference(self, t: np.ndarray) -> np.ndarray:
+        return self.trajectory.jet(t).pose if len(t) else np.zeros((0, 3))
+
+    def _spooled(self) -> tuple[dict[str, np.ndarray], np.ndarray, dict[str, np.ndarray]]:
+        """With a spool: the recorded series as read-only memmaps of its files, their
+        reference poses, and the derived series computed a chunk of samples at a time from
+        plain reads (so that one chunk is in memory at a time, where reads through the
+        maps would keep every page they touched resident)."""
+        spool = self._spool
+        assert spool is not None
+        self._write_block()
+        a = {k: spool.mapped(k) for k in spool.shapes}
+        n, reference = self.n, self._reference(spool.read("time", 0, self.n))
+        names = [k for k in _DERIVED_FROM if k in spool.shapes]
+        row_bytes = 8 * sum(int(np.prod(spool.shapes[k], dtype=np.int64)) for k in names)
+        chunk = max(1, SPOOL_BLOCK_BYTES // row_bytes)
+        parts = [
+            self._derived(
+                {k: spool.read(k, i, min(i + chunk, n)) for k in names}, reference[i : i + chunk]
+            )
+            for i in range(0, n, chunk)
+        ] or [self._derived(a, reference)]  # nothing recorded: empty series
+        derived = {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
+        # The excitation integrates over time, robot by robot: from all rows, in memory.
+        nu_d_dot = spool.read("nu_d_dot", 0, n)
+        derived["excitation"] = _per_robot(lambda x: excitation(a["time"], x), nu_d_dot)
+        return a, reference, derived
+
+    def timeseries(self) -> Timeseries:
+        """The samples recorded so far, with their derived series: views of the recorder's
+        arrays (with a spool, read-only memmaps of its files), derived once per number of
+        samples."""
+        if self._series is not None and len(self._series) == self.n:
+            return self._series
+        if self._spool is None:
+            a = {k: v[: self.n] for k, v in self._data.items()}
+            t = a["time"]
+            reference = self._reference(t)
+            derived = self._derived(a, reference)
+            derived["excitation"] = _per_robot(lambda x: excitation(t, x), a["nu_d_dot"])
+        else:
+            a, reference, derived = self._spooled()
         self._series = Timeseries(
-            time=t,
-            pose=pose,
+            time=a["time"],
+            pose=a["pose"],
             velocity=a["velocity"],
             torque=a["torque"],
-            z=z,
-            e_nu=e_nu,
-            estimates=estimates,
-            params_true=params_true,
+            z=a["z"],
+            e_nu=a["e_nu"],
+            estimates=a["estimates"],
+            params_true=a["params_true"],
             nu_d_dot=a["nu_d_dot"],
             **{name: a[name] for name in self._extras},  # the plant's diagnostics
             links=self.links,
             reference=reference,
-            lyapunov=(v_terms * w).sum(-1),
-            lyapunov_kinematic=(_per_robot(lyapunov_kinematic, z) * w).sum(-1),
-            formation_error=formation,
-            centroid_error=centroid,
-            heading_error=heading,
-            estimate_error=_per_robot(estimate_error, estimates, params_true),
-            excitation=_per_robot(lambda nu_d_dot: excitation(t, nu_d_dot), a["nu_d_dot"]),
+            **derived,
         )
         return self._series

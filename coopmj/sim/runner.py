@@ -10,6 +10,7 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 from tqdm import tqdm
@@ -59,6 +60,7 @@ def simulate(
     progress: bool | None = None,
     on_sample: Callable[[Snapshot], None] | None = None,
     keep_on_interrupt: bool = False,
+    spool: Path | None = None,
 ) -> RunResult:
     """Run a scenario to its end (or until it diverges) and compute its metrics.
 
@@ -81,6 +83,11 @@ def simulate(
         On ``KeyboardInterrupt`` (Ctrl-C, or SIGTERM as the CLI maps it) stop and return
         what was recorded, with :attr:`RunResult.interrupted` set, instead of raising (an
         interrupt lands between blocks of samples: what was recorded is whole samples).
+    spool
+        A folder (created if missing) for the recorded series while the run goes, used if
+        they would exceed :data:`.recorder.SPOOL_ABOVE`: the returned time series then maps
+        files there, which must stay until it has been saved
+        (:attr:`.output.RunDirectory.spool` is such a folder).
 
     Returns
     -------
@@ -91,7 +98,7 @@ def simulate(
     if plant is None:
         plant = make_plant(setup, build_controller(setup))
     times = record_times(setup)
-    recorder = Recorder.for_run(setup, plant, len(times))
+    recorder = Recorder.for_run(setup, plant, len(times), spool)
     diverged, interrupted = None, None
     start = time.perf_counter()
     bar = _Bar(

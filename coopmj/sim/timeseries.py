@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from .convergence import EXCITATION_WINDOW, estimate_error, excitation
+from .npz import write_npz
 
 __all__ = ["DIMENSIONS", "Timeseries", "Unit"]
 
@@ -296,10 +297,11 @@ class Timeseries:
         return {f.name: value for f in fields(self) if (value := getattr(self, f.name)) is not None}
 
     def save(self, path: Path) -> None:
-        """Write ``path`` (npz; numpy adds ``.npz`` if the name lacks it), uncompressed:
-        deflate took 12 s for a 500-robot minute (0.45 s stored) and gains little on
-        floating-point series."""
-        np.savez(path, allow_pickle=False, **self.arrays())
+        """Write ``path`` (npz, as ``numpy.savez``: ``.npz`` is added if the name lacks it),
+        uncompressed: deflate took 12 s for a 500-robot minute (0.45 s stored) and gains
+        little on floating-point series. Series mapped from a recorder's spool are copied
+        from their files (:func:`.npz.write_npz`)."""
+        write_npz(path, self.arrays())
 
     @classmethod
     def load(cls, path: Path) -> Timeseries:

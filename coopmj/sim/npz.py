@@ -1,0 +1,47 @@
+"""``timeseries.npz`` written as :func:`numpy.savez` writes it (stored, one ``.npy`` per
+array), except that an array which is a whole raw file on disk (a :class:`numpy.memmap`
+of a recorder's spool, :mod:`.spool`) is copied from its file in chunks instead of being
+read through its mapping: the copy costs no resident memory, where ``savez`` would page
+in all of it (300 MB for a 500-robot minute).
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import zipfile
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["write_npz"]
+
+_CHUNK = 16 << 20  # bytes per read of a copied file (numpy's own write buffer size)
+
+
+def _whole_file(a: np.ndarray) -> str | None:
+    """The file ``a`` maps, if ``a`` is all of it, in C order with no header; else None."""
+    if not isinstance(a, np.memmap) or a.filename is None or a.offset != 0:
+        return None
+    if not a.flags.c_contiguous or os.path.getsize(a.filename) != a.nbytes:
+        return None
+    return a.filename
+
+
+def write_npz(path: Path, arrays: dict[str, np.ndarray]) -> None:
+    """Write ``arrays`` to ``path`` (``.npz`` added if its name lacks it, as ``savez`` does);
+    ``np.load`` reads it back as it reads ``savez``'s files."""
+    path = Path(path)
+    if path.suffix != ".npz":
+        path = path.with_name(path.name + ".npz")
+    with zipfile.ZipFile(path, mode="w", compression=zipfile.ZIP_STORED, allowZip64=True) as z:
+        for name, value in arrays.items():
+            with z.open(f"{name}.npy", "w", force_zip64=True) as entry:
+                source = _whole_file(value)
+                if source is None:
+                    np.lib.format.write_array(entry, np.asanyarray(value), allow_pickle=False)
+                    continue
+                header = np.lib.format.header_data_from_array_1_0(value)
+                np.lib.format.write_array_header_1_0(entry, header)
+                with open(source, "rb") as raw:
+                    shutil.copyfileobj(raw, entry, _CHUNK)
