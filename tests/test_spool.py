@@ -145,3 +145,26 @@ def test_the_spool_folder_lives_in_the_staging_directory(tmp_path):
     assert out.spool.parent == out.staging and out.spool.name.startswith(".")
     out.discard()
     assert list(Path(tmp_path).iterdir()) == []
+
+
+def test_a_full_disk_while_spooling_is_one_line_and_leaves_nothing(
+    mj, tmp_path, spool_everything, monkeypatch, capsys
+):
+    """The spool's files on a full disk (/dev/full: every write fails with ENOSPC): the
+    CLI's usual one-line --out error, exit 2, and no staging folder left."""
+    import builtins
+
+    import yaml
+
+    from coopmj.sim import spool as spool_module
+
+    monkeypatch.setattr(
+        spool_module, "open", lambda path, mode: builtins.open("/dev/full", "wb"), raising=False
+    )
+    (tmp_path / "s.yaml").write_text(yaml.safe_dump(mj))
+    status = main(["run", str(tmp_path / "s.yaml"), "--quiet", "--out", str(tmp_path / "run")])
+    err = capsys.readouterr().err.strip()
+    assert status == 2
+    assert err.startswith("coopmj: error: --out cannot write ") and "No space left" in err
+    assert ".series" in err and "\n" not in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["s.yaml"]

@@ -172,6 +172,7 @@ def _cmd_run(args) -> int:
     if args.video:
         prepare_video(Path(args.video), flag="--video")
     out = _run_dir(args, setup.scenario.name)
+    spool = out.spool  # where a large run's series wait on disk, not in memory
     try:
         if args.video:
             from ..viz.render import video_hook
@@ -183,7 +184,7 @@ def _cmd_run(args) -> int:
                 progress=None if not args.quiet else False,
                 on_sample=hook,
                 keep_on_interrupt=True,
-                spool=out.spool,  # a large run's series wait on disk, not in memory
+                spool=spool,
             )
         if finish is not None:
             finish()
@@ -194,6 +195,11 @@ def _cmd_run(args) -> int:
         out.write(setup, result, figures=not args.no_figures, figure_format=args.format)
     except OutputError as exc:
         raise CliError(f"--out {exc}") from None
+    except OSError as exc:  # the series' spool in the staging folder (a full disk)
+        if not str(exc.filename or "").startswith(str(spool)):
+            raise
+        out.discard()
+        raise CliError(f"--out cannot write {exc.filename}: {exc.strerror}") from None
     except KeyboardInterrupt:
         out.discard()
         print(

@@ -32,6 +32,7 @@ import numpy as np
 from ..control import adaptive
 from ..control.controller import ControlOutput, CooperativeController
 from ..control.layout import A_HAT_DOT, TAU, WIDTH
+from ..heap import trim_heap
 from . import mujoco_c
 from ._compiled import (
     BLOCK_DONE,
@@ -50,7 +51,6 @@ from ._compiled import (
 from .base import PlantMetrics, Samples, SimulationDiverged, Snapshot
 from .config import InitialState, MujocoPlantCfg
 from .events import EventSchedule
-from .heap import trim_heap
 from .scene import compose_scene, effective_parameters, read_states, robot_spec, settle
 
 __all__ = ["MujocoPlant", "SLIP_THRESHOLD", "mujoco_warnings"]
@@ -60,6 +60,12 @@ SLIP_THRESHOLD = 0.02
 
 _REFERENCE_BLOCK = 256
 """Control instants whose reference is computed together (one vectorised call)."""
+
+_SAMPLE_BLOCK_BYTES = 4 << 20
+"""At most this many bytes of samples per compiled call of :meth:`MujocoPlant.samples`
+(at least one sample): its buffers are allocated per call and live until the recorder has
+copied them, so for 500 robots a whole block of references (128 samples, 22 MB) would
+have added twice that to a run's peak memory, for nothing (the call costs microseconds)."""
 
 
 def motor_back_emf(model: mujoco.MjModel, index, cfg: MujocoPlantCfg) -> float:
@@ -132,7 +138,7 @@ class MujocoPlant:
             robot_spec() if robot is None else robot, cfg.mass, cfg.inertia, initial.pose
         )
         self.model.opt.timestep = cfg.physics_dt
-        trim_heap()  # the compiler's freed memory (100 MB at 500 robots): see .heap
+        trim_heap()  # the compiler's freed memory (100 MB at 500 robots): see coopmj.heap
         self.data = mujoco.MjData(self.model)
         settle(self.model, self.data)
         self._set_velocity(initial.nu)
@@ -439,6 +445,8 @@ class MujocoPlant:
             self._reference(self._k + 1)
             last = self._reference_k0 + len(self._references) - 1
             j = i + int(np.searchsorted(ks[i:], last, side="right"))
+            sample_bytes = m * (STATE_WIDTH + WIDTH + 4) * 8  # the three buffers' rows
+            j = min(j, i + max(1, _SAMPLE_BLOCK_BYTES // sample_bytes))
             n = max(j - i, 1)
             taken_state = np.empty((n, m, STATE_WIDTH))
             taken_out = np.empty((n, m, WIDTH))

@@ -21,6 +21,7 @@ import numpy as np
 
 from ..control.adaptive import lyapunov_dynamic
 from ..control.kinematic import lyapunov_kinematic
+from ..heap import trim_heap
 from ..plants.base import Plant, Samples, Snapshot
 from ..scenario.build import Setup
 from .convergence import estimate_error, excitation
@@ -275,16 +276,18 @@ class Recorder:
         names = [k for k in _DERIVED_FROM if k in spool.shapes]
         row_bytes = 8 * sum(int(np.prod(spool.shapes[k], dtype=np.int64)) for k in names)
         chunk = max(1, SPOOL_BLOCK_BYTES // row_bytes)
-        parts = [
-            self._derived(
-                {k: spool.read(k, i, min(i + chunk, n)) for k in names}, reference[i : i + chunk]
-            )
-            for i in range(0, n, chunk)
-        ] or [self._derived(a, reference)]  # nothing recorded: empty series
-        derived = {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
+        derived: dict[str, np.ndarray] = {}
+        for i in range(0, n, chunk):  # each chunk's rows written into the whole series
+            rows = {k: spool.read(k, i, min(i + chunk, n)) for k in names}
+            for k, v in self._derived(rows, reference[i : i + chunk]).items():
+                derived.setdefault(k, np.empty((n, *v.shape[1:])))[i : i + len(v)] = v
+        if not n:
+            derived = self._derived(a, reference)  # nothing recorded: empty series
         # The excitation integrates over time, robot by robot: from all rows, in memory.
         nu_d_dot = spool.read("nu_d_dot", 0, n)
         derived["excitation"] = _per_robot(lambda x: excitation(a["time"], x), nu_d_dot)
+        del nu_d_dot
+        trim_heap()  # the chunks' freed temporaries (coopmj.heap)
         return a, reference, derived
 
     def timeseries(self) -> Timeseries:

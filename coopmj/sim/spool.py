@@ -13,6 +13,8 @@ recorder's, and a run that stops early has simply written fewer rows.
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -34,6 +36,7 @@ class Spool:
         """Samples on disk."""
         # Opened once, exclusively: a second recorder into the same folder is a bug.
         self._files = {k: open(self.path(k), "xb") for k in self.shapes}  # noqa: SIM115
+        self._writing = next(iter(self.shapes))  # the file being written, for errors
 
     def path(self, name: str) -> Path:
         return self.folder / f"{name}{SUFFIX}"
@@ -43,13 +46,29 @@ class Spool:
         count = {len(b) for b in blocks.values()}
         if len(count) != 1 or blocks.keys() != self.shapes.keys():
             raise ValueError("a spool takes the same rows of every field at once")
-        for name, block in blocks.items():
-            self._files[name].write(np.ascontiguousarray(block, dtype=np.float64).data)
+        with self._naming_the_file():
+            for name, block in blocks.items():
+                self._writing = name
+                self._files[name].write(np.ascontiguousarray(block, dtype=np.float64).data)
         self.rows += count.pop()
 
     def flush(self) -> None:
-        for f in self._files.values():
-            f.flush()
+        with self._naming_the_file():
+            for name, f in self._files.items():
+                self._writing = name
+                f.flush()
+
+    @contextmanager
+    def _naming_the_file(self) -> Iterator[None]:
+        """An OSError of a write (a full disk) names the file, as one of open() does: a
+        write's own carries no file name, and the CLI reports it as a file it could not
+        write in the run directory."""
+        try:
+            yield
+        except OSError as exc:
+            if exc.filename is not None:
+                raise
+            raise OSError(exc.errno, exc.strerror, str(self.path(self._writing))) from None
 
     def read(self, name: str, start: int, stop: int) -> np.ndarray:
         """Rows ``start:stop`` of a field, read into memory (a plain read: nothing stays
