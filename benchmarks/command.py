@@ -11,10 +11,11 @@ process, and reads the loop's own wall time from the run's ``metrics.json``:
   plant build (kernel cache load included), loop, files without figures, figures;
 - a large run (``--large``, default 500 robots for 60 s, ring graph, as in
   ``throughput.py``), ``--no-figures``, in its own process, the way ``coopmj run`` records
-  it (its series spooled in the run directory's staging folder): the files' write time
-  and the process's peak resident memory, with the memory after the imports, after the
-  plant build and at the end of the loop; then ``coopmj run`` itself on the same
-  scenario, for its wall time and peak resident memory.
+  it (its series spooled in the run directory's staging folder), with a numba cache of
+  its own: ``coopmj run`` itself on an empty cache (the first run, compiling), then in one
+  warm process the files' write time and the peak resident memory after the imports, the
+  plant build, the loop and the files, then ``coopmj run`` again, warm; the commands'
+  wall times and peaks are ``wait4``'s, of that process alone.
 
 Results go into ``benchmarks/results.json`` under ``command`` (other keys are kept), with a
 markdown table under ``command_table``. Times are host-dependent; the ratios (warm run over
@@ -92,37 +93,49 @@ print(json.dumps({"files_s": files, "files_mb": size, "loop_s": result.metrics["
 """
 
 
+def _command_peak(scenario: Path, out: Path, env: dict[str, str]) -> tuple[float, float]:
+    """``coopmj run scenario --no-figures`` as a user runs it: its wall time [s] and its
+    peak resident memory [MB] (``wait4``'s ``ru_maxrss`` of that process alone)."""
+    start = time.perf_counter()
+    command = [sys.executable, "-m", "coopmj.cli", "run", str(scenario), "--quiet"]
+    proc = subprocess.Popen([*command, "--no-figures", "--out", str(out)], env=env)
+    _, status, usage = os.wait4(proc.pid, 0)
+    proc.returncode = os.waitstatus_to_exitcode(status)
+    if proc.returncode != 0:
+        raise RuntimeError(f"coopmj run exited with {proc.returncode}")
+    return time.perf_counter() - start, usage.ru_maxrss / 1024
+
+
 def measure_large(robots: int, duration: float) -> dict:
-    """The large run: files' write time and peak memory (see the module docstring)."""
+    """The large run (see the module docstring), with its own numba cache: first the
+    command on an empty cache (the first run after an install, which also compiles), then
+    the in-process parts and the command again, warm."""
     sys.path.insert(0, str(Path(__file__).parent))
     import yaml
     from throughput import mujoco_scenario  # the benchmark's grid of robots on a ring
 
     with tempfile.TemporaryDirectory() as folder:
         tmp = Path(folder)
+        env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp / "numba")}
         scenario = tmp / "large.yaml"
         scenario.write_text(yaml.safe_dump(mujoco_scenario(robots, duration)))
+        cold_s, cold_mb = _command_peak(scenario, tmp / "cold", env)
         out = subprocess.run(
             [sys.executable, "-c", _LARGE, str(scenario), str(tmp / "run")],
             check=True,
             capture_output=True,
             text=True,
+            env=env,
         ).stdout
-        # The command itself, as a user runs it: its wall time and its peak (wait4's).
-        start = time.perf_counter()
-        command = [sys.executable, "-m", "coopmj.cli", "run", str(scenario), "--quiet"]
-        proc = subprocess.Popen([*command, "--no-figures", "--out", str(tmp / "cli")])
-        _, status, usage = os.wait4(proc.pid, 0)
-        proc.returncode = os.waitstatus_to_exitcode(status)
-        if proc.returncode != 0:
-            raise RuntimeError(f"coopmj run exited with {proc.returncode}")
-        wall = time.perf_counter() - start
+        warm_s, warm_mb = _command_peak(scenario, tmp / "warm", env)
     return {
         "robots": robots,
         "duration_s": duration,
         **json.loads(out),
-        "command_s": wall,
-        "command_peak_rss_mb": usage.ru_maxrss / 1024,
+        "command_s": warm_s,
+        "command_peak_rss_mb": warm_mb,
+        "cold_command_s": cold_s,
+        "cold_command_peak_rss_mb": cold_mb,
     }
 
 
@@ -201,10 +214,12 @@ def table(c: dict) -> list[str]:
             ),
         ]
         if "command_peak_rss_mb" in big:
-            lines.append(
-                f"| the command `coopmj run --no-figures`: wall, peak resident memory | "
-                f"{big['command_s']:.1f} s, {big['command_peak_rss_mb']:.0f} MB |"
-            )
+            lines += [
+                f"| `coopmj run --no-figures`, warm: wall, peak resident memory | "
+                f"{big['command_s']:.1f} s, {big['command_peak_rss_mb']:.0f} MB |",
+                f"| the same, first run (empty numba cache, compiling) | "
+                f"{big['cold_command_s']:.1f} s, {big['cold_command_peak_rss_mb']:.0f} MB |",
+            ]
     return lines
 
 
