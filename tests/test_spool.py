@@ -96,14 +96,25 @@ def test_a_diverged_spooled_run_keeps_what_it_recorded(mj, tmp_path, spool_every
     _same_runs(run(None), spooled)
 
 
-def test_the_cli_leaves_no_spool_and_writes_the_series(mj, tmp_path, spool_everything):
+def test_the_cli_leaves_no_spool_and_writes_the_series(mj, tmp_path, spool_everything, monkeypatch):
     import yaml
 
+    from coopmj.sim import spool as spool_module
+
+    folders = []
+    real = spool_module.Spool.__init__
+
+    def spy(self, folder, shapes):
+        folders.append(Path(folder))
+        real(self, folder, shapes)
+
+    monkeypatch.setattr(spool_module.Spool, "__init__", spy)
     (tmp_path / "s.yaml").write_text(yaml.safe_dump(mj))
     out = tmp_path / "run"
     assert (
         main(["run", str(tmp_path / "s.yaml"), "--quiet", "--no-figures", "--out", str(out)]) == 0
     )
+    assert len(folders) == 1 and folders[0].name == ".series"  # it did spool, in the staging
     assert sorted(p.name for p in out.iterdir()) == [
         "metrics.json",
         "scenario.yaml",
@@ -159,7 +170,10 @@ def test_a_full_disk_while_spooling_is_one_line_and_leaves_nothing(
     from coopmj.sim import spool as spool_module
 
     monkeypatch.setattr(
-        spool_module, "open", lambda path, mode: builtins.open("/dev/full", "wb"), raising=False
+        spool_module,
+        "open",
+        lambda path, mode, **kw: builtins.open("/dev/full", "wb", **kw),
+        raising=False,
     )
     (tmp_path / "s.yaml").write_text(yaml.safe_dump(mj))
     status = main(["run", str(tmp_path / "s.yaml"), "--quiet", "--out", str(tmp_path / "run")])
@@ -168,3 +182,123 @@ def test_a_full_disk_while_spooling_is_one_line_and_leaves_nothing(
     assert err.startswith("coopmj: error: --out cannot write ") and "No space left" in err
     assert ".series" in err and "\n" not in err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["s.yaml"]
+
+
+def test_figures_draw_from_a_spooled_run(mj, tmp_path, spool_everything):
+    """The figures read the spooled series through their maps: the same files as from
+    the run in memory."""
+    from coopmj.figures.write import FigureInputs, write_figures
+
+    setup = build(load_scenario(mj))
+    spooled = simulate(setup, spool=tmp_path / "spool")
+    assert isinstance(spooled.timeseries.pose, np.memmap)
+    recorder_module.SPOOL_ABOVE = 2**62  # the same run, in memory (the fixture restores it)
+    in_memory = simulate(setup)
+    for name, result in (("a", spooled), ("b", in_memory)):
+        (tmp_path / name).mkdir()
+        inputs = FigureInputs.of(setup, result.metrics)
+        write_figures(result.timeseries, inputs, tmp_path / name, "svg", workers=1)
+    files = sorted(p.name for p in (tmp_path / "a").iterdir())
+    assert files and files == sorted(p.name for p in (tmp_path / "b").iterdir())
+    for f in files:
+        assert filecmp.cmp(tmp_path / "a" / f, tmp_path / "b" / f, shallow=False), f
+
+
+def test_an_interrupted_spooled_run_keeps_what_it_recorded(mj, tmp_path, spool_everything):
+    """Ctrl-C at t = 1 s (keep_on_interrupt, as the CLI runs): the spooled run keeps its
+    samples, the same as the run in memory."""
+    setup = build(load_scenario(mj))
+
+    def stop(snap):
+        if snap.t >= 1.0:
+            raise KeyboardInterrupt
+
+    spooled = simulate(setup, on_sample=stop, keep_on_interrupt=True, spool=tmp_path / "s")
+    assert spooled.interrupted is not None and isinstance(spooled.timeseries.pose, np.memmap)
+    assert 0.99 <= spooled.timeseries.time[-1] < 1.02
+    recorder_module.SPOOL_ABOVE = 2**62
+    _same_runs(simulate(setup, on_sample=stop, keep_on_interrupt=True), spooled)
+
+
+def test_an_append_stopped_midway_is_cut_back(tmp_path, monkeypatch):
+    """An interrupt between two fields' writes: the files are cut back to the samples all
+    of them held."""
+    from coopmj.sim import spool as spool_module
+
+    spool = spool_module.Spool(tmp_path / "s", {"a": (2,), "b": (3,)})
+    spool.append({"a": np.ones((4, 2)), "b": np.ones((4, 3))})
+    real_open, calls = open, []
+
+    def interrupted_open(path, mode, **kw):
+        calls.append(path)
+        if len(calls) == 2:  # the second field's file
+            raise KeyboardInterrupt
+        return real_open(path, mode, **kw)
+
+    monkeypatch.setattr(spool_module, "open", interrupted_open, raising=False)
+    with pytest.raises(KeyboardInterrupt):
+        spool.append({"a": np.full((5, 2), 2.0), "b": np.full((5, 3), 2.0)})
+    assert spool.rows == 4
+    assert (tmp_path / "s" / "a.f8").stat().st_size == 4 * 2 * 8  # cut back
+    assert (tmp_path / "s" / "b.f8").stat().st_size == 4 * 3 * 8
+    np.testing.assert_array_equal(spool.mapped("a"), np.ones((4, 2)))
+
+
+def test_a_block_whose_append_was_interrupted_is_counted_once(tmp_path, monkeypatch):
+    """The recorder's block survives an interrupted append: its samples are counted once,
+    and the next append writes them."""
+    from coopmj.cli.load import load_setup
+
+    from .conftest import SCENARIOS
+
+    monkeypatch.setattr(recorder_module, "SPOOL_ABOVE", 0)
+    setup = load_setup(SCENARIOS / "mujoco_circle.yaml")
+    rec = recorder_module.Recorder(
+        10, 3, np.zeros((3, 2)), setup.trajectory, np.array([5.0, 0.5]), None, None, tmp_path
+    )
+    rec._row = 2  # two samples in the block
+    append = rec._spool.append
+    monkeypatch.setattr(
+        rec._spool, "append", lambda blocks: (_ for _ in ()).throw(KeyboardInterrupt)
+    )
+    with pytest.raises(KeyboardInterrupt):
+        rec._write_block()
+    assert rec.n == 2 and rec._row == 2 and rec._spool.rows == 0
+    monkeypatch.setattr(rec._spool, "append", append)
+    rec._write_block()
+    assert rec.n == 2 and rec._row == 0 and rec._spool.rows == 2
+
+
+def test_a_spooled_recorder_with_no_samples(tmp_path, spool_everything):
+    from coopmj.cli.load import load_setup
+
+    from .conftest import SCENARIOS
+
+    setup = load_setup(SCENARIOS / "mujoco_circle.yaml")
+    rec = recorder_module.Recorder(
+        10, 3, np.zeros((3, 2)), setup.trajectory, np.array([5.0, 0.5]), None, None, tmp_path
+    )
+    ts = rec.timeseries()
+    assert rec._spool is not None and len(ts) == 0
+    assert ts.pose.shape == (0, 3, 3) and ts.excitation.shape == (0, 3)
+
+
+def test_the_sample_block_cap_changes_nothing(mj, monkeypatch):
+    """The MuJoCo plant's compiled blocks of samples capped at one sample each (as 4 MB
+    caps them for many robots): the same run, bit for bit."""
+    from coopmj.plants import mujoco_plant
+
+    setup = build(load_scenario(mj))
+    whole = simulate(setup)
+    monkeypatch.setattr(mujoco_plant, "_SAMPLE_BLOCK_BYTES", 1)
+    sizes = []
+    real = mujoco_plant.MujocoPlant._samples
+
+    def counting(self, *args):
+        sizes.append(args[-1])
+        return real(self, *args)
+
+    monkeypatch.setattr(mujoco_plant.MujocoPlant, "_samples", counting)
+    capped = simulate(setup)
+    assert sizes and max(sizes) == 1  # one sample per compiled call
+    _same_runs(whole, capped)

@@ -426,8 +426,9 @@ class MujocoPlant:
     def samples(self, times: np.ndarray) -> Iterator[Samples]:
         """Snapshots at ``times`` (increasing), as :func:`..sim.loop.drive` would yield them
         (a time not after the plant's own: snapshotted without advancing), but taken
-        inside the compiled loop and handed out in stacked blocks (at most one per block
-        of references), for a consumer that does not look at the plant between samples.
+        inside the compiled loop and handed out in stacked blocks (within one block of
+        references, and of at most :data:`_SAMPLE_BLOCK_BYTES`), for a consumer that does
+        not look at the plant between samples.
         Without :attr:`compiled_physics`, one snapshot per block. Raises
         :class:`SimulationDiverged` after yielding the samples taken before it."""
         ks = np.ceil((np.asarray(times, dtype=float) - 1e-9) / self._dt).astype(np.int64)

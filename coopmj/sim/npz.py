@@ -1,7 +1,7 @@
 """``timeseries.npz`` written as :func:`numpy.savez` writes it (stored, one ``.npy`` per
-array), except that an array which is a whole raw file on disk (a :class:`numpy.memmap`
-of a recorder's spool, :mod:`.spool`) is copied from its file in chunks instead of being
-read through its mapping: the copy costs no resident memory, where ``savez`` would page
+array), except that a recorder's spooled series (a :class:`numpy.memmap` of a whole raw
+file, :mod:`.spool`) is copied from its file in chunks instead of being read through its
+mapping: the copy costs no resident memory, where ``savez`` would page
 in all of it (300 MB for a 500-robot minute).
 """
 
@@ -20,12 +20,19 @@ _CHUNK = 16 << 20  # bytes per read of a copied file (numpy's own write buffer s
 
 
 def _whole_file(a: np.ndarray) -> str | None:
-    """The file ``a`` maps, if ``a`` is all of it, in C order with no header; else None."""
-    if not isinstance(a, np.memmap) or a.filename is None or a.offset != 0:
+    """The file ``a`` maps, if ``a`` is a spool's map of all of it (:meth:`.spool.Spool.
+    mapped`) and the file is still that one (same device, inode and size); else None."""
+    source = getattr(a, "spool_file", None)
+    if source is None or not isinstance(a, np.memmap) or not a.flags.c_contiguous:
         return None
-    if not a.flags.c_contiguous or os.path.getsize(a.filename) != a.nbytes:
+    path, device, inode, size = source
+    try:
+        st = os.stat(path)
+    except OSError:  # removed: the map still holds the values
         return None
-    return a.filename
+    if (st.st_dev, st.st_ino, st.st_size) != (device, inode, size) or size != a.nbytes:
+        return None
+    return path
 
 
 def write_npz(path: Path, arrays: dict[str, np.ndarray]) -> None:

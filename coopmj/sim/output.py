@@ -148,7 +148,8 @@ class RunDirectory:
         # rename() is atomic on one file system, and staging is a sibling of path. A
         # directory that is there (empty, or forced) is first moved aside, so that at
         # every instant path is either the old run or the new one.
-        shutil.rmtree(staging / SPOOL_FOLDER, ignore_errors=True)  # saved into the npz
+        if (staging / SPOOL_FOLDER).exists():  # saved into the npz; must not reach path
+            shutil.rmtree(staging / SPOOL_FOLDER)  # an OSError: write_files' one-line error
         give_usual_mode(staging)
         old = None
         if self.path.exists():

@@ -141,7 +141,6 @@ class Recorder:
         self.offsets, self.trajectory, self.Gamma = offsets, trajectory, Gamma
         self.links = None if links is None else np.asarray(links, dtype=float)
         """(e, 2) the network model's links, recorded as they are (None: no network)."""
-        self.n = 0
         shapes = {
             "time": (),
             "pose": (m, 3),
@@ -165,7 +164,7 @@ class Recorder:
             rows = n_samples
         self._data = {k: np.full((rows,) + tuple(s), np.nan) for k, s in shapes.items()}
         self._row = 0
-        """The next row of ``_data`` (``n``, without a spool)."""
+        """The next row of ``_data``: the samples recorded and not yet spooled."""
 
     @classmethod
     def for_run(
@@ -184,6 +183,11 @@ class Recorder:
             spool,
         )
 
+    @property
+    def n(self) -> int:
+        """The samples recorded so far."""
+        return self._row + (0 if self._spool is None else self._spool.rows)
+
     def _rows(self, count: int) -> int:
         """The first of ``count`` free rows of ``_data``: with a spool, the block is first
         written out if they do not fit (and grown if it is smaller than ``count``)."""
@@ -196,9 +200,19 @@ class Recorder:
         return self._row
 
     def _write_block(self) -> None:
-        if self._spool is not None and self._row:
-            self._spool.append({k: v[: self._row] for k, v in self._data.items()})
-            self._row = 0
+        """Append the block's rows to the spool. Interrupt-safe: whenever it is stopped,
+        every sample is counted once, in the block or in the spool (whose appends are all
+        or nothing), so a run interrupted here keeps what it recorded."""
+        if self._spool is None or not self._row:
+            return
+        before = self._spool.rows
+        rows, self._row = self._row, 0
+        try:
+            self._spool.append({k: v[:rows] for k, v in self._data.items()})
+        except BaseException:
+            if self._spool.rows == before:  # not appended: the rows are still the block's
+                self._row = rows
+            raise
 
     def add(self, snap: Snapshot) -> None:
         """Record one snapshot."""
@@ -210,13 +224,13 @@ class Recorder:
         d["params_true"][k], d["nu_d_dot"][k] = snap.params_true, out.nu_d_dot
         for name in self._extras:
             d[name][k] = snap.extras[name]
-        self._row += 1
-        self.n += 1
+        self._row += 1  # last, in one step: an interrupt before it leaves the sample out
 
     def add_samples(self, samples: Samples) -> None:
         """Record consecutive snapshots at once (a few array copies for the lot)."""
-        k, d = self._rows(len(samples)), self._data
-        rows = slice(k, k + len(samples))
+        count = len(samples)
+        k, d = self._rows(count), self._data
+        rows = slice(k, k + count)
         out = samples.control
         d["time"][rows] = samples.t
         d["pose"][rows], d["velocity"][rows], d["torque"][rows] = (
@@ -228,8 +242,7 @@ class Recorder:
         d["params_true"][rows], d["nu_d_dot"][rows] = samples.params_true, out.nu_d_dot
         for name in self._extras:
             d[name][rows] = samples.extras[name]
-        self._row += len(samples)
-        self.n += len(samples)
+        self._row += count  # last, in one step: an interrupt before it leaves them out
 
     def _lyapunov_terms(self, z, e_nu, estimates, params_true) -> np.ndarray:
         """Each robot's term of V (Theorem 1), a_tilde = a - a_hat."""
@@ -280,7 +293,9 @@ class Recorder:
         for i in range(0, n, chunk):  # each chunk's rows written into the whole series
             rows = {k: spool.read(k, i, min(i + chunk, n)) for k in names}
             for k, v in self._derived(rows, reference[i : i + chunk]).items():
-                derived.setdefault(k, np.empty((n, *v.shape[1:])))[i : i + len(v)] = v
+                if k not in derived:
+                    derived[k] = np.empty((n, *v.shape[1:]))
+                derived[k][i : i + len(v)] = v
         if not n:
             derived = self._derived(a, reference)  # nothing recorded: empty series
         # The excitation integrates over time, robot by robot: from all rows, in memory.

@@ -84,9 +84,9 @@ def simulate(
         what was recorded, with :attr:`RunResult.interrupted` set, instead of raising (an
         interrupt lands between blocks of samples: what was recorded is whole samples).
     spool
-        A folder (created if missing) for the recorded series while the run goes, used if
-        they would exceed :data:`.recorder.SPOOL_ABOVE`: the returned time series then maps
-        files there, which must stay until it has been saved
+        A folder for the recorded series while the run goes (created if missing; one run's
+        alone), used if they would exceed :data:`.recorder.SPOOL_ABOVE`: the returned time
+        series then maps files there, which are copied when it is saved
         (:attr:`.output.RunDirectory.spool` is such a folder).
 
     Returns

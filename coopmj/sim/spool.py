@@ -1,20 +1,22 @@
 """Recorded series kept on disk while a run goes: one raw file per field, appended to.
 
 A 500-robot minute records 300 MB of series, as much again as the process holds before
-its first sample (docs/performance.md, "Memory"). With a spool the recorder keeps a block
-of samples in memory and appends it to the fields' files when it is full; what a reader
-gets back is a read-only :class:`numpy.memmap` per field, whose pages the kernel loads
-only where they are read, and drops again under memory pressure, and which
-:func:`.npz.write_npz` copies into ``timeseries.npz`` from the file without paging it in.
+its first sample (docs/performance.md, "Memory of a large run"). With a spool the recorder
+keeps a block of samples in memory and appends it to the fields' files when it is full;
+what a reader gets back is a read-only :class:`numpy.memmap` per field, whose pages the
+kernel loads only where they are read, and which :func:`.npz.write_npz` copies into
+``timeseries.npz`` from the file without paging it in.
 
 The files are raw C-order float64 (``<name>.f8``), with no header: the shapes are the
-recorder's, and a run that stops early has simply written fewer rows.
+recorder's, and a run that stops early has simply written fewer rows. Each append opens
+the files, writes every field's rows and closes them, and is all or nothing: on any error
+or interrupt the files are cut back to the rows they held, so they always hold the same
+whole samples.
 """
 
 from __future__ import annotations
 
-from collections.abc import Iterator
-from contextlib import contextmanager
+import os
 from pathlib import Path
 
 import numpy as np
@@ -25,73 +27,66 @@ SUFFIX = ".f8"
 
 
 class Spool:
-    """Raw files of ``shapes`` (name: per-sample shape) in ``folder`` (created; it must not
-    hold them yet), appended to by :meth:`append`."""
+    """Raw files of ``shapes`` (name: per-sample shape) in ``folder``, created empty (the
+    folder is created if missing; files of another spool in it are an error, FileExistsError)
+    and appended to by :meth:`append`."""
 
     def __init__(self, folder: Path, shapes: dict[str, tuple[int, ...]]):
         self.folder = Path(folder)
         self.folder.mkdir(parents=True, exist_ok=True)
         self.shapes = {k: tuple(s) for k, s in shapes.items()}
+        self._row_bytes = {k: 8 * int(np.prod(s, dtype=np.int64)) for k, s in self.shapes.items()}
         self.rows = 0
-        """Samples on disk."""
-        # Opened once, exclusively: a second recorder into the same folder is a bug.
-        self._files = {k: open(self.path(k), "xb") for k in self.shapes}  # noqa: SIM115
-        self._writing = next(iter(self.shapes))  # the file being written, for errors
+        """Samples on disk, in every file."""
+        for name in self.shapes:
+            self.path(name).open("xb").close()
 
     def path(self, name: str) -> Path:
         return self.folder / f"{name}{SUFFIX}"
 
     def append(self, blocks: dict[str, np.ndarray]) -> None:
-        """Write the same number of rows of every field (C-contiguous float64 arrays)."""
+        """Write the same number of rows of every field (float64 arrays of its shape)."""
         count = {len(b) for b in blocks.values()}
         if len(count) != 1 or blocks.keys() != self.shapes.keys():
             raise ValueError("a spool takes the same rows of every field at once")
-        with self._naming_the_file():
-            for name, block in blocks.items():
-                self._writing = name
-                self._files[name].write(np.ascontiguousarray(block, dtype=np.float64).data)
-        self.rows += count.pop()
-
-    def flush(self) -> None:
-        with self._naming_the_file():
-            for name, f in self._files.items():
-                self._writing = name
-                f.flush()
-
-    @contextmanager
-    def _naming_the_file(self) -> Iterator[None]:
-        """An OSError of a write (a full disk) names the file, as one of open() does: a
-        write's own carries no file name, and the CLI reports it as a file it could not
-        write in the run directory."""
+        name = next(iter(blocks))
         try:
-            yield
-        except OSError as exc:
-            if exc.filename is not None:
-                raise
-            raise OSError(exc.errno, exc.strerror, str(self.path(self._writing))) from None
+            for name, block in blocks.items():
+                data = np.ascontiguousarray(block, dtype=np.float64).data.cast("B")
+                with open(self.path(name), "ab", buffering=0) as f:
+                    while data:  # a raw write may write less than it was given
+                        data = data[f.write(data) :]
+            self.rows += count.pop()  # inside: an interrupt after it cuts nothing back
+        except BaseException as exc:
+            for k in self.shapes:  # back to the samples every file held
+                os.truncate(self.path(k), self.rows * self._row_bytes[k])
+            if isinstance(exc, OSError) and exc.filename is None:
+                # A write's own error (a full disk) names no file, as open()'s does: name
+                # it, for the CLI's "cannot write FILE" line.
+                raise OSError(exc.errno, exc.strerror, str(self.path(name))) from None
+            raise
 
     def read(self, name: str, start: int, stop: int) -> np.ndarray:
         """Rows ``start:stop`` of a field, read into memory (a plain read: nothing stays
         mapped, so a pass over the spool in chunks holds one chunk at a time)."""
-        self.flush()
-        shape = self.shapes[name]
-        width = int(np.prod(shape, dtype=np.int64))
+        width = self._row_bytes[name] // 8
         out = np.fromfile(
             self.path(name),
             dtype=np.float64,
             count=(stop - start) * width,
             offset=start * width * 8,
         )
-        return out.reshape((stop - start, *shape))
+        return out.reshape((stop - start, *self.shapes[name]))
 
     def mapped(self, name: str) -> np.ndarray:
-        """The field's rows on disk as a read-only memmap (an empty array if none)."""
-        self.flush()
+        """The field's rows on disk as a read-only memmap (an empty array if none). It
+        carries the file's identity as ``spool_file`` (path, device, inode, size), which
+        :func:`.npz.write_npz` checks before copying the file instead of the array."""
         shape = (self.rows, *self.shapes[name])
         if self.rows == 0:
             return np.zeros(shape)
-        return np.memmap(self.path(name), dtype=np.float64, mode="r", shape=shape)
-
-    def close(self) -> None:
-        for f in self._files.values():
-            f.close()
+        path = self.path(name)
+        mapped = np.memmap(path, dtype=np.float64, mode="r", shape=shape)
+        st = os.stat(path)
+        mapped.spool_file = (str(path), st.st_dev, st.st_ino, st.st_size)  # type: ignore[attr-defined]
+        return mapped
