@@ -154,6 +154,12 @@ def _final(series: np.ndarray) -> float:
     return float(series[-1]) if len(series) else float("nan")
 
 
+def _abs_max(series: np.ndarray, axis: int | None = None) -> np.ndarray:
+    """max |series| along ``axis``, without the |series| temporary (a 500-robot minute's
+    torques are 24 MB): max(max x, -min x), the same value, NaN if any is NaN."""
+    return np.maximum(np.max(series, axis=axis), -np.min(series, axis=axis))
+
+
 def _tail(series: np.ndarray | None, tail: np.ndarray, reduce) -> list[float]:
     """Per robot ``reduce`` over the tail samples of an (n, m) series (NaN if none)."""
     if series is None or not tail.any():
@@ -197,7 +203,7 @@ def compute_metrics(
         else float("nan"),
         "lyapunov_initial": float(ts.lyapunov[0]) if len(t) else float("nan"),
         "lyapunov_final": _final(ts.lyapunov),
-        "torque_peak": float(np.max(np.abs(ts.torque))) if len(t) else float("nan"),
+        "torque_peak": float(_abs_max(ts.torque)) if len(t) else float("nan"),
         "expect": expect,
         "expect_passed": None if expect is None else expect["passed"],
         "settling_time_s": formation_settling_time(setup, ts, diverged),
@@ -213,10 +219,10 @@ def compute_metrics(
             "inertia_effective": true[:, 1].tolist(),
             "mass_estimate_final": est[:, 0].tolist(),
             "inertia_estimate_final": est[:, 1].tolist(),
-            "mass_estimate_max_abs": np.max(np.abs(ts.estimates[..., 0]), axis=0).tolist()
+            "mass_estimate_max_abs": _abs_max(ts.estimates[..., 0], axis=0).tolist()
             if len(t)
             else [],
-            "inertia_estimate_max_abs": np.max(np.abs(ts.estimates[..., 1]), axis=0).tolist()
+            "inertia_estimate_max_abs": _abs_max(ts.estimates[..., 1], axis=0).tolist()
             if len(t)
             else [],
             "estimate_error_final": ts.estimate_error[-1].tolist() if len(t) else [],
