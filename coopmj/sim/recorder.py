@@ -26,7 +26,7 @@ from ..plants.base import Plant, Samples, Snapshot
 from ..scenario.build import Setup
 from .convergence import estimate_error, excitation
 from .errors import centroid_error, formation_centre, formation_error, heading_spread
-from .spool import Spool
+from .spool import Spool, row_bytes
 from .timeseries import Timeseries
 
 __all__ = ["Recorder", "sample_errors"]
@@ -155,11 +155,11 @@ class Recorder:
         shapes.update(extras or {})
         self._extras = tuple(extras or ())
         self._series: Timeseries | None = None
-        row_bytes = 8 * sum(int(np.prod(s, dtype=np.int64)) for s in shapes.values())
+        sample_bytes = sum(row_bytes(s) for s in shapes.values())
         self._spool = None
-        if spool is not None and n_samples * row_bytes > SPOOL_ABOVE:
+        if spool is not None and n_samples * sample_bytes > SPOOL_ABOVE:
             self._spool = Spool(spool, shapes)
-            rows = max(1, SPOOL_BLOCK_BYTES // row_bytes)  # the block kept in memory
+            rows = max(1, SPOOL_BLOCK_BYTES // sample_bytes)  # the block kept in memory
         else:
             rows = n_samples
         self._data = {k: np.full((rows,) + tuple(s), np.nan) for k, s in shapes.items()}
@@ -278,17 +278,16 @@ class Recorder:
 
     def _spooled(self) -> tuple[dict[str, np.ndarray], np.ndarray, dict[str, np.ndarray]]:
         """With a spool: the recorded series as read-only memmaps of its files, their
-        reference poses, and the derived series computed a chunk of samples at a time from
-        plain reads (so that one chunk is in memory at a time, where reads through the
-        maps would keep every page they touched resident)."""
+        reference poses, and the per-sample derived series (:meth:`_derived`) computed a
+        chunk of samples at a time from plain reads (so that one chunk is in memory at a
+        time, where reads through the maps would keep every page they touched resident)."""
         spool = self._spool
         assert spool is not None
         self._write_block()
         a = {k: spool.mapped(k) for k in spool.shapes}
         n, reference = self.n, self._reference(spool.read("time", 0, self.n))
         names = [k for k in _DERIVED_FROM if k in spool.shapes]
-        row_bytes = 8 * sum(int(np.prod(spool.shapes[k], dtype=np.int64)) for k in names)
-        chunk = max(1, SPOOL_BLOCK_BYTES // row_bytes)
+        chunk = max(1, SPOOL_BLOCK_BYTES // sum(spool.row_bytes[k] for k in names))
         derived: dict[str, np.ndarray] = {}
         for i in range(0, n, chunk):  # each chunk's rows written into the whole series
             rows = {k: spool.read(k, i, min(i + chunk, n)) for k in names}
@@ -298,11 +297,6 @@ class Recorder:
                 derived[k][i : i + len(v)] = v
         if not n:
             derived = self._derived(a, reference)  # nothing recorded: empty series
-        # The excitation integrates over time, robot by robot: from all rows, in memory.
-        nu_d_dot = spool.read("nu_d_dot", 0, n)
-        derived["excitation"] = _per_robot(lambda x: excitation(a["time"], x), nu_d_dot)
-        del nu_d_dot
-        trim_heap()  # the chunks' freed temporaries (coopmj.heap)
         return a, reference, derived
 
     def timeseries(self) -> Timeseries:
@@ -313,12 +307,18 @@ class Recorder:
             return self._series
         if self._spool is None:
             a = {k: v[: self.n] for k, v in self._data.items()}
-            t = a["time"]
-            reference = self._reference(t)
+            reference = self._reference(a["time"])
             derived = self._derived(a, reference)
-            derived["excitation"] = _per_robot(lambda x: excitation(t, x), a["nu_d_dot"])
+            nu_d_dot = a["nu_d_dot"]
         else:
             a, reference, derived = self._spooled()
+            nu_d_dot = self._spool.read("nu_d_dot", 0, self.n)  # in memory, not mapped
+        # The excitation integrates over time, robot by robot: from all rows at once.
+        t = a["time"]
+        derived["excitation"] = _per_robot(lambda x: excitation(t, x), nu_d_dot)
+        if self._spool is not None:
+            del nu_d_dot
+            trim_heap()  # the chunks' freed temporaries (coopmj.heap)
         self._series = Timeseries(
             time=a["time"],
             pose=a["pose"],

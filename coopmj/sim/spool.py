@@ -21,9 +21,14 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["Spool"]
+__all__ = ["Spool", "row_bytes"]
 
 SUFFIX = ".f8"
+
+
+def row_bytes(shape: tuple[int, ...]) -> int:
+    """Bytes of one sample of a field of per-sample ``shape`` (float64)."""
+    return 8 * int(np.prod(shape, dtype=np.int64))
 
 
 class Spool:
@@ -35,7 +40,8 @@ class Spool:
         self.folder = Path(folder)
         self.folder.mkdir(parents=True, exist_ok=True)
         self.shapes = {k: tuple(s) for k, s in shapes.items()}
-        self._row_bytes = {k: 8 * int(np.prod(s, dtype=np.int64)) for k, s in self.shapes.items()}
+        self.row_bytes = {k: row_bytes(s) for k, s in self.shapes.items()}
+        """Bytes of one sample, per field."""
         self.rows = 0
         """Samples on disk, in every file."""
         for name in self.shapes:
@@ -59,7 +65,7 @@ class Spool:
             self.rows += count.pop()  # inside: an interrupt after it cuts nothing back
         except BaseException as exc:
             for k in self.shapes:  # back to the samples every file held
-                os.truncate(self.path(k), self.rows * self._row_bytes[k])
+                os.truncate(self.path(k), self.rows * self.row_bytes[k])
             if isinstance(exc, OSError) and exc.filename is None:
                 # A write's own error (a full disk) names no file, as open()'s does: name
                 # it, for the CLI's "cannot write FILE" line.
@@ -69,7 +75,7 @@ class Spool:
     def read(self, name: str, start: int, stop: int) -> np.ndarray:
         """Rows ``start:stop`` of a field, read into memory (a plain read: nothing stays
         mapped, so a pass over the spool in chunks holds one chunk at a time)."""
-        width = self._row_bytes[name] // 8
+        width = self.row_bytes[name] // 8
         out = np.fromfile(
             self.path(name),
             dtype=np.float64,
