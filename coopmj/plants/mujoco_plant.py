@@ -433,6 +433,8 @@ class MujocoPlant:
         :class:`SimulationDiverged` after yielding the samples taken before it."""
         ks = np.ceil((np.asarray(times, dtype=float) - 1e-9) / self._dt).astype(np.int64)
         i, m = 0, self._state.shape[0]
+        sample_bytes = m * (STATE_WIDTH + WIDTH + 4) * 8  # a sample's rows of the 3 buffers
+        per_call = max(1, _SAMPLE_BLOCK_BYTES // sample_bytes)
         while i < len(ks):
             if ks[i] <= self._k or not self.compiled_physics:
                 if ks[i] > self._k:
@@ -446,8 +448,7 @@ class MujocoPlant:
             self._reference(self._k + 1)
             last = self._reference_k0 + len(self._references) - 1
             j = i + int(np.searchsorted(ks[i:], last, side="right"))
-            sample_bytes = m * (STATE_WIDTH + WIDTH + 4) * 8  # the three buffers' rows
-            j = min(j, i + max(1, _SAMPLE_BLOCK_BYTES // sample_bytes))
+            j = min(j, i + per_call)
             n = max(j - i, 1)
             taken_state = np.empty((n, m, STATE_WIDTH))
             taken_out = np.empty((n, m, WIDTH))
