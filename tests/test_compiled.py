@@ -246,17 +246,18 @@ def test_kernel_arguments_are_bound_in_signature_order():
     """The plant binds control_period's arguments from ordered tuples: their fields are the
     kernel's parameters, in order, and observe/hold find theirs among them by name."""
     from coopmj.control import _compiled as law
+    from coopmj.control.law_pack import LawConstants
     from coopmj.plants import _compiled as loop
 
     def params(kernel):
         return tuple(inspect.signature(kernel.py_func).parameters)
 
     assert params(loop.control_period) == (
-        loop.PER_CALL + loop.LoopArgs._fields + law.LawConstants._fields
+        loop.PER_CALL + loop.LoopArgs._fields + LawConstants._fields
     )
     for kernel in (law.cooperative_law, law.finish_law, law.evaluate_current):
-        names, n = params(kernel), len(law.LawConstants._fields)
+        names, n = params(kernel), len(LawConstants._fields)
         start = names.index("gains")
-        assert names[start : start + n] == law.LawConstants._fields, kernel
+        assert names[start : start + n] == LawConstants._fields, kernel
     assert set(params(loop.observe)[3:]) <= set(loop.LoopArgs._fields)
     assert set(params(loop.hold)[1:]) <= set(loop.LoopArgs._fields)

@@ -3,7 +3,8 @@
 numba keys a cached kernel on its own source file only, so a kernel that calls into
 another file (the fused loop calls the law) keeps running the old code after that file is
 edited. This edits a copy of the package and runs it in fresh processes, as a developer
-would: first run, edit of the law, second run (see ``plants/_compiled.py`` for the fence)."""
+would: first run, edit of the law, second run (see ``plants/_compiled.py`` for the fence).
+The same edit makes the run pass over the kernels compiled at install (``coopmj.aot``)."""
 
 from __future__ import annotations
 
@@ -55,11 +56,12 @@ plant = make_plant(setup, build_controller(setup))
 assert plant.fused and plant.controller.compiled
 snap = plant.snapshot()
 direct = plant.controller.evaluate(0.0, snap.pose, snap.nu, snap.a_hat)
-print(json.dumps({{"fused": snap.control.tau.tolist(), "direct": direct.tau.tolist()}}))
+print(json.dumps({{"fused": snap.control.tau.tolist(), "direct": direct.tau.tolist(),
+                  "ahead": plant.kernels_compiled_ahead}}))
 """
 
 
-def _probe(root: Path, cache: Path) -> tuple[np.ndarray, np.ndarray]:
+def _probe(root: Path, cache: Path) -> tuple[np.ndarray, np.ndarray, bool]:
     env = {**os.environ, "NUMBA_CACHE_DIR": str(cache), "PYTHONPATH": str(root)}
     run = subprocess.run(
         [sys.executable, "-c", PROBE.format(root=str(root))],
@@ -71,7 +73,7 @@ def _probe(root: Path, cache: Path) -> tuple[np.ndarray, np.ndarray]:
     )
     assert run.returncode == 0, run.stderr
     result = json.loads(run.stdout.strip().splitlines()[-1])
-    return np.array(result["fused"]), np.array(result["direct"])
+    return np.array(result["fused"]), np.array(result["direct"]), result["ahead"]
 
 
 @pytest.mark.slow
@@ -80,9 +82,11 @@ def test_fused_loop_follows_an_edit_of_the_law(tmp_path):
     package = Path(coopmj.__file__).parent
     shutil.copytree(package, root / "coopmj", ignore=shutil.ignore_patterns("__pycache__"))
     shutil.copytree(resources.model_path(ROBOT_FILE).parent, root / "models")
-    fused, direct = _probe(root, cache)  # fills the cache
+    fused, direct, ahead = _probe(root, cache)  # fills the cache
     np.testing.assert_allclose(fused, direct, rtol=1e-9, atol=1e-12)
     assert any(cache.rglob("*.nbi")), "the first run should have filled numba's cache"
+    # The copy carries the module compiled at install (coopmj.aot), current until the edit.
+    assert ahead, "the fused loop should run the kernels compiled ahead of time"
 
     law = root / "coopmj" / "control" / "_compiled.py"
     text = law.read_text()
@@ -90,16 +94,17 @@ def test_fused_loop_follows_an_edit_of_the_law(tmp_path):
     assert text.count(line) == 1, "the law's eta1 line moved: update this test"
     law.write_text(text.replace(line, "eta1 = -dis1 - mu * s[j, 0] + 2.0 * w1"))
 
-    edited_fused, edited_direct = _probe(root, cache)
+    edited_fused, edited_direct, ahead = _probe(root, cache)
     assert not np.allclose(edited_direct, direct, rtol=1e-3), "the edit should change tau"
     np.testing.assert_allclose(edited_fused, edited_direct, rtol=1e-9, atol=1e-12)
+    assert not ahead, "a module compiled from the old law must be passed over"
 
 
 @pytest.mark.parametrize("module", KERNEL_MODULES)
 def test_recorded_source_hashes_are_current(module):
     """While a kernel module's SOURCES_SHA256 is stale its kernels run uncached (correct but
     slow): CI fails until it is updated."""
-    from coopmj.control._compiled import REHASH, sources_sha256
+    from coopmj.control.fence import REHASH, sources_sha256
 
     kernels = importlib.import_module(module)
     assert sources_sha256(kernels.SOURCES) == kernels.SOURCES_SHA256, (

@@ -10,168 +10,45 @@ Pass 1 (:func:`local_terms`) is what robot j computes from its own state: z_j, D
 its broadcast s_j, all lifted to complex numbers x + i h x' (see :mod:`.controller`).
 Pass 2 (:func:`cooperative_law`) combines the broadcasts as received with the own terms.
 
-The constants travel packed (:class:`LawConstants`, built by :func:`pack_law`), because a
-call's cost grows with its number of arguments (about 0.15 us each) and the loop makes one
-call per control step.
+The constants travel packed (:class:`.law_pack.LawConstants`, built by
+:func:`.law_pack.pack_law`), because a call's cost grows with its number of arguments
+(about 0.15 us each) and the loop makes one call per control step.
 
 numba's on-disk cache keys a kernel on the contents of its own file only, so the kernels
 here are cached only while :data:`SOURCES_SHA256` matches the files in :data:`SOURCES`
-(the output layout and the command knee they fold in); see :func:`cache_while_current`.
+(the output layout and the command knee they fold in); see
+:func:`.fence.cache_while_current`.
 """
 
 from __future__ import annotations
 
 import cmath
-import hashlib
 import math
-import re
-import warnings
-from collections.abc import Iterable
 from pathlib import Path
-from typing import NamedTuple
 
 import numba
 import numpy as np
 
-from . import command, layout
+from . import command, fence, law_pack, layout
 from .command import KNEE
+from .fence import cache_while_current
+from .law_pack import DIRECTIONAL_AT_LIMIT, STOP_AT_LIMIT
 from .layout import A_HAT_DOT, DELTA, E_NU, ETA, ETA_DOT, FORCE, NU_D, NU_D_DOT, TAU, Z_DOT, Z
 
-REHASH = "python -m coopmj.plants._compiled --rehash"
-"""The command that records the current hashes in kernel modules (the law's and the plants')."""
-
-
-def sources_sha256(paths: Iterable[Path]) -> str:
-    """SHA-256 over the files' contents, in order (line endings normalised, so that a
-    checkout with CRLF endings hashes the same)."""
-    digest = hashlib.sha256()
-    for path in paths:
-        digest.update(Path(path).read_bytes().replace(b"\r\n", b"\n"))
-        digest.update(b"\0")
-    return digest.hexdigest()
-
-
-def cache_while_current(module: str, sources: Iterable[Path], recorded: str) -> bool:
-    """Whether ``module``'s kernels may use numba's on-disk cache: only while ``recorded``
-    (the module's ``SOURCES_SHA256``) is the hash of the other files its kernels compile in.
-
-    numba checks a cached kernel against its own file only. A kernel that calls a kernel or
-    folds a constant from another file would otherwise keep running the old code after that
-    file is edited. Recording the hash in the module's own file closes the gap: updating it
-    (:data:`REHASH`) changes the file, and so invalidates its cache entries; until then the
-    kernels compile afresh in every process (correct, only slower), with a warning."""
-    sources = tuple(sources)
-    if sources_sha256(sources) == recorded:
-        return True
-    names = ", ".join(f"{Path(p).parent.name}/{Path(p).name}" for p in sources)
-    warnings.warn(
-        f"{module}: {names} changed since its SOURCES_SHA256 was recorded, so its kernels "
-        f"compile without numba's cache (correct, but slower); run `{REHASH}`",
-        RuntimeWarning,
-        stacklevel=2,
-    )
-    return False
-
-
-def record_sha256(path: Path, sources: Iterable[Path]) -> bool:
-    """Write the current hash of ``sources`` into the ``SOURCES_SHA256 = "..."`` line of
-    the module at ``path``; returns whether it changed."""
-    path = Path(path)
-    text = path.read_text()
-    line = f'SOURCES_SHA256 = "{sources_sha256(sources)}"'
-    new, n = re.subn(r'^SOURCES_SHA256 = "[0-9a-f]*"$', line, text, flags=re.MULTILINE)
-    if n != 1:
-        raise ValueError(f"{path}: expected one SOURCES_SHA256 line, found {n}")
-    if new != text:
-        path.write_text(new)
-    return new != text
-
-
-SOURCES = (Path(layout.__file__), Path(command.__file__))
-"""The files other than this one whose contents the kernels compile in (the layout, KNEE)."""
-SOURCES_SHA256 = "04a099ab414e853f81787d31983690deafdfa3bb60d7fa21a177f7e3aca1bef4"
-"""Their :func:`sources_sha256` when this file was last updated (:data:`REHASH`)."""
+SOURCES = (
+    Path(layout.__file__),
+    Path(command.__file__),
+    Path(law_pack.__file__),
+    Path(fence.__file__),
+)
+"""The files other than this one whose contents the kernels compile in (the layout, KNEE,
+the packed constants' codes) or that this module imports from (the fence)."""
+SOURCES_SHA256 = "041f57b2a5c0e345e319f0f5cb6ac50c1b7ee6790bbf6ec04583f8ca9106ac3b"
+"""Their :func:`.fence.sources_sha256` when this file was last updated (:data:`.fence.REHASH`)."""
 
 _JIT = dict(
     cache=cache_while_current(__name__, SOURCES, SOURCES_SHA256), nogil=True, fastmath=False
 )
-
-
-class LawConstants(NamedTuple):
-    """The law's constants, packed in the order the kernels take them (see :func:`pack_law`)."""
-
-    gains: np.ndarray
-    """(9,) k3, K_1, K_2, Gamma_1, Gamma_2, h (the complex-step size), the command limits
-    on nu_d (speed [m/s], rate [rad/s]; inf: off, see :mod:`.command`), and the torque
-    limit at which (19) stops (inf: none)."""
-    flags: np.ndarray
-    """(6,) int: corrected law, chained gain frame, kinematic dynamics, adapt, projection
-    of (19) onto ``bounds`` (each 0/1), and (19) at the torque limit: :data:`ADAPT_AT_LIMIT`,
-    :data:`STOP_AT_LIMIT` or :data:`DIRECTIONAL_AT_LIMIT`."""
-    bounds: np.ndarray
-    """(2, 2) the projection box, rows (mass, inertia) of [lo, hi] (infinite: none)."""
-    robot: np.ndarray
-    """(m, 6) per robot: offset x, offset y, mu_j, R_j, L_j, weighted degree."""
-    indptr: np.ndarray
-    """(m + 1,) int: the weighted adjacency as CSR (row pointers) ..."""
-    cols: np.ndarray
-    """... its column indices ..."""
-    weights: np.ndarray
-    """... and its weights."""
-
-
-ADAPT_AT_LIMIT, STOP_AT_LIMIT, DIRECTIONAL_AT_LIMIT = 0, 1, 2
-"""(19) at the torque limit: unchanged (the paper), stopped for the robot (conditional
-integration) or stopped only in the components that drive a saturated wheel further into
-its limit (directional; :func:`.adaptive.stop_saturating`)."""
-
-
-def pack_law(
-    *,
-    k3: float,
-    K: np.ndarray,
-    Gamma: np.ndarray,
-    h: float,
-    corrected: bool,
-    chained_gain: bool,
-    kinematic: bool,
-    adapt: bool,
-    bounds: np.ndarray,
-    freeze_limit: float | None,
-    offsets: np.ndarray,
-    mu: np.ndarray,
-    R: np.ndarray,
-    L: np.ndarray,
-    degree: np.ndarray,
-    adjacency,
-    command_speed: float = math.inf,
-    command_rate: float = math.inf,
-    directional: bool = False,
-) -> LawConstants:
-    """The constants of laws (13)-(14) / (20)-(21) and (18)-(19) for m robots, packed;
-    ``bounds`` (2, 2) the projection box of (19) (infinite: none), ``freeze_limit`` the
-    torque limit at which (19) stops (None: never), ``adjacency`` the graph's weighted
-    adjacency in CSR layout (:class:`.graph.Csr`, or a scipy CSR matrix); ``command_speed``, ``command_rate`` the soft limits on
-    nu_d (inf: off, the paper's law); ``directional``: at ``freeze_limit`` stop only the
-    components of (19) that push a saturated wheel further into the limit."""
-    bounds = np.ascontiguousarray(bounds, dtype=float).reshape(2, 2)
-    project = bool(np.any(np.isfinite(bounds)))
-    if freeze_limit is None:
-        freeze = ADAPT_AT_LIMIT
-    else:
-        freeze = DIRECTIONAL_AT_LIMIT if directional else STOP_AT_LIMIT
-    limit = np.inf if freeze_limit is None else float(freeze_limit)
-    return LawConstants(
-        gains=np.array([k3, *K, *Gamma, h, command_speed, command_rate, limit], dtype=float),
-        flags=np.array(
-            [corrected, chained_gain, kinematic, adapt, project, freeze], dtype=np.int64
-        ),
-        bounds=bounds,
-        robot=np.column_stack([offsets, mu, R, L, degree]).astype(float),
-        indptr=adjacency.indptr.astype(np.int64),
-        cols=adjacency.indices.astype(np.int64),
-        weights=adjacency.data.astype(float),
-    )
 
 
 @numba.njit(**_JIT)

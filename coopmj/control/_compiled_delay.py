@@ -9,7 +9,7 @@ degree 7 over a solver step's four nodes) and the tests check both read the same
 to rounding.
 
 Its kernels compile in nothing from other files, so numba's own cache (keyed on this
-file) is enough: no fence (see :func:`._compiled.cache_while_current`).
+file) is enough: no fence (see :func:`.fence.cache_while_current`).
 """
 
 from __future__ import annotations

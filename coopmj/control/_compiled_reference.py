@@ -7,7 +7,7 @@ closed form) and the figure eight (the generic jet from the position's derivativ
 one time. The tests check both agree to rounding.
 
 Its kernels compile in nothing from other files, so numba's own cache (keyed on this
-file) is enough: no fence (see :func:`._compiled.cache_while_current`).
+file) is enough: no fence (see :func:`.fence.cache_while_current`).
 """
 
 from __future__ import annotations

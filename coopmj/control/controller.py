@@ -33,7 +33,7 @@ from .network import Network, NetworkSpec, neighbour_sum
 from .reference import Trajectory
 
 if TYPE_CHECKING:
-    from ._compiled import LawConstants
+    from .law_pack import LawConstants
 
 __all__ = ["ControlOutput", "CooperativeController"]
 
@@ -177,17 +177,13 @@ class CooperativeController:
         self._creep_state = (np.zeros(m), np.zeros(m), 0.0)
         self._creep_pending = self._creep_state
         compiled = compiled and self.creep is None  # the kernels have no creep estimate
-        self._kernels = None
         self.compiled_law: LawConstants | None = None
         """The law's constants as the kernels of :mod:`._compiled` take them (if compiled)."""
         if compiled:
-            # numba, imported only when a compiled law is built
-            from . import _compiled, _compiled_delay
+            from .law_pack import pack_law
 
             p = cfg
-            self._kernels = _compiled
-            self._read_history = _compiled_delay.received
-            self.compiled_law = _compiled.pack_law(
+            self.compiled_law = pack_law(
                 k3=p.k,
                 K=self.K,
                 Gamma=self.Gamma,
@@ -217,7 +213,24 @@ class CooperativeController:
     @property
     def compiled(self) -> bool:
         """Whether evaluations run in the compiled twin (:mod:`._compiled`)."""
-        return self._kernels is not None
+        return self.compiled_law is not None
+
+    @cached_property
+    def _kernels(self):
+        """The compiled twin's module, imported at the first evaluation from Python: a
+        plant whose loop is compiled ahead of time (:mod:`coopmj.aot`) calls the law inside
+        that loop, and then the run never imports numba."""
+        from . import _compiled
+
+        return _compiled
+
+    @cached_property
+    def _read_history(self):
+        """The history's compiled twin (:func:`._compiled_delay.received`), imported as
+        :attr:`_kernels` is."""
+        from ._compiled_delay import received
+
+        return received
 
     @property
     def size(self) -> int:
@@ -228,7 +241,7 @@ class CooperativeController:
     ) -> ControlOutput:
         """Torques (18) and update (19) at time t from poses (m, 3) with continuous headings,
         body velocities nu (m, 2) = (v, omega) and estimates a_hat (m, 2) = (m_hat, I_hat)."""
-        if self._kernels is not None:
+        if self.compiled_law is not None:
             return self._evaluate_compiled(t, pose, nu, a_hat)
         p = self.cfg
         jet = self.trajectory.jet(t)
@@ -311,7 +324,7 @@ class CooperativeController:
     ) -> ControlOutput:
         """:meth:`evaluate` through the numba kernels: the same quantities, robot by robot."""
         k, law, m = self._kernels, self.compiled_law, self.size
-        assert k is not None and law is not None  # only called when compiled
+        assert law is not None  # only called when compiled
         ref = self.trajectory.chained_reference(t)
         pose = np.ascontiguousarray(pose, dtype=float)
         nu = np.ascontiguousarray(nu, dtype=float)

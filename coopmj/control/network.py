@@ -25,7 +25,6 @@ from typing import TypedDict
 
 import numpy as np
 
-from ._compiled_network import deliver
 from .network_events import (
     Fault,
     FaultTable,
@@ -191,7 +190,10 @@ class Network:
         self._lost += int(lost.sum())
         held, weights, degree, age = self._out
         stats = self._stats
-        # Store, deliver (newest by send time wins) and weigh, compiled (_compiled_network).
+        # Store, deliver (newest by send time wins) and weigh, compiled (_compiled_network;
+        # imported here: a run without a network model never imports numba for it).
+        from ._compiled_network import deliver
+
         deliver(
             t,
             k % len(self._slot_sent),

@@ -10,19 +10,15 @@ The read-out computes what :func:`.scene.read_states`, :func:`.scene.wheel_slip`
 :func:`.scene.floor_contacts` do (the readable reference, which the tests compare against),
 plus the heading unwrapping.
 
-Packed arguments (bound once by :class:`.mujoco_plant.MujocoPlant` as :class:`LoopArgs`):
-
-- ``robot_adr`` (m, 6) int: columns :data:`ADR_QPOS`, :data:`ADR_QVEL`,
-  :data:`ADR_WHEEL_QVEL` (2) and :data:`ADR_CTRL` (2), wheels (right, left);
-- ``geom_info`` (ngeom, 3) int: columns :data:`GEOM_ROLE` (``ROLE_*``), :data:`GEOM_ROBOT`,
-  :data:`GEOM_JOINT`;
-- ``state`` (m, :data:`STATE_WIDTH`) float, columns :data:`STATE_COLUMNS`.
+The buffers' layout and the packed arguments are in :mod:`.loop_state`.
 
 The fence: :func:`control_period` calls the law (``control/_compiled.py``) and folds the
-output layout (``control/layout.py``), which numba's cache does not watch (it keys a
-kernel on its own file only). So this module records their hash, :data:`SOURCES_SHA256`,
-and caches its kernels only while it is current; after an edit of either file, run
-``python -m coopmj.plants._compiled --rehash`` (a test fails until then).
+output layout (``control/layout.py``) and the loop's (``plants/loop_state.py``), which
+numba's cache does not watch (it keys a kernel on its own file only). So this module
+records their hash, :data:`SOURCES_SHA256`, and caches its kernels only while it is
+current; after an edit of any of them, run ``python -m coopmj.plants._compiled --rehash``
+(a test fails until then). The kernels compiled ahead of time (:mod:`coopmj.aot`) are
+fenced by the same files.
 """
 
 from __future__ import annotations
@@ -42,86 +38,51 @@ from numba import types
 from numba.extending import intrinsic
 
 from ..control import _compiled as law
-from ..control import layout
-from ..control._compiled import cache_while_current, evaluate_current, record_sha256
+from ..control import fence, layout
+from ..control._compiled import evaluate_current
+from ..control.fence import cache_while_current, record_sha256
+from . import loop_state
+from .loop_state import (  # noqa: F401 (the layout, also read from here by the tests)
+    A_HAT,
+    ADR_CTRL,
+    ADR_QPOS,
+    ADR_QVEL,
+    ADR_WHEEL_QVEL,
+    BLOCK_DIVERGED,
+    BLOCK_DONE,
+    BLOCK_LAYOUT,
+    CONTACT,
+    COUNTERS,
+    GEOM_JOINT,
+    GEOM_ROBOT,
+    GEOM_ROLE,
+    NU,
+    PER_BLOCK,
+    PER_CALL,
+    POSE,
+    RAW_HEADING,
+    ROLE_CHASSIS,
+    ROLE_WHEEL,
+    SATURATED,
+    SLIP,
+    STATE_COLUMNS,
+    STATE_WIDTH,
+    TORQUE,
+    LoopArgs,
+)
 
-SOURCES = (Path(layout.__file__), Path(law.__file__))
-"""The files other than this one whose contents the kernels compile in."""
-SOURCES_SHA256 = "fdc6268aff2c98a003851d37784024a73751e2c33dcab0b54748fd589347e8c4"
-"""Their :func:`..control._compiled.sources_sha256` when this file was last updated."""
+SOURCES = (
+    Path(layout.__file__),
+    Path(law.__file__),
+    Path(loop_state.__file__),
+    Path(fence.__file__),
+)
+"""The files other than this one whose contents the kernels compile in, or that this module
+imports from (the fence)."""
+SOURCES_SHA256 = "fd2cc1c8876f84aa9ece8a3f147a61558285ffd7aa8a94e1982326087375d2e0"
+"""Their :func:`..control.fence.sources_sha256` when this file was last updated."""
 
 _JIT = dict(cache=cache_while_current(__name__, SOURCES, SOURCES_SHA256), nogil=True)
-
-# The plant's per-robot state buffer: first columns of pose (x, y, continuous heading),
-# body velocity, wheel slip, heading as last read (before unwrapping), estimates, applied
-# torques, wheels at the torque limit (0/1), floor contact since the last snapshot (0/1).
-POSE, NU, SLIP, RAW_HEADING, A_HAT, TORQUE, SATURATED, CONTACT = 0, 3, 5, 7, 8, 10, 12, 14
-STATE_WIDTH = 15
-STATE_COLUMNS = {
-    "pose": (POSE, POSE + 3),
-    "nu": (NU, NU + 2),
-    "slip": (SLIP, SLIP + 2),
-    "raw_heading": (RAW_HEADING, RAW_HEADING + 1),
-    "a_hat": (A_HAT, A_HAT + 2),
-    "tau": (TORQUE, TORQUE + 2),
-    "saturated": (SATURATED, SATURATED + 2),
-    "contact": (CONTACT, CONTACT + 1),
-}
-"""Field name -> (first, end) column of the state buffer."""
-
-# robot_adr's columns: free joint's qpos and qvel addresses, wheel hinges' qvel addresses
-# and motors' ctrl indices (right, left).
-ADR_QPOS, ADR_QVEL, ADR_WHEEL_QVEL, ADR_CTRL = 0, 1, 2, 4
-# geom_info's columns: role, owning robot, body's first joint; the roles of scene.ROLE_*.
-GEOM_ROLE, GEOM_ROBOT, GEOM_JOINT = 0, 1, 2
-ROLE_CHASSIS, ROLE_WHEEL = 1, 2
-
-# [control periods with a wheel at the limit, wheel-periods at it, peak wheel slip, periods
-#  with a slip above the threshold, any floor contact so far (0/1)]
-COUNTERS = 5
-
-
-class LoopArgs(NamedTuple):
-    """The plant's arguments of :func:`control_period`, bound once, in its order: after
-    :data:`PER_CALL`, before the law's :class:`..control._compiled.LawConstants`.
-    :func:`observe` and :func:`hold` take theirs from it by name (:func:`bound`)."""
-
-    warnings: np.ndarray
-    """MjData's warning counters (``data.warning.number``)."""
-    qpos: np.ndarray
-    qvel: np.ndarray
-    xaxis: np.ndarray
-    xanchor: np.ndarray
-    ctrl: np.ndarray
-    robot_adr: np.ndarray
-    wheel_y: np.ndarray
-    """(m, 2) lateral offsets of the wheels' contact lines."""
-    geom_info: np.ndarray
-    R: float
-    """Wheel radius."""
-    tread: float
-    """Half width of the wheels' tread."""
-    floor: int
-    """The floor's geom id."""
-    slip_threshold: float
-    warnings0: np.ndarray
-    """The warning counters at the start: any rise stops the run."""
-    limit: float
-    """Torque limit (inf: none)."""
-    back_emf: float
-    """The motors' back-EMF constant limit / no-load speed [N m s] (0: no speed limit)."""
-    dt: float
-    """Control period."""
-    state: np.ndarray
-    counters: np.ndarray
-    out: np.ndarray
-    """(m, layout.WIDTH) the law's outputs."""
-    s: np.ndarray
-    """(m, 2) complex: the broadcasts."""
-
-
-PER_CALL = ("ncon", "contact_geom", "contact_pos", "ref")
-""":func:`control_period`'s first arguments, which change every period."""
 
 
 def bound(kernel, args: NamedTuple, skip: int) -> tuple:
@@ -437,14 +398,6 @@ def call_c(typingctx, address, first, second):
         return context.get_dummy_value()
 
     return types.void(address, first, second), codegen
-
-
-# run_periods' status: every period run, MuJoCo warned or the state or torques are not
-# finite (as control_period's False), the contacts are not where the layout says.
-BLOCK_DONE, BLOCK_DIVERGED, BLOCK_LAYOUT = 0, 1, 2
-
-PER_BLOCK = ("n", "refs", "first", "marks", "taken_state", "taken_out", "taken_s")
-""":func:`run_periods`' first arguments, which change every call."""
 
 
 @numba.njit(**_JIT)

@@ -33,20 +33,23 @@ import numpy as np
 from ..control import _compiled as law
 from ..control import _compiled_delay as delay
 from ..control import _compiled_reference as reference
-from ..control import layout
-from ..control._compiled import cache_while_current, evaluate_current, finish_law, local_terms
+from ..control import fence, layout
+from ..control._compiled import evaluate_current, finish_law, local_terms
 from ..control._compiled_delay import push, received
 from ..control._compiled_reference import chained_reference
+from ..control.fence import cache_while_current
 
 SOURCES = (
     Path(layout.__file__),
     Path(law.__file__),
     Path(reference.__file__),
     Path(delay.__file__),
+    Path(fence.__file__),
 )
-"""The files other than this one whose contents the kernels compile in."""
-SOURCES_SHA256 = "15afa5c0bb7bbfeefc83c719505102a5221b9cb7ec85bb95c1f8a18e2c88e65a"
-"""Their :func:`..control._compiled.sources_sha256` when this file was last updated."""
+"""The files other than this one whose contents the kernels compile in, or that this module
+imports from (the fence)."""
+SOURCES_SHA256 = "502091b7867f985b3c06128d20aa7ede212ae654ec2c3132f9c783e6e1245a7c"
+"""Their :func:`..control.fence.sources_sha256` when this file was last updated."""
 
 # error_model="numpy": a division by zero gives inf or NaN, as in scipy's numpy arithmetic,
 # so a diverging run ends in the same non-finite state or too small step, not an exception.

@@ -8,7 +8,7 @@ clipped to the controller's projection box (if any) after each period.
 The true masses and inertias exist only inside the compiled model.
 
 Between two physics calls the loop makes one compiled call
-(:func:`._compiled.control_period`) when it can: the controller compiled, every broadcast
+(:func:`._compiled.control_period`, compiled at install or by numba: :mod:`coopmj.aot`) when it can: the controller compiled, every broadcast
 received at once, no sensor noise. Otherwise (delays, noise, the numpy controller) the
 same steps run one by one from Python; the tests check both paths agree.
 
@@ -29,28 +29,23 @@ from typing import Any
 import mujoco
 import numpy as np
 
+from ..aot.load import loop_kernels
 from ..control import adaptive
 from ..control.controller import ControlOutput, CooperativeController
 from ..control.layout import A_HAT_DOT, TAU, WIDTH
 from ..heap import trim_heap
 from . import mujoco_c
-from ._compiled import (
+from .base import PlantMetrics, Samples, SimulationDiverged, Snapshot
+from .config import InitialState, MujocoPlantCfg
+from .events import EventSchedule
+from .loop_state import (
     BLOCK_DONE,
     BLOCK_LAYOUT,
     COUNTERS,
     STATE_COLUMNS,
     STATE_WIDTH,
     LoopArgs,
-    bound,
-    control_period,
-    hold,
-    integrate_estimates,
-    observe,
-    run_periods,
 )
-from .base import PlantMetrics, Samples, SimulationDiverged, Snapshot
-from .config import InitialState, MujocoPlantCfg
-from .events import EventSchedule
 from .scene import compose_scene, effective_parameters, read_states, robot_spec, settle
 
 __all__ = ["MujocoPlant", "SLIP_THRESHOLD", "mujoco_warnings"]
@@ -224,8 +219,6 @@ class MujocoPlant:
             out=self._out,
             s=self._broadcast,
         )
-        self._observe_args = bound(observe, loop, skip=3)  # after the contacts
-        self._hold_args = bound(hold, loop, skip=1)  # after the torques
         possible = (
             controller.compiled_law is not None
             and controller.history is None
@@ -233,14 +226,32 @@ class MujocoPlant:
             and not self._noise.active
         )
         self.fused = cfg.fused and possible
-        # control_period's arguments after the per-period ones (_compiled.PER_CALL).
         law = controller.compiled_law
-        self._period_args = (*loop, *law) if self.fused and law is not None else ()
+        if self.fused and law is not None:
+            # The fused loop's two kernels: compiled at install, or numba's (coopmj.aot).
+            kernels = loop_kernels()
+            self.kernels_compiled_ahead = kernels.compiled
+            # control_period's arguments after the per-period ones (loop_state.PER_CALL).
+            self._period_args: tuple = (*loop, *law)
+            self._control_period = kernels.control_period.bind(self._period_args)
+        else:
+            # The period's steps one by one from Python, with numba's kernels.
+            from ._compiled import bound, hold, integrate_estimates, observe
+
+            self.kernels_compiled_ahead = False
+            observe_args = bound(observe, loop, skip=3)  # after the contacts
+            hold_args = bound(hold, loop, skip=1)  # after the torques
+            self._observe = lambda ncon, geom, pos: observe(ncon, geom, pos, *observe_args)
+            self._hold = lambda tau: hold(tau, *hold_args)
+            self._integrate_estimates = integrate_estimates
+            self._period_args = ()
         self._references, self._reference_k0 = np.empty((0, 8)), 0
-        # run_periods' arguments after the per-block ones (_compiled.PER_BLOCK), when whole
+        # run_periods' arguments after the per-block ones (loop_state.PER_BLOCK), when whole
         # blocks of periods, physics included, run in one compiled call.
-        self._block_args = self._bind_blocks() if self.fused and cfg.compiled_physics else ()
-        self.compiled_physics = bool(self._block_args)
+        block_args = self._bind_blocks() if self.fused and cfg.compiled_physics else ()
+        self.compiled_physics = bool(block_args)
+        if block_args:
+            self._run_periods = kernels.run_periods.bind(block_args)
         # advance() takes no samples: empty marks and sample buffers.
         self._no_samples = (
             np.zeros(0, dtype=np.int64),
@@ -309,16 +320,12 @@ class MujocoPlant:
         finite, or MuJoCo has warned."""
         contact = self.data.contact  # a view of the current ncon contacts
         if self.fused:
-            return control_period(
-                self.data.ncon,
-                contact.geom,
-                contact.pos,
-                self._reference(self._k),
-                *self._period_args,
+            return self._control_period(
+                self.data.ncon, contact.geom, contact.pos, self._reference(self._k)
             )
-        if not observe(self.data.ncon, contact.geom, contact.pos, *self._observe_args):
+        if not self._observe(self.data.ncon, contact.geom, contact.pos):
             return False
-        integrate_estimates(
+        self._integrate_estimates(
             self._out[:, A_HAT_DOT : A_HAT_DOT + 2],
             self._dt,
             self.controller.estimate_bounds,
@@ -330,7 +337,7 @@ class MujocoPlant:
         self._out[:], self._broadcast[:] = out.values, out.broadcast
         if self._network is not None and self._network.halted.any():
             self._halt(self._network.halted, self._network.parked)
-        return hold(self._out[:, TAU : TAU + 2], *self._hold_args)
+        return self._hold(self._out[:, TAU : TAU + 2])
 
     def _halt(self, halted: np.ndarray, parked: np.ndarray) -> None:
         """Faults (docs/network.md): a stop_moving robot gets no wheel torque (it coasts),
@@ -412,8 +419,8 @@ class MujocoPlant:
         self._reference(self._k + 1)
         first = self._k + 1 - self._reference_k0
         n = int(min(k_end - self._k, len(self._references) - first, self._next_event - self._k))
-        ran, status, taken = run_periods(
-            n, self._references, first, marks, taken_state, taken_out, taken_s, *self._block_args
+        ran, status, taken = self._run_periods(
+            n, self._references, first, marks, taken_state, taken_out, taken_s
         )
         self._k += ran
         if status == BLOCK_LAYOUT:

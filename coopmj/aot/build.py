@@ -1,0 +1,111 @@
+"""Compile the loop's kernels ahead of time (numba's ``pycc``), at install or by hand.
+
+``python -m coopmj.aot.build`` rebuilds the module in place (after an edit of the kernels'
+sources, which otherwise makes runs fall back to numba's JIT); the install runs the same
+:func:`build` from ``hatch_build.py``. numba is needed here, never at run time.
+
+Each kernel of :data:`.exports.EXPORTS` is compiled from its numba dispatcher's Python
+function, so the compiled code is the JIT's: the same functions, the same options (no
+fast-math), for this machine's CPU (``host``, as numba's JIT compiles). Beside the module,
+``<module>.json`` records the hash of the sources it was compiled from and the versions
+it was compiled with, for :mod:`.load`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import json
+import os
+import sys
+import tempfile
+import time
+import warnings
+from pathlib import Path
+
+from . import exports
+
+__all__ = ["build", "record_path"]
+
+
+def record_path(folder: Path) -> Path:
+    """The record written beside the compiled module in ``folder``."""
+    return Path(folder) / f"{exports.MODULE}.json"
+
+
+def _numba_type(arg: exports.Arg):
+    from numba import types
+
+    scalar = {"float64": types.float64, "int64": types.int64, "int32": types.int32}
+    scalar["complex128"] = types.complex128
+    if arg.ndim == 0:
+        return scalar[arg.dtype]
+    return types.Array(scalar[arg.dtype], arg.ndim, arg.layout, readonly=arg.readonly)
+
+
+def _signature(export: exports.Export):
+    from numba import types
+
+    returns = {"bool": types.boolean, "int64x3": types.UniTuple(types.int64, 3)}
+    return returns[export.returns](*(_numba_type(a) for a in export.args))
+
+
+def build(folder: Path) -> list[Path]:
+    """Compile :data:`.exports.EXPORTS` into ``folder``; returns the files written (the
+    module and its record). Raises whatever numba or the C toolchain raise."""
+    import numba
+    import numpy
+
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    with warnings.catch_warnings():
+        # pycc is "pending deprecation" (numba 0.57) with no replacement yet.
+        warnings.simplefilter("ignore", numba.NumbaPendingDeprecationWarning)
+        from numba.pycc import CC
+
+    digest = exports.sources_sha256()
+    cc = CC(exports.MODULE)
+    cc.output_dir = str(folder)
+    cc.target_cpu = "host"
+    cc.verbose = False
+    for name, export in exports.EXPORTS.items():
+        kernel = getattr(importlib.import_module(export.module), export.function)
+        cc.export(name, _signature(export))(kernel.py_func)
+    cc.compile()
+    module = folder / cc.output_file
+    record = {
+        "sources_sha256": digest,
+        "module": module.name,
+        "exports": sorted(exports.EXPORTS),
+        "numba": numba.__version__,
+        "numpy": numpy.__version__,
+        "python": sys.version.split()[0],
+    }
+    if exports.sources_sha256() != digest:
+        raise RuntimeError("the kernels' sources changed while they were compiled")
+    record_path(folder).write_text(json.dumps(record, indent=2) + "\n")
+    return [module, record_path(folder)]
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(
+        prog="python -m coopmj.aot.build", description=__doc__.splitlines()[0]
+    )
+    parser.add_argument(
+        "--out",
+        type=Path,
+        default=Path(__file__).resolve().parent,
+        help="the folder to write into (default: this package's, where runs look)",
+    )
+    args = parser.parse_args(argv)
+    start = time.perf_counter()
+    # The kernels' own numba cache is of no use here: keep it out of the source tree.
+    with tempfile.TemporaryDirectory() as cache:
+        os.environ.setdefault("NUMBA_CACHE_DIR", cache)
+        files = build(args.out)
+    print(f"compiled {', '.join(map(str, files))} in {time.perf_counter() - start:.1f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,163 @@
+"""The loop's kernels as a plant calls them: compiled ahead of time when current, else JIT.
+
+:func:`loop_kernels` hands out one :class:`Kernel` per entry of :data:`.exports.EXPORTS`.
+The compiled module (:mod:`.build`) is taken when it is present, was compiled from the
+sources present (:func:`.exports.sources_sha256`, the same files as numba's cache fence)
+and with the major version of numpy present, and ``COOPMJ_KERNELS`` is not ``jit``;
+otherwise numba's dispatchers are (imported only then). A module that is present but
+stale or unloadable is passed over with a warning that says how to rebuild it.
+
+A compiled entry point does not check its arguments (a float32 array would be read as
+float64), so a :class:`Kernel` over one checks each argument against its exported type:
+the arguments bound once (:meth:`Kernel.bind`) when they are bound, the others at every
+call, and raises :class:`TypeError` naming the argument rather than call it.
+"""
+
+from __future__ import annotations
+
+import importlib
+import json
+import operator
+import os
+import warnings
+from functools import cache
+from pathlib import Path
+from typing import Any, Callable, NamedTuple
+
+import numpy as np
+
+from . import exports
+
+__all__ = ["ENV", "Kernel", "LoopKernels", "loop_kernels"]
+
+ENV = "COOPMJ_KERNELS"
+"""``auto`` (default): the compiled module when current, else the JIT; ``jit``: always the
+JIT; ``aot``: the compiled module or an error saying why not."""
+
+REBUILD = "python -m coopmj.aot.build"
+
+
+class Kernel:
+    """One kernel: ``bind(constants)`` gives the callable of the remaining arguments."""
+
+    def __init__(self, name: str, function: Callable, compiled: bool):
+        self.name, self.function, self.compiled = name, function, compiled
+        self._args = exports.EXPORTS[name].args
+
+    def bind(self, constants: tuple) -> Callable[..., Any]:
+        """The kernel with its last ``len(constants)`` arguments fixed to ``constants``;
+        the returned callable takes the first ones. Compiled: every argument is checked
+        (the constants now, the rest at every call) and scalars are converted to the
+        exported int or float."""
+        function, k = self.function, len(self._args) - len(constants)
+        if k < 0:
+            raise TypeError(f"{self.name} takes {len(self._args)} arguments")
+        if not self.compiled:
+            return lambda *first: function(*first, *constants)
+        fixed = tuple(
+            _checked(a, v, self.name) for a, v in zip(self._args[k:], constants, strict=True)
+        )
+        specs, name = self._args[:k], self.name
+
+        def call(*first):
+            if len(first) != k:
+                raise TypeError(f"{name} takes {k} arguments besides the bound ones")
+            return function(
+                *(_checked(a, v, name) for a, v in zip(specs, first, strict=True)), *fixed
+            )
+
+        return call
+
+
+class LoopKernels(NamedTuple):
+    """The MuJoCo loop's kernels, and where they come from."""
+
+    control_period: Kernel
+    run_periods: Kernel
+    compiled: bool
+    """Whether they are the module compiled ahead of time."""
+    reason: str
+    """Why not, when not ('' when they are)."""
+
+
+_INT = ("int64", "int32")
+
+
+def _checked(arg: exports.Arg, value, kernel: str):
+    """``value`` if it has ``arg``'s exported type (a scalar converted to it), else raise."""
+    if arg.ndim == 0:
+        try:
+            return operator.index(value) if arg.dtype in _INT else float(value)
+        except TypeError:
+            raise TypeError(
+                f"{kernel}: argument {arg.name!r} must be {arg.dtype}, not {type(value).__name__}"
+            ) from None
+    if (
+        type(value) is not np.ndarray
+        or value.dtype.name != arg.dtype
+        or value.ndim != arg.ndim
+        or (arg.layout == "C" and not value.flags.c_contiguous)
+        or (not arg.readonly and not value.flags.writeable)
+    ):
+        got = (
+            f"{value.dtype.name} {value.ndim}-d, C-contiguous {value.flags.c_contiguous}, "
+            f"writeable {value.flags.writeable}"
+            if isinstance(value, np.ndarray)
+            else type(value).__name__
+        )
+        want = f"{arg.dtype} {arg.ndim}-d" + (", C-contiguous" if arg.layout == "C" else "")
+        raise TypeError(f"{kernel}: argument {arg.name!r} must be {want}, not {got}")
+    return value
+
+
+@cache
+def _compiled_module() -> tuple[Any, str]:
+    """The compiled module, or None and why not."""
+    folder = Path(__file__).resolve().parent
+    record_file = folder / f"{exports.MODULE}.json"
+    if not record_file.is_file():
+        return None, "not compiled at install (no compiler, or a source checkout)"
+    try:
+        record = json.loads(record_file.read_text())
+    except (OSError, ValueError) as exc:
+        return None, _stale(f"its record {record_file.name} is unreadable ({exc})")
+    if record.get("sources_sha256") != exports.sources_sha256():
+        return None, _stale("the kernels' sources changed since it was compiled")
+    built = str(record.get("numpy", "")).split(".")[0]
+    if built != np.__version__.split(".")[0]:
+        return None, _stale(f"it was compiled with numpy {record.get('numpy')}")
+    try:
+        module = importlib.import_module(f"{__package__}.{exports.MODULE}")
+    except ImportError as exc:
+        return None, _stale(f"it does not load ({exc})")
+    if not all(hasattr(module, name) for name in exports.EXPORTS):
+        return None, _stale("it lacks some of the kernels")
+    return module, ""
+
+
+def _stale(reason: str) -> str:
+    warnings.warn(
+        f"coopmj: the loop's kernels compiled at install are not used ({reason}): numba "
+        f"compiles them instead (correct, slower to start); run `{REBUILD}` to rebuild",
+        RuntimeWarning,
+        stacklevel=4,
+    )
+    return reason
+
+
+def loop_kernels() -> LoopKernels:
+    """The MuJoCo loop's kernels, as :data:`ENV` and the installed module allow."""
+    choice = os.environ.get(ENV, "auto")
+    if choice not in ("auto", "jit", "aot"):
+        raise ValueError(f"{ENV}={choice!r}: expected auto, jit or aot")
+    module, reason = (None, f"{ENV}=jit") if choice == "jit" else _compiled_module()
+    if module is None and choice == "aot":
+        raise RuntimeError(f"{ENV}=aot, but the compiled kernels cannot be used: {reason}")
+    if module is not None:
+        kernels = {name: Kernel(name, getattr(module, name), True) for name in exports.EXPORTS}
+    else:
+        kernels = {
+            name: Kernel(name, getattr(importlib.import_module(e.module), e.function), False)
+            for name, e in exports.EXPORTS.items()
+        }
+    return LoopKernels(compiled=module is not None, reason=reason, **kernels)

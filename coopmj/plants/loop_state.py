@@ -1,0 +1,102 @@
+"""The MuJoCo plant's compiled loop: its buffers' layout and its arguments (no numba here).
+
+The kernels of :mod:`._compiled` (numba's, or the same kernels compiled ahead of time by
+:mod:`coopmj.aot`) and the plant that binds their arguments (:mod:`.mujoco_plant`) share
+these column indices, codes and argument orders; the plant imports them from here, so a
+run whose loop was compiled ahead of time never imports numba. The kernels fold these
+constants in, so this file is in their fence (``_compiled.SOURCES``).
+
+Packed arguments (bound once by :class:`.mujoco_plant.MujocoPlant` as :class:`LoopArgs`):
+
+- ``robot_adr`` (m, 6) int: columns :data:`ADR_QPOS`, :data:`ADR_QVEL`,
+  :data:`ADR_WHEEL_QVEL` (2) and :data:`ADR_CTRL` (2), wheels (right, left);
+- ``geom_info`` (ngeom, 3) int: columns :data:`GEOM_ROLE` (``ROLE_*``), :data:`GEOM_ROBOT`,
+  :data:`GEOM_JOINT`;
+- ``state`` (m, :data:`STATE_WIDTH`) float, columns :data:`STATE_COLUMNS`.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+# The plant's per-robot state buffer: first columns of pose (x, y, continuous heading),
+# body velocity, wheel slip, heading as last read (before unwrapping), estimates, applied
+# torques, wheels at the torque limit (0/1), floor contact since the last snapshot (0/1).
+POSE, NU, SLIP, RAW_HEADING, A_HAT, TORQUE, SATURATED, CONTACT = 0, 3, 5, 7, 8, 10, 12, 14
+STATE_WIDTH = 15
+STATE_COLUMNS = {
+    "pose": (POSE, POSE + 3),
+    "nu": (NU, NU + 2),
+    "slip": (SLIP, SLIP + 2),
+    "raw_heading": (RAW_HEADING, RAW_HEADING + 1),
+    "a_hat": (A_HAT, A_HAT + 2),
+    "tau": (TORQUE, TORQUE + 2),
+    "saturated": (SATURATED, SATURATED + 2),
+    "contact": (CONTACT, CONTACT + 1),
+}
+"""Field name -> (first, end) column of the state buffer."""
+
+# robot_adr's columns: free joint's qpos and qvel addresses, wheel hinges' qvel addresses
+# and motors' ctrl indices (right, left).
+ADR_QPOS, ADR_QVEL, ADR_WHEEL_QVEL, ADR_CTRL = 0, 1, 2, 4
+# geom_info's columns: role, owning robot, body's first joint; the roles of scene.ROLE_*.
+GEOM_ROLE, GEOM_ROBOT, GEOM_JOINT = 0, 1, 2
+ROLE_CHASSIS, ROLE_WHEEL = 1, 2
+
+# [control periods with a wheel at the limit, wheel-periods at it, peak wheel slip, periods
+#  with a slip above the threshold, any floor contact so far (0/1)]
+COUNTERS = 5
+
+
+class LoopArgs(NamedTuple):
+    """The plant's arguments of :func:`._compiled.control_period`, bound once, in its order:
+    after :data:`PER_CALL`, before the law's :class:`..control.law_pack.LawConstants`.
+    :func:`._compiled.observe` and :func:`._compiled.hold` take theirs from it by name
+    (:func:`._compiled.bound`)."""
+
+    warnings: np.ndarray
+    """MjData's warning counters (``data.warning.number``)."""
+    qpos: np.ndarray
+    qvel: np.ndarray
+    xaxis: np.ndarray
+    xanchor: np.ndarray
+    ctrl: np.ndarray
+    robot_adr: np.ndarray
+    wheel_y: np.ndarray
+    """(m, 2) lateral offsets of the wheels' contact lines."""
+    geom_info: np.ndarray
+    R: float
+    """Wheel radius."""
+    tread: float
+    """Half width of the wheels' tread."""
+    floor: int
+    """The floor's geom id."""
+    slip_threshold: float
+    warnings0: np.ndarray
+    """The warning counters at the start: any rise stops the run."""
+    limit: float
+    """Torque limit (inf: none)."""
+    back_emf: float
+    """The motors' back-EMF constant limit / no-load speed [N m s] (0: no speed limit)."""
+    dt: float
+    """Control period."""
+    state: np.ndarray
+    counters: np.ndarray
+    out: np.ndarray
+    """(m, layout.WIDTH) the law's outputs."""
+    s: np.ndarray
+    """(m, 2) complex: the broadcasts."""
+
+
+PER_CALL = ("ncon", "contact_geom", "contact_pos", "ref")
+""":func:`._compiled.control_period`'s first arguments, which change every period."""
+
+
+# run_periods' status: every period run, MuJoCo warned or the state or torques are not
+# finite (as control_period's False), the contacts are not where the layout says.
+BLOCK_DONE, BLOCK_DIVERGED, BLOCK_LAYOUT = 0, 1, 2
+
+PER_BLOCK = ("n", "refs", "first", "marks", "taken_state", "taken_out", "taken_s")
+""":func:`._compiled.run_periods`' first arguments, which change every call."""

@@ -1,0 +1,216 @@
+"""The loop's kernels compiled ahead of time (coopmj.aot): the same runs as numba's JIT,
+their exported types are the plant's arguments, wrong arguments are refused, and a run of
+the main job never imports numba.
+
+These need the compiled module, which the install builds (``pip install -e .``: the build
+hook ``hatch_build.py``); from a bare source checkout, ``python -m coopmj.aot.build``."""
+
+from __future__ import annotations
+
+import importlib
+import inspect
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from coopmj.aot import exports, load
+from coopmj.plants.base import SimulationDiverged
+from coopmj.scenario import build, load_scenario
+from coopmj.sim.loop import build_controller, make_plant
+from coopmj.sim.runner import simulate
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def _aot_or_fail():
+    module, reason = load._compiled_module()
+    assert module is not None, (
+        f"the compiled kernels are not usable ({reason}): install the package "
+        "(pip install -e .) or run `python -m coopmj.aot.build`"
+    )
+
+
+def _run(mj, kernels: str, monkeypatch):
+    monkeypatch.setenv(load.ENV, kernels)
+    setup = build(load_scenario(mj))
+    plant = make_plant(setup, build_controller(setup))
+    assert plant.compiled_physics and plant.kernels_compiled_ahead == (kernels == "aot")
+    return plant, simulate(setup, plant=plant, progress=False)
+
+
+def _assert_same_run(a, b, plants):
+    series = zip(a.timeseries.arrays().items(), b.timeseries.arrays().values(), strict=True)
+    for (name, x), y in series:
+        np.testing.assert_array_equal(x, y, err_msg=name)
+    np.testing.assert_array_equal(plants[0].data.qpos, plants[1].data.qpos)
+    np.testing.assert_array_equal(plants[0].data.qvel, plants[1].data.qvel)
+    timing = {"wall_time_s", "real_time_factor"}
+    assert {k: v for k, v in a.metrics.items() if k not in timing} == {
+        k: v for k, v in b.metrics.items() if k not in timing
+    }
+
+
+@pytest.mark.parametrize(
+    "variant",
+    ["saturating", "speed_limited_with_events", "projected_kinematic"],
+)
+def test_compiled_kernels_give_the_jits_run_bit_for_bit(mj, monkeypatch, variant):
+    """Every recorded series, the engine's final state and every metric but the wall time
+    are the same with the kernels compiled at install and with numba's JIT: at the torque
+    limit, with a motor speed limit and a push and a payload change (blocks cut at events),
+    with the projection of (19) and the kinematic law."""
+    _aot_or_fail()
+    if variant == "saturating":
+        mj["robots"]["torque_limit"] = 0.1
+    elif variant == "speed_limited_with_events":
+        mj["robots"]["no_load_speed"] = 12.0
+        mj["disturbances"] = [{"robot": 1, "at": 1.0, "duration": 0.3, "force": [6.0, 0.0]}]
+        mj["payload"] = [{"robot": 2, "at": 2.0, "mass": 0.5, "inertia": 0.005}]
+    else:
+        mj["controller"]["estimate_bounds"] = {"mass": [0.5, 20.0], "inertia": [0.005, 0.5]}
+        mj["controller"]["dynamics"] = "kinematic"
+    (pa, a), (pb, b) = _run(mj, "aot", monkeypatch), _run(mj, "jit", monkeypatch)
+    assert a.diverged is None and b.diverged is None
+    _assert_same_run(a, b, (pa, pb))
+    if variant == "saturating":
+        assert 0 < a.metrics["torque_saturation_fraction"] < 1
+
+
+def test_compiled_kernels_stop_where_the_jit_stops(mj, monkeypatch):
+    """A physics step 25 times too long from t = 0.5 s: both stop at the same period with
+    the same message and the same record."""
+    _aot_or_fail()
+    from coopmj.plants.mujoco_plant import mujoco_warnings
+
+    results = []
+    for kernels in ("aot", "jit"):
+        monkeypatch.setenv(load.ENV, kernels)
+        setup = build(load_scenario(mj))
+        plant = make_plant(setup, build_controller(setup))
+        plant.advance(0.5)
+        plant.model.opt.timestep = 0.05
+        got = []
+        with mujoco_warnings(), pytest.raises(SimulationDiverged) as stop:
+            for block in plant.samples(np.arange(101) * 0.02):
+                got.extend(zip(block.t, block.pose, strict=True))
+        results.append((str(stop.value), plant.periods, got))
+    (msg_a, k_a, got_a), (msg_b, k_b, got_b) = results
+    assert msg_a == msg_b and "mjWARN_BADQACC" in msg_a and k_a == k_b
+    assert len(got_a) == len(got_b) > 26
+    for x, y in zip(got_a, got_b, strict=True):
+        assert x[0] == y[0]
+        np.testing.assert_array_equal(x[1], y[1])
+
+
+def _recording_kernels(calls: dict):
+    """loop_kernels() over the JIT, recording numba.typeof of every call's arguments."""
+    import numba
+
+    real = load.loop_kernels
+
+    def kernels():
+        jit = real()
+
+        def recorded(kernel):
+            function = kernel.function
+
+            def call(*args):
+                calls.setdefault(kernel.name, set()).add(tuple(numba.typeof(a) for a in args))
+                return function(*args)
+
+            return load.Kernel(kernel.name, call, False)
+
+        return jit._replace(
+            control_period=recorded(jit.control_period), run_periods=recorded(jit.run_periods)
+        )
+
+    return kernels
+
+
+def test_exported_types_are_the_types_of_the_plants_arguments(mj, monkeypatch):
+    """Every call the plant makes, on either path (whole blocks; period by period), with a
+    torque and speed limit and bounds, passes exactly the exported types in the exported
+    order: the compiled module's signatures are the ones numba's JIT compiles."""
+    from coopmj.aot.build import _numba_type
+    from coopmj.plants import mujoco_plant
+
+    calls: dict = {}
+    monkeypatch.setenv(load.ENV, "jit")
+    monkeypatch.setattr(mujoco_plant, "loop_kernels", _recording_kernels(calls))
+    mj["robots"]["no_load_speed"] = 12.0
+    mj["controller"]["estimate_bounds"] = {"mass": [0.5, 20.0], "inertia": [0.005, 0.5]}
+    mj["duration"] = 0.5
+    setup = build(load_scenario(mj))
+    simulate(setup, plant=make_plant(setup, build_controller(setup)), progress=False)
+    stepped = make_plant(setup, build_controller(setup))
+    simulate(setup, plant=stepped, progress=False, on_sample=lambda snap: None)
+    assert set(calls) == set(exports.EXPORTS)
+    for name, export in exports.EXPORTS.items():
+        kernel = getattr(importlib.import_module(export.module), export.function)
+        params = tuple(inspect.signature(kernel.py_func).parameters)
+        assert tuple(a.name for a in export.args) == params, name
+        want = tuple(_numba_type(a) for a in export.args)
+        assert calls[name] == {want}, name
+
+
+def test_a_compiled_kernel_refuses_arguments_of_another_type():
+    """Compiled code would read a wrong array as the exported one: the loader refuses it
+    first, naming the argument and what it must be."""
+    _aot_or_fail()
+    kernel = load._compiled_module()[0]
+    law = exports.EXPORTS["run_periods"].args[-7:]
+    run_periods = load.Kernel("run_periods", kernel.run_periods, True)
+    good = tuple(np.zeros((1,) * a.ndim, dtype=a.dtype) if a.ndim else np.int64(0) for a in law)
+    with pytest.raises(TypeError, match="'weights' must be float64 1-d, C-contiguous, not float32"):
+        run_periods.bind(good[:-1] + (np.zeros(1, dtype=np.float32),))
+    with pytest.raises(TypeError, match="'bounds' must be float64 2-d"):
+        run_periods.bind(good[:2] + (np.zeros((2, 4))[:, ::2],) + good[3:])
+    readonly = np.zeros(1)
+    readonly.flags.writeable = False
+    with pytest.raises(TypeError, match="'gains' must be .* writeable False"):
+        run_periods.bind((readonly,) + good[1:])
+    with pytest.raises(TypeError, match="'flags' must be int64 1-d"):
+        run_periods.bind(good[:1] + ([0],) + good[2:])
+
+
+def test_compiled_module_is_fenced_by_every_file_it_compiles_in():
+    """FILES is the exported kernels' module and, transitively, every file its fence
+    covers: an edit of any of them makes runs pass the compiled module over."""
+    seen, todo = set(), {m.module for m in exports.EXPORTS.values()}
+    files = set()
+    while todo:
+        module = importlib.import_module(todo.pop())
+        seen.add(module.__name__)
+        files.add(Path(module.__file__).resolve())
+        for source in module.SOURCES:
+            files.add(Path(source).resolve())
+            name = "coopmj." + ".".join(
+                Path(source).resolve().relative_to(ROOT / "coopmj").with_suffix("").parts
+            )
+            if name not in seen and hasattr(importlib.import_module(name), "SOURCES"):
+                todo.add(name)
+    files.add(Path(exports.__file__).resolve())
+    assert files == {Path(f).resolve() for f in exports.FILES}
+
+
+def test_a_main_job_run_never_imports_numba(tmp_path):
+    """With the compiled module, ``coopmj run`` of the main job imports neither numba nor
+    llvmlite (their import and set-up cost a process about 0.9 s)."""
+    _aot_or_fail()
+    code = (
+        "import sys; from coopmj.cli import main; "
+        f"main(['run', {str(ROOT / 'scenarios' / 'mujoco_circle.yaml')!r}, '--no-figures', "
+        f"'--quiet', '--out', {str(tmp_path / 'run')!r}, '--set', 'duration=0.5']); "
+        "print(sorted(m for m in ('numba', 'llvmlite', 'scipy') if m in sys.modules))"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert done.stdout.strip().splitlines()[-1] == "[]", done.stdout
+
+
+def test_the_kernels_choice_is_checked(monkeypatch):
+    monkeypatch.setenv(load.ENV, "fast")
+    with pytest.raises(ValueError, match="COOPMJ_KERNELS='fast': expected auto, jit or aot"):
+        load.loop_kernels()
