@@ -3,16 +3,20 @@
 Runs ``coopmj run scenarios/mujoco_circle.yaml`` as a user does, each time in a fresh
 process, and reads the loop's own wall time from the run's ``metrics.json``:
 
-- cold: the first run with an empty numba cache (``NUMBA_CACHE_DIR`` pointed at a new
-  folder), which compiles the kernels;
+- cold: the first run after an install: an empty numba cache (``NUMBA_CACHE_DIR``
+  pointed at a new folder) and no bytecode yet (``PYTHONPYCACHEPREFIX`` likewise, as
+  after ``pip install -e``); with the loop's kernels compiled at install (``coopmj.aot``)
+  nothing is compiled but the bytecode, without them numba compiles the kernels;
 - warm: the same command again (median of ``--repeat``), with figures and with
   ``--no-figures``;
+- the same cold and warm ``--no-figures`` runs with ``COOPMJ_KERNELS=jit`` (numba's JIT,
+  as before the kernels were compiled at install), interleaved with the others;
 - in one more warm process, the parts timed in order: imports, scenario load and checks,
   plant build (kernel cache load included), loop, files without figures, figures;
 - a large run (``--large``, default 500 robots for 60 s, ring graph, as in
   ``throughput.py``), ``--no-figures``, in its own process, the way ``coopmj run`` records
-  it (its series spooled in the run directory's staging folder), with a numba cache of
-  its own: ``coopmj run`` itself on an empty cache (the first run, compiling), then in one
+  it (its series spooled in the run directory's staging folder), with numba and bytecode
+  caches of its own: ``coopmj run`` itself on empty caches (the first run), then in one
   warm process the files' write time and the peak resident memory after the imports, the
   plant build, the loop and the files, then ``coopmj run`` again, warm; the commands'
   wall times and peaks are ``wait4``'s, of that process alone.
@@ -107,8 +111,8 @@ def _command_peak(scenario: Path, out: Path, env: dict[str, str]) -> tuple[float
 
 
 def measure_large(robots: int, duration: float) -> dict:
-    """The large run (see the module docstring), with its own numba cache: first the
-    command on an empty cache (the first run after an install, which also compiles), then
+    """The large run (see the module docstring), with its own numba and bytecode caches:
+    first the command on empty caches (the first run after an install), then
     the in-process parts and the command again, warm."""
     sys.path.insert(0, str(Path(__file__).parent))
     import yaml
@@ -116,7 +120,7 @@ def measure_large(robots: int, duration: float) -> dict:
 
     with tempfile.TemporaryDirectory() as folder:
         tmp = Path(folder)
-        env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp / "numba")}
+        env = _first_run_env(tmp, "auto")
         scenario = tmp / "large.yaml"
         scenario.write_text(yaml.safe_dump(mujoco_scenario(robots, duration)))
         cold_s, cold_mb = _command_peak(scenario, tmp / "cold", env)
@@ -139,6 +143,13 @@ def measure_large(robots: int, duration: float) -> dict:
     }
 
 
+_KERNELS = """
+from coopmj.aot.load import loop_kernels
+k = loop_kernels()
+print("compiled at install" if k.compiled else f"numba's JIT ({k.reason})")
+"""
+
+
 def _run(args: list[str], env: dict[str, str], out: Path) -> tuple[float, float]:
     """Wall time of one ``coopmj run`` and its loop's wall time (metrics.json)."""
     start = time.perf_counter()
@@ -152,13 +163,37 @@ def _run(args: list[str], env: dict[str, str], out: Path) -> tuple[float, float]
     return wall, json.loads((out / "metrics.json").read_text())["wall_time_s"]
 
 
+def _first_run_env(tmp: Path, kernels: str) -> dict[str, str]:
+    """A process environment with its own empty numba and bytecode caches, which Python
+    writes as a user's does (``PYTHONDONTWRITEBYTECODE``, set on some CI hosts, would make
+    every run compile the package's sources again: 0.2 s here)."""
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+    return {
+        **env,
+        "NUMBA_CACHE_DIR": str(tmp / f"numba-{kernels}"),
+        "PYTHONPYCACHEPREFIX": str(tmp / f"pycache-{kernels}"),
+        "COOPMJ_KERNELS": kernels,
+    }
+
+
 def measure(repeat: int) -> dict:
     with tempfile.TemporaryDirectory() as folder:
         tmp = Path(folder)
-        env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp / "numba")}
+        env, jit = _first_run_env(tmp, "auto"), _first_run_env(tmp, "jit")
         cold, cold_loop = _run(["--no-figures"], env, tmp / "cold")
-        warm = [_run(["--no-figures"], env, tmp / f"w{k}") for k in range(repeat)]
+        jit_cold, jit_cold_loop = _run(["--no-figures"], jit, tmp / "jit-cold")
+        warm, jit_warm = [], []
+        for k in range(repeat):
+            warm.append(_run(["--no-figures"], env, tmp / f"w{k}"))
+            jit_warm.append(_run(["--no-figures"], jit, tmp / f"jw{k}"))
         figs = [_run([], env, tmp / f"f{k}") for k in range(repeat)]
+        kernels = subprocess.run(
+            [sys.executable, "-c", _KERNELS],
+            check=True,
+            env=env,
+            capture_output=True,
+            text=True,
+        ).stdout.strip()
         parts = json.loads(
             subprocess.run(
                 [sys.executable, "-c", _PARTS, SCENARIO, str(tmp)],
@@ -170,9 +205,19 @@ def measure(repeat: int) -> dict:
         )
     warm_wall, warm_loop = (float(np.median(x)) for x in zip(*warm, strict=True))
     figs_wall, figs_loop = (float(np.median(x)) for x in zip(*figs, strict=True))
+    jit_wall, jit_loop = (float(np.median(x)) for x in zip(*jit_warm, strict=True))
     return {
         "scenario": SCENARIO,
         "repeat": repeat,
+        "kernels": kernels,
+        "jit": {
+            "cold_no_figures_s": jit_cold,
+            "cold_loop_s": jit_cold_loop,
+            "warm_no_figures_s": jit_wall,
+            "warm_no_figures_loop_s": jit_loop,
+            "warm_over_loop_no_figures": jit_wall / jit_loop,
+            "cold_over_warm": jit_cold / jit_wall,
+        },
         "cold_no_figures_s": cold,
         "cold_loop_s": cold_loop,
         "warm_no_figures_s": warm_wall,
@@ -197,9 +242,20 @@ def table(c: dict) -> list[str]:
         f"| warm, `--no-figures` | {c['warm_no_figures_s']:.2f} | "
         f"{c['warm_over_loop_no_figures']:.2f}x |",
         f"| warm, with figures | {c['warm_s']:.2f} | {c['warm_over_loop']:.2f}x |",
-        f"| cold (empty numba cache), `--no-figures` | {c['cold_no_figures_s']:.2f} | "
+        f"| first run after an install, `--no-figures` | {c['cold_no_figures_s']:.2f} | "
         f"{c['cold_no_figures_s'] / c['cold_loop_s']:.2f}x ({c['cold_over_warm']:.2f}x the warm run) |",
     ]
+    if "jit" in c:
+        j = c["jit"]
+        lines += [
+            f"| numba's JIT (`COOPMJ_KERNELS=jit`): warm, `--no-figures` | "
+            f"{j['warm_no_figures_s']:.2f} | {j['warm_over_loop_no_figures']:.2f}x |",
+            f"| numba's JIT: first run (compiling), `--no-figures` | "
+            f"{j['cold_no_figures_s']:.2f} | {j['cold_no_figures_s'] / j['cold_loop_s']:.2f}x "
+            f"({j['cold_over_warm']:.2f}x its warm run) |",
+            "",
+            f"The loop's kernels: {c['kernels']}.",
+        ]
     if "large" in c:
         big = c["large"]
         lines += [
@@ -217,7 +273,7 @@ def table(c: dict) -> list[str]:
             lines += [
                 f"| `coopmj run --no-figures`, warm: wall, peak resident memory | "
                 f"{big['command_s']:.1f} s, {big['command_peak_rss_mb']:.0f} MB |",
-                f"| the same, first run (empty numba cache, compiling) | "
+                f"| the same, first run after an install (empty numba and bytecode caches) | "
                 f"{big['cold_command_s']:.1f} s, {big['cold_command_peak_rss_mb']:.0f} MB |",
             ]
     return lines

@@ -109,7 +109,8 @@ def test_control_layer_imports_nothing_above_it():
 
 def test_a_mujoco_run_imports_no_plotting_and_no_sparse_algebra(tmp_path):
     """``coopmj run`` of the main job with ``--no-figures`` never imports matplotlib (0.5 s)
-    or scipy.sparse (0.2 s): what a run does not use, it does not pay for."""
+    or scipy.sparse (0.2 s), nor with ``--quiet`` tqdm (0.1 s): what a run does not use, it
+    does not pay for."""
     import subprocess
     import sys
 
@@ -118,7 +119,7 @@ def test_a_mujoco_run_imports_no_plotting_and_no_sparse_algebra(tmp_path):
         "import sys; from coopmj.cli import main; "
         f"main(['run', {str(root / 'scenarios' / 'mujoco_circle.yaml')!r}, '--no-figures', "
         f"'--quiet', '--out', {str(tmp_path / 'run')!r}, '--set', 'duration=0.5']); "
-        "print(sorted(m for m in ('matplotlib', 'scipy.sparse', 'pandas', 'viser') "
+        "print(sorted(m for m in ('matplotlib', 'scipy.sparse', 'pandas', 'viser', 'tqdm') "
         "if m in sys.modules))"
     )
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)

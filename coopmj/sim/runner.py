@@ -7,13 +7,13 @@ drive too; this module adds the recording times, the recorder and the progress b
 from __future__ import annotations
 
 import math
+import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from tqdm import tqdm
 
 from ..plants.base import Plant, SimulationDiverged, Snapshot
 from ..scenario.build import Setup
@@ -26,12 +26,39 @@ from .timeseries import Timeseries
 __all__ = ["RunResult", "record_times", "simulate"]
 
 
-class _Bar(tqdm):
-    """The run's progress bar, without tqdm's monitor thread: the bar is set and refreshed
-    by the loop itself, and a thread left running would keep the figures from being drawn
-    in two processes (:mod:`..figures.write` forks only a single-threaded process)."""
+class _NoBar:
+    """What the loop sets and refreshes when no progress bar is shown."""
 
-    monitor_interval = 0
+    n = 0.0
+
+    def refresh(self) -> None:
+        pass
+
+    def close(self) -> None:
+        pass
+
+
+def _progress_bar(total: float, name: str, progress: bool | None):
+    """The run's progress bar (``progress`` None: only on a terminal, as tqdm decides),
+    without tqdm's monitor thread: the bar is set and refreshed by the loop itself, and a
+    thread left running would keep the figures from being drawn in two processes
+    (:mod:`..figures.write` forks only a single-threaded process). tqdm is imported only
+    to show one (0.1 s, a tenth of the main job's loop)."""
+    if progress is False or (progress is None and not sys.stderr.isatty()):
+        return _NoBar()
+    from tqdm import tqdm
+
+    class _Bar(tqdm):
+        monitor_interval = 0
+
+    return _Bar(
+        total=total,
+        unit="sim s",
+        disable=False,
+        bar_format="{l_bar}{bar}| {n:.2f}/{total:.2f} sim s [{elapsed}<{remaining}]",
+        desc=name,
+        leave=False,
+    )
 
 
 def record_times(setup: Setup) -> np.ndarray:
@@ -101,14 +128,7 @@ def simulate(
     recorder = Recorder.for_run(setup, plant, len(times), spool)
     diverged, interrupted = None, None
     start = time.perf_counter()
-    bar = _Bar(
-        total=float(times[-1]),
-        unit="sim s",
-        disable=None if progress is None else not progress,
-        bar_format="{l_bar}{bar}| {n:.2f}/{total:.2f} sim s [{elapsed}<{remaining}]",
-        desc=setup.scenario.name,
-        leave=False,
-    )
+    bar = _progress_bar(float(times[-1]), setup.scenario.name, progress)
     batched = on_sample is None and getattr(plant, "compiled_physics", False)
     samples = getattr(plant, "samples", None) if batched else None
     try:
