@@ -3,10 +3,10 @@
 Runs ``coopmj run scenarios/mujoco_circle.yaml`` as a user does, each time in a fresh
 process, and reads the loop's own wall time from the run's ``metrics.json``:
 
-- cold: the first run after an install: an empty numba cache (``NUMBA_CACHE_DIR``
-  pointed at a new folder) and no bytecode yet (``PYTHONPYCACHEPREFIX`` likewise, as
-  after ``pip install -e``); with the loop's kernels compiled at install (``coopmj.aot``)
-  nothing is compiled but the bytecode, without them numba compiles the kernels;
+- cold: the first run after an install: a copy of the package without bytecode (as after
+  ``pip install -e``) and an empty numba cache (``NUMBA_CACHE_DIR`` pointed at a new
+  folder); with the loop's kernels compiled at install (``coopmj.aot``) nothing is
+  compiled but the package's bytecode, without them numba compiles the kernels;
 - warm: the same command again (median of ``--repeat``), with figures and with
   ``--no-figures``;
 - the same cold and warm ``--no-figures`` runs with ``COOPMJ_KERNELS=jit`` (numba's JIT,
@@ -34,6 +34,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -164,14 +165,24 @@ def _run(args: list[str], env: dict[str, str], out: Path) -> tuple[float, float]
 
 
 def _first_run_env(tmp: Path, kernels: str) -> dict[str, str]:
-    """A process environment with its own empty numba and bytecode caches, which Python
-    writes as a user's does (``PYTHONDONTWRITEBYTECODE``, set on some CI hosts, would make
-    every run compile the package's sources again: 0.2 s here)."""
+    """A process environment as after an editable install: its own copy of the package
+    (with the compiled kernels, if built, and without bytecode: Python compiles the
+    package's sources on the first run, as after ``pip install -e``) and an empty numba
+    cache. Bytecode is written as a user's Python writes it (``PYTHONDONTWRITEBYTECODE``,
+    set on some CI hosts, would make every run compile the package's sources again)."""
+    import coopmj
+
+    install = tmp / f"install-{kernels}"
+    package = Path(coopmj.__file__).resolve().parent
+    ignore = shutil.ignore_patterns("__pycache__")
+    shutil.copytree(package, install / "coopmj", ignore=ignore)
+    if not (package / "_data").is_dir():  # a source checkout: the models beside it
+        shutil.copytree(package.parent / "models", install / "models")
     env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
     return {
         **env,
+        "PYTHONPATH": os.pathsep.join([str(install), env.get("PYTHONPATH", "")]).rstrip(os.pathsep),
         "NUMBA_CACHE_DIR": str(tmp / f"numba-{kernels}"),
-        "PYTHONPYCACHEPREFIX": str(tmp / f"pycache-{kernels}"),
         "COOPMJ_KERNELS": kernels,
     }
 
