@@ -156,6 +156,15 @@ def test_exported_types_are_the_types_of_the_plants_arguments(mj, monkeypatch):
         assert calls[name] == {want}, name
 
 
+def _zeros(arg: exports.Arg):
+    """A value of ``arg``'s exported type (never passed to compiled code here)."""
+    if arg.ndim == 0:
+        return np.int64(0) if arg.dtype == "int64" else 0.0
+    value = np.zeros((1,) * arg.ndim, dtype=arg.dtype)
+    value.flags.writeable = not arg.readonly
+    return value
+
+
 def test_a_compiled_kernel_refuses_arguments_of_another_type():
     """Compiled code would read a wrong array as the exported one: the loader refuses it
     first, naming the argument and what it must be."""
@@ -163,7 +172,7 @@ def test_a_compiled_kernel_refuses_arguments_of_another_type():
     kernel = load._compiled_module()[0]
     law = exports.EXPORTS["run_periods"].args[-7:]
     run_periods = load.Kernel("run_periods", kernel.run_periods, True)
-    good = tuple(np.zeros((1,) * a.ndim, dtype=a.dtype) if a.ndim else np.int64(0) for a in law)
+    good = tuple(_zeros(a) for a in law)
     with pytest.raises(TypeError, match="'weights' must be float64 1-d, C-contiguous, not float32"):
         run_periods.bind(good[:-1] + (np.zeros(1, dtype=np.float32),))
     with pytest.raises(TypeError, match="'bounds' must be float64 2-d"):
@@ -174,6 +183,12 @@ def test_a_compiled_kernel_refuses_arguments_of_another_type():
         run_periods.bind((readonly,) + good[1:])
     with pytest.raises(TypeError, match="'flags' must be int64 1-d"):
         run_periods.bind(good[:1] + ([0],) + good[2:])
+    control_period = load.Kernel("control_period", kernel.control_period, True)
+    call = control_period.bind(tuple(_zeros(a) for a in exports.EXPORTS["control_period"].args[1:]))
+    with pytest.raises(TypeError, match="'ncon' must be int64, not float"):
+        call(0.0)
+    with pytest.raises(TypeError, match="control_period takes 1 arguments besides the bound"):
+        call(0, 1)
 
 
 def test_compiled_module_is_fenced_by_every_file_it_compiles_in():
