@@ -8,9 +8,10 @@ clipped to the controller's projection box (if any) after each period.
 The true masses and inertias exist only inside the compiled model.
 
 Between two physics calls the loop makes one compiled call
-(:func:`._compiled.control_period`, compiled at install or by numba: :mod:`coopmj.aot`) when it can: the controller compiled, every broadcast
-received at once, no sensor noise. Otherwise (delays, noise, the numpy controller) the
-same steps run one by one from Python; the tests check both paths agree.
+(:func:`._compiled.control_period`; compiled at install, or by numba: :mod:`coopmj.aot`)
+when it can: the controller compiled, every broadcast received at once, no sensor noise.
+Otherwise (delays, noise, the numpy controller) the same steps run one by one from Python;
+the tests check both paths agree.
 
 With that call, whole blocks of periods up to the time the plant is advanced to run in one
 compiled call that also steps MuJoCo, through its C API (:func:`._compiled.run_periods`,
@@ -231,6 +232,7 @@ class MujocoPlant:
             # The fused loop's two kernels: compiled at install, or numba's (coopmj.aot).
             kernels = loop_kernels()
             self.kernels_compiled_ahead = kernels.compiled
+            """Whether the loop runs the kernels compiled at install (else numba's JIT)."""
             # control_period's arguments after the per-period ones (loop_state.PER_CALL).
             self._period_args: tuple = (*loop, *law)
             self._control_period = kernels.control_period.bind(self._period_args)
