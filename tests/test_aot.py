@@ -187,6 +187,10 @@ def test_a_compiled_kernel_refuses_arguments_of_another_type():
     call = control_period.bind(tuple(_zeros(a) for a in exports.EXPORTS["control_period"].args[1:]))
     with pytest.raises(TypeError, match="'ncon' must be int64, not float"):
         call(0.0)
+    with pytest.raises(TypeError, match="'R' must be float64, not str"):
+        control_period.bind(
+            ("1.0",) + tuple(_zeros(a) for a in exports.EXPORTS["control_period"].args[14:])
+        )
     with pytest.raises(TypeError, match="control_period takes 1 arguments besides the bound"):
         call(0, 1)
 

@@ -47,23 +47,24 @@ class Kernel:
     def bind(self, constants: tuple) -> Callable[..., Any]:
         """The kernel with its last ``len(constants)`` arguments fixed to ``constants``;
         the returned callable takes the first ones. Compiled: every argument is checked
-        (the constants now, the rest at every call) and scalars are converted to the
-        exported int or float."""
+        (the constants now, the rest at every call: about 0.5 us each) and scalars are
+        converted to the exported int or float."""
         function, k = self.function, len(self._args) - len(constants)
         if k < 0:
             raise TypeError(f"{self.name} takes {len(self._args)} arguments")
         if not self.compiled:
             return lambda *first: function(*first, *constants)
+        name = self.name
         fixed = tuple(
-            _checked(a, v, self.name) for a, v in zip(self._args[k:], constants, strict=True)
+            _checked(_Check.of(a), v, name) for a, v in zip(self._args[k:], constants, strict=True)
         )
-        specs, name = self._args[:k], self.name
+        checks = tuple(_Check.of(a) for a in self._args[:k])
 
         def call(*first):
             if len(first) != k:
                 raise TypeError(f"{name} takes {k} arguments besides the bound ones")
             return function(
-                *(_checked(a, v, name) for a, v in zip(specs, first, strict=True)), *fixed
+                *[_checked(c, v, name) for c, v in zip(checks, first, strict=True)], *fixed
             )
 
         return call
@@ -80,34 +81,51 @@ class LoopKernels(NamedTuple):
     """Why not, when not ('' when they are)."""
 
 
-_INT = ("int64", "int32")
+class _Check(NamedTuple):
+    """An :class:`.exports.Arg` as it is checked: the values compared, looked up once."""
+
+    arg: exports.Arg
+    dtype: np.dtype
+    ndim: int
+    contiguous: bool
+    writeable: bool
+    integer: bool
+
+    @classmethod
+    def of(cls, arg: exports.Arg) -> _Check:
+        dtype = np.dtype(arg.dtype)
+        integer = dtype.kind == "i"
+        return cls(arg, dtype, arg.ndim, arg.layout == "C", not arg.readonly, integer)
 
 
-def _checked(arg: exports.Arg, value, kernel: str):
-    """``value`` if it has ``arg``'s exported type (a scalar converted to it), else raise."""
-    if arg.ndim == 0:
-        try:
-            return operator.index(value) if arg.dtype in _INT else float(value)
-        except TypeError:
-            raise TypeError(
-                f"{kernel}: argument {arg.name!r} must be {arg.dtype}, not {type(value).__name__}"
-            ) from None
-    if (
-        type(value) is not np.ndarray
-        or value.dtype.name != arg.dtype
-        or value.ndim != arg.ndim
-        or (arg.layout == "C" and not value.flags.c_contiguous)
-        or (not arg.readonly and not value.flags.writeable)
-    ):
-        got = (
-            f"{value.dtype.name} {value.ndim}-d, C-contiguous {value.flags.c_contiguous}, "
-            f"writeable {value.flags.writeable}"
-            if isinstance(value, np.ndarray)
-            else type(value).__name__
+def _checked(check: _Check, value, kernel: str):
+    """``value`` if it has the exported type (a scalar converted to it), else raise."""
+    if check.ndim == 0:
+        if isinstance(value, (int, np.integer)) and not isinstance(value, bool):
+            return operator.index(value) if check.integer else float(value)
+        if not check.integer and isinstance(value, (float, np.floating)):
+            return float(value)
+        raise TypeError(
+            f"{kernel}: argument {check.arg.name!r} must be {check.arg.dtype}, not "
+            f"{type(value).__name__}"
         )
-        want = f"{arg.dtype} {arg.ndim}-d" + (", C-contiguous" if arg.layout == "C" else "")
-        raise TypeError(f"{kernel}: argument {arg.name!r} must be {want}, not {got}")
-    return value
+    if (
+        type(value) is np.ndarray
+        and value.dtype == check.dtype  # (dtype.name would take 6 us)
+        and value.ndim == check.ndim
+        and (value.flags.c_contiguous or not check.contiguous)
+        and (value.flags.writeable or not check.writeable)
+    ):
+        return value
+    arg = check.arg
+    got = (
+        f"{value.dtype.name} {value.ndim}-d, C-contiguous {value.flags.c_contiguous}, "
+        f"writeable {value.flags.writeable}"
+        if isinstance(value, np.ndarray)
+        else type(value).__name__
+    )
+    want = f"{arg.dtype} {arg.ndim}-d" + (", C-contiguous" if check.contiguous else "")
+    raise TypeError(f"{kernel}: argument {arg.name!r} must be {want}, not {got}")
 
 
 @cache
