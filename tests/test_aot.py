@@ -173,10 +173,15 @@ def test_a_compiled_kernel_refuses_arguments_of_another_type():
     law = exports.EXPORTS["run_periods"].args[-7:]
     run_periods = load.Kernel("run_periods", kernel.run_periods, True)
     good = tuple(_zeros(a) for a in law)
-    with pytest.raises(TypeError, match="'weights' must be float64 1-d, C-contiguous, not float32"):
+    with pytest.raises(
+        TypeError, match="'weights' must be float64 1-d, aligned, C-contiguous, not float32"
+    ):
         run_periods.bind(good[:-1] + (np.zeros(1, dtype=np.float32),))
     with pytest.raises(TypeError, match="'bounds' must be float64 2-d"):
         run_periods.bind(good[:2] + (np.zeros((2, 4))[:, ::2],) + good[3:])
+    misaligned = np.zeros(9, dtype=np.uint8)[1:].view(np.float64)
+    with pytest.raises(TypeError, match="'weights' must be .* aligned False"):
+        run_periods.bind(good[:-1] + (misaligned,))
     readonly = np.zeros(1)
     readonly.flags.writeable = False
     with pytest.raises(TypeError, match="'gains' must be .* writeable False"):
@@ -212,7 +217,75 @@ def test_compiled_module_is_fenced_by_every_file_it_compiles_in():
             if name not in seen and hasattr(importlib.import_module(name), "SOURCES"):
                 todo.add(name)
     files.add(Path(exports.__file__).resolve())
+    files.add(Path(exports.__file__).resolve().parent / "build.py")  # the compiler's options
     assert files == {Path(f).resolve() for f in exports.FILES}
+
+
+def test_a_compiled_block_releases_the_gil(monkeypatch):
+    """As the JIT's nogil=True kernels do: another Python thread (the viewer's server, a
+    sweep's watchdog) keeps running while a block of periods runs in compiled code."""
+    _aot_or_fail()
+    import threading
+    import time
+
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    from throughput import mujoco_scenario
+
+    monkeypatch.setenv(load.ENV, "aot")
+    setup = build(load_scenario(mujoco_scenario(100, 1.0)))
+    plant = make_plant(setup, build_controller(setup))
+    count, stop = [0], threading.Event()
+
+    def spin():
+        while not stop.is_set():
+            count[0] += 1
+
+    def rate(during):
+        c0, t0 = count[0], time.perf_counter()
+        during()
+        return (count[0] - c0) / (time.perf_counter() - t0)
+
+    thread = threading.Thread(target=spin)
+    thread.start()
+    try:
+        alone = rate(lambda: time.sleep(0.3))
+        running = rate(lambda: plant.advance(0.5))  # blocks of 50 periods, 0.2 s or more each
+    finally:
+        stop.set()
+        thread.join()
+    # Held, the thread would run only between blocks (a few per cent of the time).
+    assert running > 0.3 * alone, (running, alone)
+
+
+def test_a_record_of_another_build_or_a_failed_one_is_passed_over(tmp_path, monkeypatch):
+    """A record that names another Python's module, or says compiling failed at install,
+    makes runs take the JIT with a warning that says why."""
+    import json
+    import shutil
+
+    _aot_or_fail()
+    folder = Path(load.__file__).parent
+    copy = tmp_path / "coopmj"
+    shutil.copytree(folder.parent, copy, ignore=shutil.ignore_patterns("__pycache__"))
+    record = json.loads((copy / "aot" / "_loop.json").read_text())
+    probe = (
+        "import warnings; warnings.simplefilter('always'); "
+        "from coopmj.aot import load; print(load._compiled_module()[1])"
+    )
+    for change, reason in (
+        ({"module": "_loop.cpython-399-x86_64-linux-gnu.so"}, "not of this Python's"),
+        ({"failed": "CompileError: no compiler"}, "compiling it at install failed"),
+    ):
+        (copy / "aot" / "_loop.json").write_text(json.dumps({**record, **change}))
+        done = subprocess.run(
+            [sys.executable, "-c", probe],
+            env={"PYTHONPATH": str(tmp_path), "PATH": "/usr/bin:/bin"},
+            capture_output=True,
+            text=True,
+            check=True,
+        )
+        assert reason in done.stdout and "RuntimeWarning" in done.stderr, done
+        assert "python -m coopmj.aot.build" in done.stderr
 
 
 def test_a_main_job_run_never_imports_numba(tmp_path):

@@ -5,10 +5,14 @@ sources, which otherwise makes runs fall back to numba's JIT); the install runs 
 :func:`build` from ``hatch_build.py``. numba is needed here, never at run time.
 
 Each kernel of :data:`.exports.EXPORTS` is compiled from its numba dispatcher's Python
-function, so the compiled code is the JIT's: the same functions, the same options (no
-fast-math), for this machine's CPU (``host``, as numba's JIT compiles). Beside the module,
-``<module>.json`` records the hash of the sources it was compiled from and the versions
-it was compiled with, for :mod:`.load`.
+function, so the compiled code is the JIT's: the same functions and options (no
+fast-math, so the same arithmetic: the tests compare the runs bit for bit), and, as the
+JIT's ``nogil=True``, the GIL released while a kernel runs. It is compiled for the CPU
+architecture's baseline (pycc's default), not for this machine's CPU as the JIT is: a
+wheel built here then runs on any CPU of the architecture, and the kernels, scalar loops
+around MuJoCo's own calls, lose nothing measurable by it. Beside the module,
+``<module>.json`` records the hash of the sources it was compiled from, the module's file
+name and the versions it was compiled with, for :mod:`.load`.
 """
 
 from __future__ import annotations
@@ -50,28 +54,57 @@ def _signature(export: exports.Export):
     return returns[export.returns](*(_numba_type(a) for a in export.args))
 
 
+_FENCED = ("coopmj.control._compiled", "coopmj.plants._compiled")
+"""The kernel modules whose code the exports compile in, each with its own fence."""
+
+
+def _releasing_gil(flags: type) -> type:
+    class Flags(flags):
+        def __init__(self, *args, **kwargs):
+            super().__init__(*args, **kwargs)
+            self.release_gil = True
+
+    return Flags
+
+
 def build(folder: Path) -> list[Path]:
     """Compile :data:`.exports.EXPORTS` into ``folder``; returns the files written (the
     module and its record). Raises whatever numba or the C toolchain raise."""
     import numba
     import numpy
 
+    from ..control.fence import REHASH, sources_sha256
+
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     with warnings.catch_warnings():
         # pycc is "pending deprecation" (numba 0.57) with no replacement yet.
         warnings.simplefilter("ignore", numba.NumbaPendingDeprecationWarning)
-        from numba.pycc import CC
+        from numba.pycc import CC, compiler
 
     digest = exports.sources_sha256()
+    kernels = {}
+    for name, export in exports.EXPORTS.items():
+        module = importlib.import_module(export.module)
+        # A kernel module whose fence is stale would compile in callees from numba's
+        # cache of the old sources: refuse, as the tests do.
+        for fenced in {module, *map(importlib.import_module, _FENCED)}:
+            if sources_sha256(fenced.SOURCES) != fenced.SOURCES_SHA256:
+                raise RuntimeError(f"{fenced.__name__}'s SOURCES_SHA256 is stale: run `{REHASH}`")
+        kernels[name] = getattr(module, export.function).py_func
     cc = CC(exports.MODULE)
     cc.output_dir = str(folder)
-    cc.target_cpu = "host"
     cc.verbose = False
-    for name, export in exports.EXPORTS.items():
-        kernel = getattr(importlib.import_module(export.module), export.function)
-        cc.export(name, _signature(export))(kernel.py_func)
-    cc.compile()
+    for name, function in kernels.items():
+        cc.export(name, _signature(exports.EXPORTS[name]))(function)
+    # pycc's exports are numba's own CPython wrappers, made with the compile flags, which
+    # pycc creates without the one that the JIT's nogil=True sets: set it for them.
+    flags = compiler.Flags
+    compiler.Flags = _releasing_gil(flags)
+    try:
+        cc.compile()
+    finally:
+        compiler.Flags = flags
     module = folder / cc.output_file
     record = {
         "sources_sha256": digest,
@@ -99,9 +132,10 @@ def main(argv: list[str] | None = None) -> int:
     )
     args = parser.parse_args(argv)
     start = time.perf_counter()
-    # The kernels' own numba cache is of no use here: keep it out of the source tree.
+    # A fresh numba cache: the callees are compiled from the sources present, never taken
+    # from a cache of older ones, and nothing is left in the source tree.
     with tempfile.TemporaryDirectory() as cache:
-        os.environ.setdefault("NUMBA_CACHE_DIR", cache)
+        os.environ["NUMBA_CACHE_DIR"] = cache
         files = build(args.out)
     print(f"compiled {', '.join(map(str, files))} in {time.perf_counter() - start:.1f} s")
     return 0

@@ -135,10 +135,12 @@ FILES = tuple(
         "control/law_pack.py",
         "control/fence.py",
         "aot/exports.py",
+        "aot/build.py",
     )
 )
 """Every file whose contents the compiled module depends on: the exported kernels' module
-and, transitively, the files its fence covers (``SOURCES``), and this table."""
+and, transitively, the files its fence covers (``SOURCES``), this table and the
+compiler's options (:mod:`.build`)."""
 
 
 def sources_sha256() -> str:

@@ -2,8 +2,9 @@
 
 :func:`loop_kernels` hands out one :class:`Kernel` per entry of :data:`.exports.EXPORTS`.
 The compiled module (:mod:`.build`) is taken when it is present, was compiled from the
-sources present (:func:`.exports.sources_sha256`, the same files as numba's cache fence)
-and with the major version of numpy present, and ``COOPMJ_KERNELS`` is not ``jit``;
+sources present (:func:`.exports.sources_sha256`: the kernels' files and, transitively,
+every file their numba cache fences cover, the export table and the compiler), by this
+Python and with the major version of numpy present, and ``COOPMJ_KERNELS`` is not ``jit``;
 otherwise numba's dispatchers are (imported only then). A module that is present but
 stale or unloadable is passed over with a warning that says how to rebuild it.
 
@@ -113,6 +114,7 @@ def _checked(check: _Check, value, kernel: str):
         type(value) is np.ndarray
         and value.dtype == check.dtype  # (dtype.name would take 6 us)
         and value.ndim == check.ndim
+        and value.flags.aligned
         and (value.flags.c_contiguous or not check.contiguous)
         and (value.flags.writeable or not check.writeable)
     ):
@@ -120,11 +122,11 @@ def _checked(check: _Check, value, kernel: str):
     arg = check.arg
     got = (
         f"{value.dtype.name} {value.ndim}-d, C-contiguous {value.flags.c_contiguous}, "
-        f"writeable {value.flags.writeable}"
+        f"writeable {value.flags.writeable}, aligned {value.flags.aligned}"
         if isinstance(value, np.ndarray)
         else type(value).__name__
     )
-    want = f"{arg.dtype} {arg.ndim}-d" + (", C-contiguous" if check.contiguous else "")
+    want = f"{arg.dtype} {arg.ndim}-d, aligned" + (", C-contiguous" if check.contiguous else "")
     raise TypeError(f"{kernel}: argument {arg.name!r} must be {want}, not {got}")
 
 
@@ -134,11 +136,13 @@ def _compiled_module() -> tuple[Any, str]:
     folder = Path(__file__).resolve().parent
     record_file = folder / f"{exports.MODULE}.json"
     if not record_file.is_file():
-        return None, "not compiled at install (no compiler, or a source checkout)"
+        return None, "not compiled (a source checkout, or an install that skipped it)"
     try:
         record = json.loads(record_file.read_text())
     except (OSError, ValueError) as exc:
         return None, _stale(f"its record {record_file.name} is unreadable ({exc})")
+    if "failed" in record:  # written by the install when compiling failed
+        return None, _stale(f"compiling it at install failed: {record['failed']}")
     if record.get("sources_sha256") != exports.sources_sha256():
         return None, _stale("the kernels' sources changed since it was compiled")
     built = str(record.get("numpy", "")).split(".")[0]
@@ -148,6 +152,9 @@ def _compiled_module() -> tuple[Any, str]:
         module = importlib.import_module(f"{__package__}.{exports.MODULE}")
     except ImportError as exc:
         return None, _stale(f"it does not load ({exc})")
+    if Path(str(module.__file__)).name != record.get("module"):
+        # Another Python's build beside it (one record per folder): not this one's.
+        return None, _stale(f"its record is of {record.get('module')}, not of this Python's")
     if not all(hasattr(module, name) for name in exports.EXPORTS):
         return None, _stale("it lacks some of the kernels")
     return module, ""
