@@ -7,6 +7,7 @@ hook ``hatch_build.py``); from a bare source checkout, ``python -m coopmj.aot.bu
 
 from __future__ import annotations
 
+import dataclasses
 import importlib
 import inspect
 import subprocess
@@ -33,11 +34,16 @@ def _aot_or_fail():
     )
 
 
-def _run(mj, kernels: str, monkeypatch):
+def _run(mj, kernels: str, monkeypatch, blocks: bool = True):
     monkeypatch.setenv(load.ENV, kernels)
     setup = build(load_scenario(mj))
+    if not blocks:  # period by period: mj_step from Python, then control_period
+        setup = dataclasses.replace(
+            setup, plant=dataclasses.replace(setup.plant, compiled_physics=False)
+        )
     plant = make_plant(setup, build_controller(setup))
-    assert plant.compiled_physics and plant.kernels_compiled_ahead == (kernels == "aot")
+    assert plant.compiled_physics == blocks
+    assert plant.kernels_compiled_ahead == (kernels == "aot")
     return plant, simulate(setup, plant=plant, progress=False)
 
 
@@ -55,15 +61,17 @@ def _assert_same_run(a, b, plants):
 
 @pytest.mark.parametrize(
     "variant",
-    ["saturating", "speed_limited_with_events", "projected_kinematic"],
+    ["saturating", "speed_limited_with_events", "projected_kinematic", "period_by_period"],
 )
 def test_compiled_kernels_give_the_jits_run_bit_for_bit(mj, monkeypatch, variant):
     """Every recorded series, the engine's final state and every metric but the wall time
     are the same with the kernels compiled at install and with numba's JIT: at the torque
     limit, with a motor speed limit and a push and a payload change (blocks cut at events),
-    with the projection of (19) and the kinematic law."""
+    with the projection of (19) and the kinematic law, and period by period (mj_step
+    from Python, then the compiled control_period)."""
     _aot_or_fail()
-    if variant == "saturating":
+    blocks = variant != "period_by_period"
+    if variant in ("saturating", "period_by_period"):
         mj["robots"]["torque_limit"] = 0.1
     elif variant == "speed_limited_with_events":
         mj["robots"]["no_load_speed"] = 12.0
@@ -72,10 +80,10 @@ def test_compiled_kernels_give_the_jits_run_bit_for_bit(mj, monkeypatch, variant
     else:
         mj["controller"]["estimate_bounds"] = {"mass": [0.5, 20.0], "inertia": [0.005, 0.5]}
         mj["controller"]["dynamics"] = "kinematic"
-    (pa, a), (pb, b) = _run(mj, "aot", monkeypatch), _run(mj, "jit", monkeypatch)
+    (pa, a), (pb, b) = (_run(mj, k, monkeypatch, blocks) for k in ("aot", "jit"))
     assert a.diverged is None and b.diverged is None
     _assert_same_run(a, b, (pa, pb))
-    if variant == "saturating":
+    if variant in ("saturating", "period_by_period"):
         assert 0 < a.metrics["torque_saturation_fraction"] < 1
 
 

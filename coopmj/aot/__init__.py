@@ -13,10 +13,12 @@ build hook ``hatch_build.py``), and a run calls that module without importing nu
 - :mod:`.exports`: what is compiled and with which argument types (no numba).
 - :mod:`.build`: the compiler (numba's ``pycc``), ``python -m coopmj.aot.build``.
 - :mod:`.load`: the kernels a plant calls: the compiled module while it was built from the
-  sources present (the same fence as numba's cache, ``plants/_compiled.SOURCES``), else
-  numba's JIT, as before. Every argument of a compiled kernel is checked against its
-  exported type before the call, since compiled code does not check types.
+  sources present (the kernels' files and, transitively, every file their numba cache
+  fences cover: :data:`.exports.FILES`) by this Python, else numba's JIT, as before.
+  Every argument of a compiled kernel is checked against its exported type before the
+  call, since compiled code does not check types.
 
-Both give the same run bit for bit (``tests/test_aot.py``); ``COOPMJ_KERNELS=jit`` takes
-the JIT always.
+Both give the same run bit for bit, and both release the GIL while a kernel runs
+(``tests/test_aot.py``); ``COOPMJ_KERNELS=jit`` takes the JIT always. Rebuilding by hand
+needs what the install needs: numba, setuptools and a C compiler.
 """

@@ -44,7 +44,8 @@ def _progress_bar(total: float, name: str, progress: bool | None):
     thread left running would keep the figures from being drawn in two processes
     (:mod:`..figures.write` forks only a single-threaded process). tqdm is imported only
     to show one (0.1 s, a tenth of the main job's loop)."""
-    if progress is False or (progress is None and not sys.stderr.isatty()):
+    terminal = getattr(sys.stderr, "isatty", None)  # (stderr may be None, or not a file)
+    if progress is False or (progress is None and not (terminal is not None and terminal())):
         return _NoBar()
     from tqdm import tqdm
 
