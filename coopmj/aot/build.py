@@ -28,20 +28,20 @@ import warnings
 from pathlib import Path
 
 from . import exports
+from .exports import record_path
 
 __all__ = ["build", "record_path"]
-
-
-def record_path(folder: Path) -> Path:
-    """The record written beside the compiled module in ``folder``."""
-    return Path(folder) / f"{exports.MODULE}.json"
 
 
 def _numba_type(arg: exports.Arg):
     from numba import types
 
-    scalar = {"float64": types.float64, "int64": types.int64, "int32": types.int32}
-    scalar["complex128"] = types.complex128
+    scalar = {
+        "float64": types.float64,
+        "int64": types.int64,
+        "int32": types.int32,
+        "complex128": types.complex128,
+    }
     if arg.ndim == 0:
         return scalar[arg.dtype]
     return types.Array(scalar[arg.dtype], arg.ndim, arg.layout, readonly=arg.readonly)
@@ -83,15 +83,16 @@ def build(folder: Path) -> list[Path]:
         from numba.pycc import CC, compiler
 
     digest = exports.sources_sha256()
-    kernels = {}
-    for name, export in exports.EXPORTS.items():
-        module = importlib.import_module(export.module)
-        # A kernel module whose fence is stale would compile in callees from numba's
-        # cache of the old sources: refuse, as the tests do.
-        for fenced in {module, *map(importlib.import_module, _FENCED)}:
-            if sources_sha256(fenced.SOURCES) != fenced.SOURCES_SHA256:
-                raise RuntimeError(f"{fenced.__name__}'s SOURCES_SHA256 is stale: run `{REHASH}`")
-        kernels[name] = getattr(module, export.function).py_func
+    # A kernel module whose fence is stale would compile in callees from numba's cache of
+    # the old sources: refuse, as the tests do.
+    for name in {*_FENCED, *(e.module for e in exports.EXPORTS.values())}:
+        fenced = importlib.import_module(name)
+        if sources_sha256(fenced.SOURCES) != fenced.SOURCES_SHA256:
+            raise RuntimeError(f"{name}'s SOURCES_SHA256 is stale: run `{REHASH}`")
+    kernels = {
+        name: getattr(importlib.import_module(e.module), e.function).py_func
+        for name, e in exports.EXPORTS.items()
+    }
     cc = CC(exports.MODULE)
     cc.output_dir = str(folder)
     cc.verbose = False

@@ -14,7 +14,7 @@ from typing import NamedTuple
 
 from ..control import fence
 
-__all__ = ["EXPORTS", "FILES", "MODULE", "Arg", "Export", "sources_sha256"]
+__all__ = ["EXPORTS", "FILES", "MODULE", "Arg", "Export", "record_path", "sources_sha256"]
 
 MODULE = "_loop"
 """The extension module's name, inside this package (``coopmj.aot._loop``)."""
@@ -141,6 +141,12 @@ FILES = tuple(
 """Every file whose contents the compiled module depends on: the exported kernels' module
 and, transitively, the files its fence covers (``SOURCES``), this table and the
 compiler's options (:mod:`.build`)."""
+
+
+def record_path(folder: Path) -> Path:
+    """The record written beside the compiled module in ``folder`` (:mod:`.build`), which the
+    loader (:mod:`.load`) reads."""
+    return Path(folder) / f"{MODULE}.json"
 
 
 def sources_sha256() -> str:

@@ -133,8 +133,7 @@ def _checked(check: _Check, value, kernel: str):
 @cache
 def _compiled_module() -> tuple[Any, str]:
     """The compiled module, or None and why not."""
-    folder = Path(__file__).resolve().parent
-    record_file = folder / f"{exports.MODULE}.json"
+    record_file = exports.record_path(Path(__file__).resolve().parent)
     if not record_file.is_file():
         return None, "not compiled (a source checkout, or an install that skipped it)"
     try:
