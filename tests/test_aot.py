@@ -208,25 +208,18 @@ def test_a_compiled_kernel_refuses_arguments_of_another_type():
         call(0, 1)
 
 
-def test_compiled_module_is_fenced_by_every_file_it_compiles_in():
-    """FILES is the exported kernels' module and, transitively, every file its fence
-    covers: an edit of any of them makes runs pass the compiled module over."""
-    seen, todo = set(), {m.module for m in exports.EXPORTS.values()}
-    files = set()
-    while todo:
-        module = importlib.import_module(todo.pop())
-        seen.add(module.__name__)
-        files.add(Path(module.__file__).resolve())
-        for source in module.SOURCES:
-            files.add(Path(source).resolve())
-            name = "coopmj." + ".".join(
-                Path(source).resolve().relative_to(ROOT / "coopmj").with_suffix("").parts
-            )
-            if name not in seen and hasattr(importlib.import_module(name), "SOURCES"):
-                todo.add(name)
-    files.add(Path(exports.__file__).resolve())
-    files.add(Path(exports.__file__).resolve().parent / "build.py")  # the compiler's options
-    assert files == {Path(f).resolve() for f in exports.FILES}
+def test_the_compiled_module_is_keyed_on_the_kernels_folder(monkeypatch):
+    """The exported kernels live in the kernels' folder, whose digest (with this package's
+    table and compiler) the record carries: an edit of any kernel file makes runs pass the
+    compiled module over."""
+    from coopmj import kernels
+
+    for export in exports.EXPORTS.values():
+        module = importlib.import_module(export.module)
+        assert Path(str(module.__file__)).resolve().parent == kernels.FOLDER
+    recorded = exports.sources_sha256()
+    monkeypatch.setattr(exports, "DIGEST", "0" * 64)  # as after an edit of a kernel file
+    assert exports.sources_sha256() != recorded
 
 
 def test_a_compiled_block_releases_the_gil(monkeypatch):

@@ -16,7 +16,7 @@ from coopmj.control import (
     make_graph,
 )
 from coopmj.control.config import CommandLimitsCfg
-from coopmj.plants._compiled import read_robots
+from coopmj.kernels.mujoco_loop import read_robots
 from coopmj.plants.scene import compose_scene, read_states, robot_spec, wheel_slip
 
 FIELDS = (
@@ -188,7 +188,7 @@ def test_compiled_state_read_matches_scene_functions():
 
 
 def test_compiled_floor_contacts_match_scene_function():
-    from coopmj.plants._compiled import floor_contacts_into
+    from coopmj.kernels.mujoco_loop import floor_contacts_into
     from coopmj.plants.scene import floor_contacts
 
     m = 3
@@ -224,9 +224,9 @@ def test_compiled_floor_contacts_match_scene_function():
 
 def test_layouts_are_contiguous_and_named_once():
     """The kernels index packed buffers by the layout constants; the named views are them."""
-    from coopmj.control import layout
     from coopmj.control.controller import ControlOutput
-    from coopmj.plants import _compiled as loop
+    from coopmj.kernels import layout
+    from coopmj.kernels import mujoco_loop as loop
     from coopmj.plants import scene
 
     for columns, width in ((layout.COLUMNS, layout.WIDTH), (loop.STATE_COLUMNS, loop.STATE_WIDTH)):
@@ -245,9 +245,9 @@ def test_layouts_are_contiguous_and_named_once():
 def test_kernel_arguments_are_bound_in_signature_order():
     """The plant binds control_period's arguments from ordered tuples: their fields are the
     kernel's parameters, in order, and observe/hold find theirs among them by name."""
-    from coopmj.control import _compiled as law
-    from coopmj.control.law_pack import LawConstants
-    from coopmj.plants import _compiled as loop
+    from coopmj.kernels import law
+    from coopmj.kernels import mujoco_loop as loop
+    from coopmj.kernels.records import LawConstants
 
     def params(kernel):
         return tuple(inspect.signature(kernel.py_func).parameters)

@@ -11,10 +11,11 @@ import numpy as np
 import pytest
 
 from coopmj.control import Circle, Figure8
-from coopmj.control._compiled_delay import push, received
-from coopmj.control._compiled_reference import chained_reference, pack_reference
 from coopmj.control.delay import MessageHistory
-from coopmj.plants import _ideal_compiled as k
+from coopmj.control.reference import pack_reference
+from coopmj.kernels import ideal as k
+from coopmj.kernels.history import push, received
+from coopmj.kernels.reference import chained_reference
 from coopmj.plants.base import SimulationDiverged
 from coopmj.plants.dop853 import CompiledDop853
 from coopmj.scenario import build, load_scenario

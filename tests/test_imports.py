@@ -99,11 +99,20 @@ def test_the_cycle_finder_finds_a_circle():
 
 
 def test_control_layer_imports_nothing_above_it():
-    """coopmj.control is the paper's laws: it imports no plant, scenario, sim or viz module."""
+    """coopmj.control is the paper's laws: it imports no plant, scenario, sim or viz module,
+    only the kernels below it (the compiled law it evaluates)."""
     graph = _graph()
     for mod, deps in graph.items():
         if mod.startswith("coopmj.control"):
-            outside = {d for d in deps if not d.startswith("coopmj.control")} - {"coopmj.fields"}
+            outside = {d for d in deps if not d.startswith(("coopmj.control", "coopmj.kernels"))}
+            assert not outside - {"coopmj.fields"}, f"{mod} imports {sorted(outside)}"
+
+
+def test_the_kernels_are_the_ground_floor():
+    """coopmj.kernels imports nothing else of the package (its digest keys numba's cache)."""
+    for mod, deps in _graph().items():
+        if mod.startswith("coopmj.kernels"):
+            outside = {d for d in deps if not d.startswith("coopmj.kernels")}
             assert not outside, f"{mod} imports {sorted(outside)}"
 
 

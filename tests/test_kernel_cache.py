@@ -1,17 +1,15 @@
 """numba's on-disk cache cannot hand the fused control loop a stale law.
 
 numba keys a cached kernel on its own source file only, so a kernel that calls into
-another file (the fused loop calls the law) keeps running the old code after that file is
-edited. This edits a copy of the package and runs it in fresh processes, as a developer
-would: first run, edit of the law, second run (see ``plants/_compiled.py`` for the fence).
-The same edit makes the run pass over the kernels compiled at install (``coopmj.aot``)."""
+another file (the fused loop calls the law) would keep running the old code after that
+file is edited. The kernels' cache is therefore keyed on one digest of their folder
+(``coopmj/kernels``). This edits a copy of the package and runs it in fresh processes, as
+a developer would: first run, edit of the law, second run. The same edit makes the run
+pass over the kernels compiled at install (``coopmj.aot``)."""
 
 from __future__ import annotations
 
 import ast
-import importlib
-import importlib.util
-import inspect
 import json
 import os
 import shutil
@@ -25,13 +23,6 @@ import pytest
 import coopmj
 from coopmj import resources
 from coopmj.plants.scene import ROBOT_FILE
-
-KERNEL_MODULES = [
-    "coopmj.control._compiled",
-    "coopmj.plants._compiled",
-    "coopmj.plants._ideal_compiled",
-]
-"""The kernel modules that compile in code from other files, each fenced by its SOURCES."""
 
 # The fused loop's torques at the first control instant (plant construction runs one fused
 # control period), and the compiled law evaluated directly on the same state.
@@ -88,7 +79,7 @@ def test_fused_loop_follows_an_edit_of_the_law(tmp_path):
     # The copy carries the module compiled at install (coopmj.aot), current until the edit.
     assert ahead, "the fused loop should run the kernels compiled ahead of time"
 
-    law = root / "coopmj" / "control" / "_compiled.py"
+    law = root / "coopmj" / "kernels" / "law.py"
     text = law.read_text()
     line = "eta1 = -dis1 - mu * s[j, 0] + w1"
     assert text.count(line) == 1, "the law's eta1 line moved: update this test"
@@ -100,30 +91,40 @@ def test_fused_loop_follows_an_edit_of_the_law(tmp_path):
     assert not ahead, "a module compiled from the old law must be passed over"
 
 
-@pytest.mark.parametrize("module", KERNEL_MODULES)
-def test_recorded_source_hashes_are_current(module):
-    """While a kernel module's SOURCES_SHA256 is stale its kernels run uncached (correct but
-    slow): CI fails until it is updated."""
-    from coopmj.control.fence import REHASH, sources_sha256
+def test_the_kernels_import_nothing_else_from_the_package():
+    """The kernels' folder is the ground floor: its files import only each other (and
+    third-party packages), so its digest covers every line a kernel can compile in."""
+    from coopmj import kernels
 
-    kernels = importlib.import_module(module)
-    assert sources_sha256(kernels.SOURCES) == kernels.SOURCES_SHA256, (
-        f"{module}: the files its kernels compile in have changed; run `{REHASH}` and commit"
-    )
+    for path in sorted(kernels.FOLDER.glob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ImportFrom):
+                assert node.level <= 1, f"{path.name}: imports from outside coopmj/kernels"
+                assert node.level == 1 or not (node.module or "").startswith("coopmj"), (
+                    f"{path.name}: imports {node.module}"
+                )
+            elif isinstance(node, ast.Import):
+                assert not any(a.name.startswith("coopmj") for a in node.names), path.name
 
 
-@pytest.mark.parametrize("module", KERNEL_MODULES)
-def test_the_fence_covers_every_file_the_kernels_import(module):
-    """Every coopmj module a kernel module imports from is in its SOURCES (a kernel can only
-    call into, or fold constants from, what its module imports)."""
-    kernels = importlib.import_module(module)
-    path, package = Path(kernels.__file__), kernels.__package__
-    imported = set()
-    for node in ast.walk(ast.parse(path.read_text())):
-        if isinstance(node, ast.ImportFrom) and (node.level or node.module.startswith("coopmj")):
-            base = importlib.util.resolve_name("." * node.level + (node.module or ""), package)
-            for alias in node.names:  # a submodule, or a name defined in the base module
-                value = getattr(importlib.import_module(base), alias.name)
-                source = value if inspect.ismodule(value) else importlib.import_module(base)
-                imported.add(Path(source.__file__))
-    assert imported <= set(kernels.SOURCES), sorted(map(str, imported - set(kernels.SOURCES)))
+def test_an_edit_of_any_kernel_file_changes_the_cache_folder(tmp_path):
+    """Every file of the folder is in the digest that names numba's cache folder and that
+    the module compiled at install is recorded with."""
+    from coopmj import kernels
+
+    copy = tmp_path / "kernels"
+    shutil.copytree(kernels.FOLDER, copy, ignore=shutil.ignore_patterns("__pycache__"))
+    assert kernels.sources_digest(copy) == kernels.DIGEST
+    for path in sorted(copy.glob("*.py")):
+        text = path.read_text()
+        path.write_text(text + "\n# edited\n")
+        assert kernels.sources_digest(copy) != kernels.DIGEST, path.name
+        path.write_text(text)
+
+
+def test_kernels_cache_under_the_digest():
+    from coopmj import kernels
+    from coopmj.kernels import jit, law
+
+    assert kernels.DIGEST[:16] in jit.CACHE_DIR
+    assert law.local_terms._cache._cache_path.startswith(jit.CACHE_DIR)

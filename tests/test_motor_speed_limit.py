@@ -5,7 +5,14 @@ import mujoco
 import numpy as np
 import pytest
 
-from coopmj.plants._compiled import ADR_CTRL, ADR_WHEEL_QVEL, SATURATED, STATE_WIDTH, TORQUE, hold
+from coopmj.kernels.mujoco_loop import (
+    ADR_CTRL,
+    ADR_WHEEL_QVEL,
+    SATURATED,
+    STATE_WIDTH,
+    TORQUE,
+    hold,
+)
 from coopmj.plants.mujoco_plant import MujocoPlant
 from coopmj.scenario import ScenarioError, build, load_scenario
 from coopmj.sim.loop import build_controller

@@ -9,7 +9,7 @@ import pytest
 
 from coopmj.cli.load import load_setup
 from coopmj.control.controller import ControlOutput
-from coopmj.control.layout import WIDTH
+from coopmj.kernels.layout import WIDTH
 from coopmj.plants.base import Samples
 from coopmj.sim import recorder as recorder_module
 from coopmj.sim.recorder import Recorder

@@ -1,8 +1,8 @@
 """The MuJoCo loop's kernels compiled ahead of time, at install, and their loader.
 
-A run of the MuJoCo plant spends its loop in two numba kernels (``plants/_compiled.py``:
-:func:`~coopmj.plants._compiled.run_periods` and
-:func:`~coopmj.plants._compiled.control_period`). Under numba's JIT every process pays for
+A run of the MuJoCo plant spends its loop in two numba kernels
+(:func:`coopmj.kernels.mujoco_loop.run_periods` and
+:func:`coopmj.kernels.mujoco_loop.control_period`). Under numba's JIT every process pays for
 numba itself (its import and the set-up of its registries at the first cache load, about
 0.9 s on the reference host) and the first run compiles for 14 s, when the main job's
 whole loop takes about a second. So the install compiles these two kernels, unchanged,
@@ -13,8 +13,8 @@ build hook ``hatch_build.py``), and a run calls that module without importing nu
 - :mod:`.exports`: what is compiled and with which argument types (no numba).
 - :mod:`.build`: the compiler (numba's ``pycc``), ``python -m coopmj.aot.build``.
 - :mod:`.load`: the kernels a plant calls: the compiled module while it was built from the
-  sources present (the kernels' files and, transitively, every file their numba cache
-  fences cover: :data:`.exports.FILES`) by this Python, else numba's JIT, as before.
+  sources present (the kernels' folder, :mod:`coopmj.kernels`, and this package's table
+  and compiler) by this Python, else numba's JIT.
   Every argument of a compiled kernel is checked against its exported type before the
   call, since compiled code does not check types.
 

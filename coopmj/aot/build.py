@@ -11,7 +11,8 @@ JIT's ``nogil=True``, the GIL released while a kernel runs. It is compiled for t
 architecture's baseline (pycc's default), not for this machine's CPU as the JIT is: a
 wheel built here then runs on any CPU of the architecture, and the kernels, scalar loops
 around MuJoCo's own calls, lose nothing measurable by it. Beside the module,
-``<module>.json`` records the hash of the sources it was compiled from, the module's file
+``<module>.json`` records the digest of the sources it was compiled from
+(:func:`.exports.sources_sha256`), the module's file
 name and the versions it was compiled with, for :mod:`.load`.
 """
 
@@ -54,10 +55,6 @@ def _signature(export: exports.Export):
     return returns[export.returns](*(_numba_type(a) for a in export.args))
 
 
-_FENCED = ("coopmj.control._compiled", "coopmj.plants._compiled")
-"""The kernel modules whose code the exports compile in, each with its own fence."""
-
-
 def _releasing_gil(flags: type) -> type:
     class Flags(flags):
         def __init__(self, *args, **kwargs):
@@ -73,8 +70,6 @@ def build(folder: Path) -> list[Path]:
     import numba
     import numpy
 
-    from ..control.fence import REHASH, sources_sha256
-
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     with warnings.catch_warnings():
@@ -83,12 +78,6 @@ def build(folder: Path) -> list[Path]:
         from numba.pycc import CC, compiler
 
     digest = exports.sources_sha256()
-    # A kernel module whose fence is stale would compile in callees from numba's cache of
-    # the old sources: refuse, as the tests do.
-    for name in {*_FENCED, *(e.module for e in exports.EXPORTS.values())}:
-        fenced = importlib.import_module(name)
-        if sources_sha256(fenced.SOURCES) != fenced.SOURCES_SHA256:
-            raise RuntimeError(f"{name}'s SOURCES_SHA256 is stale: run `{REHASH}`")
     kernels = {
         name: getattr(importlib.import_module(e.module), e.function).py_func
         for name, e in exports.EXPORTS.items()

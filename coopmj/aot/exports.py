@@ -9,12 +9,13 @@ and serve both the compiler (:mod:`.build`) and the checks of the loader (:mod:`
 
 from __future__ import annotations
 
+import hashlib
 from pathlib import Path
 from typing import NamedTuple
 
-from ..control import fence
+from ..kernels import DIGEST
 
-__all__ = ["EXPORTS", "FILES", "MODULE", "Arg", "Export", "record_path", "sources_sha256"]
+__all__ = ["EXPORTS", "MODULE", "Arg", "Export", "record_path", "sources_sha256"]
 
 MODULE = "_loop"
 """The extension module's name, inside this package (``coopmj.aot._loop``)."""
@@ -48,7 +49,7 @@ def _array(name: str, dtype: str, ndim: int, layout: str = "C", readonly: bool =
 
 _F8, _I8, _I4, _C16 = "float64", "int64", "int32", "complex128"
 
-# LoopArgs (plants/loop_state.py), in order.
+# LoopArgs (kernels/loop_layout.py), in order.
 _LOOP = (
     _array("warnings", _I4, 1, "A"),  # a strided view of MjData's warning structs
     _array("qpos", _F8, 1),
@@ -72,7 +73,7 @@ _LOOP = (
     _array("out", _F8, 2),
     _array("s", _C16, 2),
 )
-# LawConstants (control/law_pack.py), in order.
+# LawConstants (kernels/records.py), in order.
 _LAW = (
     _array("gains", _F8, 1),
     _array("flags", _I8, 1),
@@ -85,7 +86,7 @@ _LAW = (
 
 EXPORTS = {
     "control_period": Export(
-        "coopmj.plants._compiled",
+        "coopmj.kernels.mujoco_loop",
         "control_period",
         (
             Arg("ncon", _I8),
@@ -98,7 +99,7 @@ EXPORTS = {
         "bool",
     ),
     "run_periods": Export(
-        "coopmj.plants._compiled",
+        "coopmj.kernels.mujoco_loop",
         "run_periods",
         (
             Arg("n", _I8),
@@ -123,24 +124,10 @@ EXPORTS = {
 }
 """Exported name -> the kernel and its types."""
 
-_PACKAGE = Path(__file__).resolve().parent.parent
-FILES = tuple(
-    _PACKAGE / name
-    for name in (
-        "plants/_compiled.py",
-        "plants/loop_state.py",
-        "control/_compiled.py",
-        "control/layout.py",
-        "control/command.py",
-        "control/law_pack.py",
-        "control/fence.py",
-        "aot/exports.py",
-        "aot/build.py",
-    )
-)
-"""Every file whose contents the compiled module depends on: the exported kernels' module
-and, transitively, the files its fence covers (``SOURCES``), this table and the
-compiler's options (:mod:`.build`)."""
+_AOT = Path(__file__).resolve().parent
+_OWN = (_AOT / "exports.py", _AOT / "build.py")
+"""The files of this package the compiled module depends on besides the kernels: this
+table and the compiler's options."""
 
 
 def record_path(folder: Path) -> Path:
@@ -150,6 +137,10 @@ def record_path(folder: Path) -> Path:
 
 
 def sources_sha256() -> str:
-    """:func:`..control.fence.sources_sha256` of :data:`FILES`, recorded at build and compared
-    at load: a compiled module is used only with the sources it was compiled from."""
-    return fence.sources_sha256(FILES)
+    """The digest of everything the compiled module is built from: the kernels' folder
+    (:data:`coopmj.kernels.DIGEST`), this table and the compiler's options. Recorded at
+    build and compared at load: a compiled module is used only with its own sources."""
+    digest = hashlib.sha256(DIGEST.encode())
+    for path in _OWN:
+        digest.update(path.read_bytes().replace(b"\r\n", b"\n") + b"\0")
+    return digest.hexdigest()

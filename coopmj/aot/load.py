@@ -2,8 +2,8 @@
 
 :func:`loop_kernels` hands out one :class:`Kernel` per entry of :data:`.exports.EXPORTS`.
 The compiled module (:mod:`.build`) is taken when it is present, was compiled from the
-sources present (:func:`.exports.sources_sha256`: the kernels' files and, transitively,
-every file their numba cache fences cover, the export table and the compiler), by this
+sources present (:func:`.exports.sources_sha256`: the kernels' folder, the export table
+and the compiler), by this
 Python and with the major version of numpy present, and ``COOPMJ_KERNELS`` is not ``jit``;
 otherwise numba's dispatchers are (imported only then). A module that is present but
 stale or unloadable is passed over with a warning that says how to rebuild it.

@@ -19,10 +19,9 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["KNEE", "limit_command", "soft_limit"]
+from ..kernels.records import KNEE
 
-KNEE = 0.8
-"""sat_L is the identity for |x| <= KNEE L."""
+__all__ = ["KNEE", "limit_command", "soft_limit"]
 
 
 def soft_limit(x: np.ndarray, limit: float) -> np.ndarray:

@@ -23,17 +23,17 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ..kernels.layout import COLUMNS, WIDTH
 from . import adaptive, command, creep, kinematic
 from .chained import body_to_chained_inputs, chained_rates, to_chained
 from .config import ControllerCfg
 from .delay import MessageHistory
 from .graph import Graph
-from .layout import COLUMNS, WIDTH
 from .network import Network, NetworkSpec, neighbour_sum
 from .reference import Trajectory
 
 if TYPE_CHECKING:
-    from .law_pack import LawConstants
+    from ..kernels.records import LawConstants
 
 __all__ = ["ControlOutput", "CooperativeController"]
 
@@ -49,7 +49,7 @@ def _column(name: str, doc: str) -> property:
 class ControlOutput:
     """One evaluation of the controller for all m robots.
 
-    All real outputs live in one (m, 23) array, columns :mod:`.layout` (one allocation per
+    All real outputs live in one (m, 23) array, columns :mod:`coopmj.kernels.layout` (one allocation per
     control step, which matters with a few robots); the named fields are views into it."""
 
     __slots__ = ("values", "broadcast")
@@ -99,7 +99,7 @@ class CooperativeController:
         (m,) constant per-sender communication delays delta_i [s]; None or all zero:
         Theorem 1.
     compiled
-        Evaluate in the compiled twin (:mod:`._compiled`, numba) or, False, in the numpy
+        Evaluate in the compiled twin (:mod:`coopmj.kernels.law`, numba) or, False, in the numpy
         reference implementation; both compute the same outputs to rounding.
     torque_limit
         The actuators' limit |tau| <= torque_limit [N m] per wheel, which
@@ -178,9 +178,9 @@ class CooperativeController:
         self._creep_pending = self._creep_state
         compiled = compiled and self.creep is None  # the kernels have no creep estimate
         self.compiled_law: LawConstants | None = None
-        """The law's constants as the kernels of :mod:`._compiled` take them (if compiled)."""
+        """The law's constants as the kernels of :mod:`coopmj.kernels.law` take them (if compiled)."""
         if compiled:
-            from .law_pack import pack_law
+            from ..kernels.records import pack_law
 
             p = cfg
             self.compiled_law = pack_law(
@@ -212,7 +212,7 @@ class CooperativeController:
 
     @property
     def compiled(self) -> bool:
-        """Whether evaluations run in the compiled twin (:mod:`._compiled`)."""
+        """Whether evaluations run in the compiled twin (:mod:`coopmj.kernels.law`)."""
         return self.compiled_law is not None
 
     @cached_property
@@ -220,15 +220,15 @@ class CooperativeController:
         """The compiled twin's module, imported at the first evaluation from Python: a
         plant whose loop is compiled ahead of time (:mod:`coopmj.aot`) calls the law inside
         that loop, and then the run never imports numba."""
-        from . import _compiled
+        from ..kernels import law
 
-        return _compiled
+        return law
 
     @cached_property
     def _read_history(self):
-        """The history's compiled twin (:func:`._compiled_delay.received`), imported as
+        """The history's compiled twin (:func:`coopmj.kernels.history.received`), imported as
         :attr:`_kernels` is."""
-        from ._compiled_delay import received
+        from ..kernels.history import received
 
         return received
 

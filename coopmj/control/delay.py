@@ -71,7 +71,7 @@ class MessageHistory:
 
     def buffers(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(times, values, fill count (1,)): the storage the compiled twin
-        (:mod:`._compiled_delay`) reads and appends to in place. Valid until the next
+        (:mod:`coopmj.kernels.history`) reads and appends to in place. Valid until the next
         :meth:`make_room` or :meth:`push` that has to make room."""
         return self._times, self._values, self._count
 

@@ -190,9 +190,9 @@ class Network:
         self._lost += int(lost.sum())
         held, weights, degree, age = self._out
         stats = self._stats
-        # Store, deliver (newest by send time wins) and weigh, compiled (_compiled_network;
+        # Store, deliver (newest by send time wins) and weigh, compiled (kernels.network;
         # imported here: a run without a network model never imports numba for it).
-        from ._compiled_network import deliver
+        from ..kernels.network import deliver
 
         deliver(
             t,

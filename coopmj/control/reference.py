@@ -16,6 +16,7 @@ from typing import Any, Literal
 
 import numpy as np
 
+from ..kernels.records import CIRCLE, FIGURE8
 from ._arrays import stack_last
 from .chained import to_chained
 
@@ -28,6 +29,7 @@ __all__ = [
     "TrajectoryKind",
     "AssumptionError",
     "check_assumption2",
+    "pack_reference",
 ]
 
 
@@ -310,3 +312,18 @@ def check_assumption2(
         raise AssumptionError(
             f"violates Assumption 2: q_d2 is unbounded (reaches {q2:.3g} m, allowed {q2_bound:g})"
         )
+
+
+def pack_reference(trajectory: Trajectory) -> np.ndarray:
+    """The parameters the compiled reference (:mod:`coopmj.kernels.reference`) reads: (7,)
+    kind, radius, rate, centre x, centre y, heading constant (circle: theta_d at t = 0;
+    figure eight: the middle of its heading's swing). Raises ValueError for a reference
+    without a compiled twin."""
+    if isinstance(trajectory, Circle):
+        kind, const = CIRCLE, float(trajectory.heading(np.zeros(())))
+    elif isinstance(trajectory, Figure8):
+        kind, const = FIGURE8, float(trajectory._mid)
+    else:
+        raise ValueError(f"no compiled twin of the reference {type(trajectory).__name__}")
+    r, w, (cx, cy) = trajectory.radius, trajectory.rate, trajectory.center
+    return np.array([kind, r, w, cx, cy, const, 0.0])

@@ -1,5 +1,5 @@
 """The ideal plant's compiled integrator: scipy's DOP853 on the closed loop, run in the
-kernels of :mod:`._ideal_compiled` a record interval per call.
+kernels of :mod:`coopmj.kernels.ideal` a record interval per call.
 
 It holds the solver's state between calls (time, step size, the last step's stages and
 dense output) and the buffers the kernels work in; the controller's broadcast history,
@@ -11,9 +11,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..control._compiled_reference import pack_reference
 from ..control.controller import CooperativeController
-from . import _ideal_compiled as k
+from ..control.reference import pack_reference
+from ..kernels import ideal as k
 from .base import SimulationDiverged
 
 __all__ = ["CompiledDop853"]

@@ -117,7 +117,7 @@ class IdealPlant:
 
     def _rhs(self, t: float, y: np.ndarray) -> np.ndarray:
         """y' of the closed loop: (6) driven by the law's torques, and (19) (the compiled
-        twin is :func:`._ideal_compiled.rhs`)."""
+        twin is :func:`coopmj.kernels.ideal.rhs`)."""
         self._evaluations += 1
         pose, nu, a_hat = self._split(y)
         out = self.controller.evaluate(t, pose, nu, a_hat)

@@ -1,7 +1,7 @@
 """MuJoCo's C library for compiled code: ``mj_step``'s address and views of what ``mjData``
 keeps outside the arrays the Python bindings hand out (the contact count and the contacts).
 
-The compiled block loop (:func:`._compiled.run_periods`) calls ``mj_step`` itself, so it
+The compiled block loop (:func:`coopmj.kernels.mujoco_loop.run_periods`) calls ``mj_step`` itself, so it
 must read after each control period what the plant reads through the bindings today:
 ``d.ncon`` (a plain int of the struct, not an array view) and ``d.contact`` (an array in
 the arena, whose address the struct holds in its ``contact`` field and which MuJoCo may
@@ -14,7 +14,7 @@ taken (:class:`Unavailable`), never that it runs on a wrong layout.
 A fatal MuJoCo error (not a warning) inside the compiled loop ends the process with
 MuJoCo's message: the bindings turn it into a Python exception only around their own
 calls. Warnings (an unstable state, a full contact buffer) go through the installed
-warning handler as before and stop the run as before (:func:`._compiled.observe`).
+warning handler as before and stop the run as before (:func:`coopmj.kernels.mujoco_loop.observe`).
 """
 
 from __future__ import annotations

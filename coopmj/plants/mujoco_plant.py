@@ -8,13 +8,13 @@ clipped to the controller's projection box (if any) after each period.
 The true masses and inertias exist only inside the compiled model.
 
 Between two physics calls the loop makes one compiled call
-(:func:`._compiled.control_period`; compiled at install, or by numba: :mod:`coopmj.aot`)
+(:func:`coopmj.kernels.mujoco_loop.control_period`; compiled at install, or by numba: :mod:`coopmj.aot`)
 when it can: the controller compiled, every broadcast received at once, no sensor noise.
 Otherwise (delays, noise, the numpy controller) the same steps run one by one from Python;
 the tests check both paths agree.
 
 With that call, whole blocks of periods up to the time the plant is advanced to run in one
-compiled call that also steps MuJoCo, through its C API (:func:`._compiled.run_periods`,
+compiled call that also steps MuJoCo, through its C API (:func:`coopmj.kernels.mujoco_loop.run_periods`,
 :mod:`.mujoco_c`; ``cfg.compiled_physics``, see docs/performance.md): the same run, bit for
 bit, as calling ``mj_step`` from Python period by period, without the Python in between.
 """
@@ -33,13 +33,9 @@ import numpy as np
 from ..aot.load import loop_kernels
 from ..control import adaptive
 from ..control.controller import ControlOutput, CooperativeController
-from ..control.layout import A_HAT_DOT, TAU, WIDTH
 from ..heap import trim_heap
-from . import mujoco_c
-from .base import PlantMetrics, Samples, SimulationDiverged, Snapshot
-from .config import InitialState, MujocoPlantCfg
-from .events import EventSchedule
-from .loop_state import (
+from ..kernels.layout import A_HAT_DOT, TAU, WIDTH
+from ..kernels.loop_layout import (
     BLOCK_DONE,
     BLOCK_LAYOUT,
     COUNTERS,
@@ -47,6 +43,10 @@ from .loop_state import (
     STATE_WIDTH,
     LoopArgs,
 )
+from . import mujoco_c
+from .base import PlantMetrics, Samples, SimulationDiverged, Snapshot
+from .config import InitialState, MujocoPlantCfg
+from .events import EventSchedule
 from .scene import compose_scene, effective_parameters, read_states, robot_spec, settle
 
 __all__ = ["MujocoPlant", "SLIP_THRESHOLD", "mujoco_warnings"]
@@ -70,7 +70,7 @@ def motor_back_emf(model: mujoco.MjModel, index, cfg: MujocoPlantCfg) -> float:
     ``ctrl - k omega`` on its wheel hinge (velocity-dependent bias, integrated implicitly by
     ``implicitfast`` like any actuator damping), so that a wheel spinning free under a
     voltage-limited drive tends to the no-load speed instead of running away. The drive's
-    side (adding k omega to the command, clipping the voltage) is :func:`._compiled.hold`."""
+    side (adding k omega to the command, clipping the voltage) is :func:`coopmj.kernels.mujoco_loop.hold`."""
     if cfg.no_load_speed is None:
         return 0.0
     if cfg.torque_limit is None:
@@ -194,7 +194,7 @@ class MujocoPlant:
         geom_info = np.column_stack(
             [idx.geom_role, idx.geom_robot, model.body_jntadr[model.geom_bodyid]]
         ).astype(np.int64)
-        # MuJoCo's warning counters: any rise stops the run (see _compiled.observe).
+        # MuJoCo's warning counters: any rise stops the run (see kernels.mujoco_loop.observe).
         self._warnings = d.warning.number
         self._warnings0 = self._warnings.copy()
         loop = LoopArgs(
@@ -233,12 +233,12 @@ class MujocoPlant:
             kernels = loop_kernels()
             self.kernels_compiled_ahead = kernels.compiled
             """Whether the loop runs the kernels compiled at install (else numba's JIT)."""
-            # control_period's arguments after the per-period ones (loop_state.PER_CALL).
+            # control_period's arguments after the per-period ones (loop_layout.PER_CALL).
             self._period_args: tuple = (*loop, *law)
             self._control_period = kernels.control_period.bind(self._period_args)
         else:
             # The period's steps one by one from Python, with numba's kernels.
-            from ._compiled import bound, hold, integrate_estimates, observe
+            from ..kernels.mujoco_loop import bound, hold, integrate_estimates, observe
 
             self.kernels_compiled_ahead = False
             observe_args = bound(observe, loop, skip=3)  # after the contacts
@@ -248,7 +248,7 @@ class MujocoPlant:
             self._integrate_estimates = integrate_estimates
             self._period_args = ()
         self._references, self._reference_k0 = np.empty((0, 8)), 0
-        # run_periods' arguments after the per-block ones (loop_state.PER_BLOCK), when whole
+        # run_periods' arguments after the per-block ones (loop_layout.PER_BLOCK), when whole
         # blocks of periods, physics included, run in one compiled call.
         block_args = self._bind_blocks() if self.fused and cfg.compiled_physics else ()
         self.compiled_physics = bool(block_args)

@@ -56,9 +56,9 @@ def _formation_errors(
 ) -> np.ndarray:
     """:func:`formation_error` of every sample (n, m, 3), of the robots at 1 in ``active``
     (n, m) if given (none or one active: 0): in one compiled pass for many robots
-    (:mod:`._compiled_errors`), else all pairs at once, or per sample with ``active``."""
+    (:mod:`coopmj.kernels.pairwise`), else all pairs at once, or per sample with ``active``."""
     if pose.shape[1] > 64:
-        from ._compiled_errors import formation_errors  # numba: only for many robots
+        from ..kernels.pairwise import formation_errors  # numba: only for many robots
 
         return formation_errors(
             np.ascontiguousarray(pose, dtype=float),

@@ -1,22 +1,19 @@
-"""Compiled delivery of the network model (numba): what :meth:`.network.Network.exchange`
+"""Compiled delivery of the network model (numba): what :meth:`coopmj.control.network.Network.exchange`
 does once per control instant after its random draws, in one call instead of some forty
 small numpy operations (about 200 us for a ring of five, a third of a control period's
 physics).
-
-It compiles in nothing from other files, so numba's own cache (keyed on this file) is
-enough: no hash fence as in :mod:`._compiled`.
 """
 
 from __future__ import annotations
 
 import math
 
-import numba
+from .jit import kernel
 
 __all__ = ["deliver"]
 
 
-@numba.njit(cache=True, nogil=True)
+@kernel
 def deliver(
     t,
     slot,

@@ -1,12 +1,12 @@
 """The MuJoCo plant's compiled loop: its buffers' layout and its arguments (no numba here).
 
-The kernels of :mod:`._compiled` (numba's, or the same kernels compiled ahead of time by
-:mod:`coopmj.aot`) and the plant that binds their arguments (:mod:`.mujoco_plant`) share
-these column indices, codes and argument orders; the plant imports them from here, so a
-run whose loop was compiled ahead of time never imports numba. The kernels fold these
-constants in, so this file is in their fence (``_compiled.SOURCES``).
+The kernels of :mod:`.mujoco_loop` (numba's, or the same kernels compiled ahead of time
+by :mod:`coopmj.aot`) and the plant that binds their arguments
+(:mod:`coopmj.plants.mujoco_plant`) share these column indices, codes and argument orders;
+the plant imports them from here, so a run whose loop was compiled ahead of time never
+imports numba.
 
-Packed arguments (bound once by :class:`.mujoco_plant.MujocoPlant` as :class:`LoopArgs`):
+Packed arguments (bound once by :class:`coopmj.plants.mujoco_plant.MujocoPlant` as :class:`LoopArgs`):
 
 - ``robot_adr`` (m, 6) int: columns :data:`ADR_QPOS`, :data:`ADR_QVEL`,
   :data:`ADR_WHEEL_QVEL` (2) and :data:`ADR_CTRL` (2), wheels (right, left);
@@ -51,10 +51,10 @@ COUNTERS = 5
 
 
 class LoopArgs(NamedTuple):
-    """The plant's arguments of :func:`._compiled.control_period`, bound once, in its order:
-    after :data:`PER_CALL`, before the law's :class:`..control.law_pack.LawConstants`.
-    :func:`._compiled.observe` and :func:`._compiled.hold` take theirs from it by name
-    (:func:`._compiled.bound`)."""
+    """The plant's arguments of :func:`.mujoco_loop.control_period`, bound once, in its order:
+    after :data:`PER_CALL`, before the law's :class:`.records.LawConstants`.
+    :func:`.mujoco_loop.observe` and :func:`.mujoco_loop.hold` take theirs from it by name
+    (:func:`.mujoco_loop.bound`)."""
 
     warnings: np.ndarray
     """MjData's warning counters (``data.warning.number``)."""
@@ -91,7 +91,7 @@ class LoopArgs(NamedTuple):
 
 
 PER_CALL = ("ncon", "contact_geom", "contact_pos", "ref")
-""":func:`._compiled.control_period`'s first arguments, which change every period."""
+""":func:`.mujoco_loop.control_period`'s first arguments, which change every period."""
 
 
 # run_periods' status: every period run, MuJoCo warned or the state or torques are not
@@ -99,4 +99,4 @@ PER_CALL = ("ncon", "contact_geom", "contact_pos", "ref")
 BLOCK_DONE, BLOCK_DIVERGED, BLOCK_LAYOUT = 0, 1, 2
 
 PER_BLOCK = ("n", "refs", "first", "marks", "taken_state", "taken_out", "taken_s")
-""":func:`._compiled.run_periods`' first arguments, which change every call."""
+""":func:`.mujoco_loop.run_periods`' first arguments, which change every call."""

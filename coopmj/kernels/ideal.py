@@ -1,11 +1,11 @@
 """Compiled kernels of the ideal plant (numba): the closed loop's right-hand side and
 scipy's DOP853 around it, so that a whole record interval runs in one call.
 
-The right-hand side (:func:`rhs`) is :meth:`.ideal.IdealPlant`'s reduced model (6) with the
-project's compiled law (``control/_compiled.py``: laws (13)-(14) / (20)-(21) under
+The right-hand side (:func:`rhs`) is :meth:`coopmj.plants.ideal.IdealPlant`'s reduced model (6) with
+the law (:mod:`.law`: laws (13)-(14) / (20)-(21) under
 (18)-(19), command limits, projection, freeze) evaluated on the estimates clipped to the
-projection box, the reference from its compiled twin and, with delays, the broadcasts read
-from the stored history by its compiled twin.
+projection box, the reference (:mod:`.reference`) and, with delays, the broadcasts read
+from the stored history (:mod:`.history`).
 
 The integrator (:func:`advance`) is scipy's ``DOP853`` step for step: the same tableau
 (passed in from ``scipy.integrate.DOP853``, :class:`Tableau`), initial step selection,
@@ -14,50 +14,24 @@ factors 0.2 to 10, no growth right after a rejection), minimum step and ``max_st
 the order of floating-point sums differs (loops here, BLAS there). Where scipy builds the
 dense output after every step, this builds it only for a step that holds the requested
 time, and evaluates it there alone.
-
-The fence: the kernels call the law and the two twins and fold the output layout, files
-numba's cache does not watch (it keys a kernel on its own file only). So this module
-records their hash, :data:`SOURCES_SHA256`, and caches its kernels only while it is
-current; after an edit of any of them, run ``python -m coopmj.plants._compiled --rehash``.
 """
 
 from __future__ import annotations
 
 import math
-from pathlib import Path
 from typing import NamedTuple
 
-import numba
 import numpy as np
 
-from ..control import _compiled as law
-from ..control import _compiled_delay as delay
-from ..control import _compiled_reference as reference
-from ..control import fence, layout
-from ..control._compiled import evaluate_current, finish_law, local_terms
-from ..control._compiled_delay import push, received
-from ..control._compiled_reference import chained_reference
-from ..control.fence import cache_while_current
-
-SOURCES = (
-    Path(layout.__file__),
-    Path(law.__file__),
-    Path(reference.__file__),
-    Path(delay.__file__),
-    Path(fence.__file__),
-)
-"""The files other than this one whose contents the kernels compile in, or that this module
-imports from (the fence)."""
-SOURCES_SHA256 = "502091b7867f985b3c06128d20aa7ede212ae654ec2c3132f9c783e6e1245a7c"
-"""Their :func:`..control.fence.sources_sha256` when this file was last updated."""
+from . import layout
+from .history import push, received
+from .jit import kernel
+from .law import evaluate_current, finish_law, local_terms
+from .reference import chained_reference
 
 # error_model="numpy": a division by zero gives inf or NaN, as in scipy's numpy arithmetic,
 # so a diverging run ends in the same non-finite state or too small step, not an exception.
-_JIT = dict(
-    cache=cache_while_current(__name__, SOURCES, SOURCES_SHA256),
-    nogil=True,
-    error_model="numpy",
-)
+_JIT = dict(error_model="numpy")
 
 # scipy.integrate._ivp.rk: the step-size controller's constants.
 SAFETY, MIN_FACTOR, MAX_FACTOR = 0.9, 0.2, 10.0
@@ -112,7 +86,7 @@ def dop853_tableau() -> Tableau:
     )
 
 
-@numba.njit(**_JIT)
+@kernel(**_JIT)
 def work_arrays(m):
     """Scratch arrays of one right-hand side evaluation for m robots: pose, nu, a_hat,
     the reference, the law's outputs, its broadcasts s and those received, q3, z, Delta."""
@@ -130,7 +104,7 @@ def work_arrays(m):
     )
 
 
-@numba.njit(**_JIT)
+@kernel(**_JIT)
 def split(y, bounds, clip, pose, nu, a_hat):
     """The state y = (poses, body velocities, estimates) into its parts, the estimates
     clipped to the projection box ``bounds`` when ``clip`` (:meth:`.ideal.IdealPlant`)."""
@@ -146,7 +120,7 @@ def split(y, bounds, clip, pose, nu, a_hat):
             a_hat[j, i] = a
 
 
-@numba.njit(**_JIT)
+@kernel(**_JIT)
 def rhs(t, y, model, clip, refp, hist, law, w, dydt):
     """y' of the closed loop at (t, y) into ``dydt``: (6) driven by the law's torques,
     x' = v cos(theta), y' = v sin(theta), theta' = omega, m_j v' = (tau_r + tau_l) / R,
@@ -200,7 +174,7 @@ def rhs(t, y, model, clip, refp, hist, law, w, dydt):
         dydt[5 * m + 2 * j + 1] = out[j, layout.A_HAT_DOT + 1]
 
 
-@numba.njit(**_JIT)
+@kernel(**_JIT)
 def _rms(x, scale):
     """scipy's ``norm(x / scale)``: the root mean square."""
     total = 0.0
@@ -210,7 +184,7 @@ def _rms(x, scale):
     return math.sqrt(total) / math.sqrt(x.shape[0])
 
 
-@numba.njit(**_JIT)
+@kernel(**_JIT)
 def start(solver, y, f, K, model, clip, refp, hist, law):
     """scipy's ``RungeKutta.__init__``: f = y'(t0, y0), then ``select_initial_step``
     (Hairer, Norsett & Wanner, Sec. II.4) for the error estimator's order 7."""
@@ -241,7 +215,7 @@ def start(solver, y, f, K, model, clip, refp, hist, law):
     solver[NFEV] += 2
 
 
-@numba.njit(**_JIT)
+@kernel(**_JIT)
 def _stage_state(y, K, A, s, h, out):
     """out = y + h sum_{j < s} A[s, j] K[j] (the state at which stage s is evaluated)."""
     for i in range(y.shape[0]):
@@ -251,7 +225,7 @@ def _stage_state(y, K, A, s, h, out):
         out[i] = y[i] + acc * h
 
 
-@numba.njit(**_JIT)
+@kernel(**_JIT)
 def step(solver, y, f, y_old, K, tab, model, clip, refp, hist, law, w, ytmp):
     """One accepted step of scipy's ``RungeKutta._step_impl`` with DOP853's error norm:
     y, f advanced in place (the previous y into ``y_old``, the stages in ``K``). Returns
@@ -329,7 +303,7 @@ def step(solver, y, f, y_old, K, tab, model, clip, refp, hist, law, w, ytmp):
     return True
 
 
-@numba.njit(**_JIT)
+@kernel(**_JIT)
 def dense_coefficients(solver, y, f, y_old, K, F, tab, model, clip, refp, hist, law, w, ytmp):
     """scipy's ``DOP853._dense_output_impl`` for the last step: its 3 extra stages into K,
     the interpolant's coefficients into F (7, n)."""
@@ -353,7 +327,7 @@ def dense_coefficients(solver, y, f, y_old, K, F, tab, model, clip, refp, hist, 
     solver[DENSE] = 1.0
 
 
-@numba.njit(**_JIT)
+@kernel(**_JIT)
 def dense_value(solver, y_old, F, t, out):
     """scipy's ``Dop853DenseOutput`` at t, in the last step, into ``out``."""
     x = (t - solver[T_OLD]) / (solver[T] - solver[T_OLD])
@@ -365,7 +339,7 @@ def dense_value(solver, y_old, F, t, out):
         out[i] = v + y_old[i]
 
 
-@numba.njit(**_JIT)
+@kernel(**_JIT)
 def commit(t, y, refp, hist, law, w):
     """Store the broadcasts at an accepted step's (t, y) in the history (delays only):
     :meth:`.ideal.IdealPlant`'s commit. Returns False if the history is full."""
@@ -378,7 +352,7 @@ def commit(t, y, refp, hist, law, w):
     return push(times, values, count, t, s)
 
 
-@numba.njit(**_JIT)
+@kernel(**_JIT)
 def advance(t_end, solver, y, f, y_old, K, F, tab, model, clip, refp, hist, law, y_out):
     """:meth:`.ideal.IdealPlant.advance`: step until t >= t_end (less 1e-12), storing the
     broadcasts of each accepted step (at a third and two thirds of it, from its dense

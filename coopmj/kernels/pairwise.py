@@ -1,26 +1,24 @@
-"""Compiled twin of :func:`.errors.formation_error` over a whole run (numba), for the
+"""Compiled twin of :func:`coopmj.sim.errors.formation_error` over a whole run (numba), for the
 recorder's formation-error series of many robots.
 
-:func:`.errors.formation_error` compares only the convex hull's vertices (scipy's Qhull)
+:func:`coopmj.sim.errors.formation_error` compares only the convex hull's vertices (scipy's Qhull)
 beyond 64 robots; called once per sample from Python, that took 78 ms for a 10 s run of
 100 robots, 2.6 % of the run's loop. Here every pair is compared in one compiled pass
 (O(n m^2), about a nanosecond a pair), which gives the same maximum exactly.
-
-Its kernels compile in nothing from other files, so numba's own cache (keyed on this
-file) is enough.
 """
 
 from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
+
+from .jit import kernel
 
 __all__ = ["formation_errors"]
 
 
-@numba.njit(cache=True, nogil=True)
+@kernel
 def formation_errors(pose: np.ndarray, offsets: np.ndarray, active: np.ndarray) -> np.ndarray:
     """(n,) eq. (22) of every sample of ``pose`` (n, m, 3) with ``offsets`` (m, 2): the
     largest distance between two of the points e_j = (x_j, y_j) - p_j. ``active`` (n, m)

@@ -1,49 +1,30 @@
-"""Compiled twin of :meth:`.reference.Trajectory.chained_reference` (numba), for the ideal
-plant's compiled right-hand side, which asks for the reference at every Runge-Kutta stage.
+"""The reference (8) and its derivatives (numba), for the compiled loops, which ask for it
+at every control period (MuJoCo) or Runge-Kutta stage (the ideal plant).
 
-:mod:`.reference` is the readable definition (eq. 8); this file computes the same
+:mod:`coopmj.control.reference` is the readable definition (eq. 8); this file computes the same
 (q_d1, q_d2, q_d3, w1, w1', w1'', w2, w2') for the two admissible families, the circle (its
 closed form) and the figure eight (the generic jet from the position's derivatives), at
-one time. The tests check both agree to rounding.
-
-Its kernels compile in nothing from other files, so numba's own cache (keyed on this
-file) is enough: no fence (see :func:`.fence.cache_while_current`).
+one time, from the parameters :func:`coopmj.control.reference.pack_reference` packs. The
+tests check both agree to rounding.
 """
 
 from __future__ import annotations
 
 import math
 
-import numba
 import numpy as np
 
-from .reference import Circle, Figure8, Trajectory
-
-CIRCLE, FIGURE8 = 0.0, 1.0
-"""The families, as the first entry of the packed parameters."""
+from .jit import kernel
+from .records import CIRCLE
 
 
-def pack_reference(trajectory: Trajectory) -> np.ndarray:
-    """(7,) kind, radius, rate, centre x, centre y, heading constant (circle: theta_d at
-    t = 0; figure eight: the middle of its heading's swing). Raises ValueError for a
-    reference without a compiled twin."""
-    if isinstance(trajectory, Circle):
-        kind, const = CIRCLE, float(trajectory.heading(np.zeros(())))
-    elif isinstance(trajectory, Figure8):
-        kind, const = FIGURE8, float(trajectory._mid)
-    else:
-        raise ValueError(f"no compiled twin of the reference {type(trajectory).__name__}")
-    r, w, (cx, cy) = trajectory.radius, trajectory.rate, trajectory.center
-    return np.array([kind, r, w, cx, cy, const, 0.0])
-
-
-@numba.njit(cache=True, nogil=True)
+@kernel
 def _harmonic(amplitude, rate, t, k):
-    """d^k/dt^k of amplitude sin(rate t) (:func:`.reference._harmonic`, phase 0)."""
+    """d^k/dt^k of amplitude sin(rate t) (:func:`coopmj.control.reference._harmonic`, phase 0)."""
     return amplitude * rate**k * math.sin(rate * t + 0.0 + k * np.pi / 2)
 
 
-@numba.njit(cache=True, nogil=True)
+@kernel
 def chained_reference(params, t, out):
     """(q_d1, q_d2, q_d3, w1, w1', w1'', w2, w2') at time t into ``out`` (8,) (eq. 8)."""
     r, w, cx, cy, const = params[1], params[2], params[3], params[4], params[5]

@@ -1,24 +1,22 @@
-"""Compiled twin of :class:`.delay.MessageHistory`'s storage and read-out (numba), for the
-ideal plant's compiled integrator, which stores a broadcast after every accepted step and
+"""The delayed broadcasts of laws (20)-(21): storage and read-out (numba), for the ideal
+plant's compiled integrator, which stores a broadcast after every accepted step and
 reads the delayed ones at every Runge-Kutta stage (laws (20)-(21), Theorem 2).
 
-The kernels work on the history's own buffers (:meth:`.delay.MessageHistory.buffers`), so
-the Python object and the kernels see one history; :mod:`.delay` is the readable
-definition (Hermite interpolation from values and derivatives: cubic between samples, or
+The kernels work on the history's own buffers
+(:meth:`coopmj.control.delay.MessageHistory.buffers`), so the Python object and the
+kernels see one history; :mod:`coopmj.control.delay` is the readable definition (Hermite interpolation from values and derivatives: cubic between samples, or
 degree 7 over a solver step's four nodes) and the tests check both read the same values
 to rounding.
-
-Its kernels compile in nothing from other files, so numba's own cache (keyed on this
-file) is enough: no fence (see :func:`.fence.cache_while_current`).
 """
 
 from __future__ import annotations
 
-import numba
 import numpy as np
 
+from .jit import kernel
 
-@numba.njit(cache=True, nogil=True)
+
+@kernel
 def push(times, values, count, t, s):
     """:meth:`.delay.MessageHistory.push` of the broadcasts ``s`` made at time t, into the
     buffers (``count`` (1,) their fill, updated). Returns False, storing nothing, when they
@@ -36,7 +34,7 @@ def push(times, values, count, t, s):
     return True
 
 
-@numba.njit(cache=True, nogil=True)
+@kernel
 def received(times, values, count, delays, h, step_nodes, t, current, out):
     """:meth:`.delay.MessageHistory.received`: what each sender's neighbours hold at time t,
     s_i(t - delta_i) with its derivative as the imaginary part over ``h``, into ``out``;
@@ -101,7 +99,7 @@ def received(times, values, count, delays, h, step_nodes, t, current, out):
             out[i, k] = value + 1j * h * rate
 
 
-@numba.njit(cache=True, nogil=True)
+@kernel
 def _lagrange(times, first, t, out):
     """For :func:`.delay.hermite7` on the step whose nodes start at sample ``first``: row q
     of ``out`` (4, 4) gets L_q(t), L_q'(t), L_q'(t_q) and t - t_q."""

@@ -1,59 +1,42 @@
-"""Compiled twin of :meth:`CooperativeController.evaluate` (numba), for the control loop.
+"""Laws (13)-(14) / (20)-(21) under (18)-(19), with every option, compiled (numba).
 
-The numpy modules (:mod:`.kinematic`, :mod:`.adaptive`, ...) are the readable reference
-implementation of laws (13)-(14), (18)-(19), (20)-(21); this file computes exactly the same
-thing robot by robot in two compiled passes, because with a few robots the per-call cost
-of ~100 small numpy operations (about 150 us) dwarfs MuJoCo's physics step. The tests check
-both paths agree to rounding at random states for every law option.
+This is the law every run evaluates: the MuJoCo loop (:mod:`.mujoco_loop`), the ideal
+plant (:mod:`.ideal`) and :meth:`coopmj.control.controller.CooperativeController.evaluate`
+all call these kernels. It works robot by robot in two passes:
 
-Pass 1 (:func:`local_terms`) is what robot j computes from its own state: z_j, Delta_j and
-its broadcast s_j, all lifted to complex numbers x + i h x' (see :mod:`.controller`).
-Pass 2 (:func:`cooperative_law`) combines the broadcasts as received with the own terms.
+- pass 1 (:func:`local_terms`) is what robot j computes from its own state: the chained
+  state (7), the errors (9)-(10), Delta_j and its broadcast s_j;
+- pass 2 (:func:`cooperative_law`) combines the broadcasts as received with the own terms:
+  (13)-(14) or (20)-(21), then (18)-(19) and the options beyond the paper.
 
-The constants travel packed (:class:`.law_pack.LawConstants`, built by
-:func:`.law_pack.pack_law`), because a call's cost grows with its number of arguments
-(about 0.15 us each) and the loop makes one call per control step.
+Every time-varying input is lifted to a complex number x + i h x', x' its known time
+derivative, so one evaluation in complex arithmetic gives each output and, from the
+imaginary part over h, its exact time derivative (eta', nu_d' for (18)-(19)); see
+docs/math.md.
 
-numba's on-disk cache keys a kernel on the contents of its own file only, so the kernels
-here are cached only while :data:`SOURCES_SHA256` matches the files in :data:`SOURCES`
-(the output layout and the command knee they fold in); see
-:func:`.fence.cache_while_current`.
+The constants travel packed (:class:`.records.LawConstants`, built by
+:func:`.records.pack_law`), because a call's cost grows with its number of arguments
+(about 0.15 us each) and the loop makes one call per control period.
 """
 
 from __future__ import annotations
 
 import cmath
 import math
-from pathlib import Path
 
-import numba
 import numpy as np
 
-from . import command, fence, law_pack, layout
-from .command import KNEE
-from .fence import cache_while_current
-from .law_pack import DIRECTIONAL_AT_LIMIT, STOP_AT_LIMIT
+from .jit import kernel
 from .layout import A_HAT_DOT, DELTA, E_NU, ETA, ETA_DOT, FORCE, NU_D, NU_D_DOT, TAU, Z_DOT, Z
+from .records import DIRECTIONAL_AT_LIMIT, KNEE, STOP_AT_LIMIT
 
-SOURCES = (
-    Path(layout.__file__),
-    Path(command.__file__),
-    Path(law_pack.__file__),
-    Path(fence.__file__),
-)
-"""The files other than this one whose contents the kernels compile in (the layout, KNEE,
-the packed constants' codes) or that this module imports from (the fence)."""
-SOURCES_SHA256 = "041f57b2a5c0e345e319f0f5cb6ac50c1b7ee6790bbf6ec04583f8ca9106ac3b"
-"""Their :func:`.fence.sources_sha256` when this file was last updated (:data:`.fence.REHASH`)."""
-
-_JIT = dict(
-    cache=cache_while_current(__name__, SOURCES, SOURCES_SHA256), nogil=True, fastmath=False
-)
+_JIT = dict(fastmath=False)
 
 
-@numba.njit(**_JIT)
+@kernel(**_JIT)
 def soft_limit(x, limit):
-    """:func:`.command.soft_limit` on one complex-lifted value (identity when limit is inf)."""
+    """The command limit sat_L (docs/command_limits.md) on one complex-lifted value (the
+    identity when ``limit`` is inf)."""
     a = KNEE * limit
     if abs(x.real) <= a:
         return x
@@ -62,7 +45,7 @@ def soft_limit(x, limit):
     return sign * (a + span * cmath.tanh((sign * x - a) / span))
 
 
-@numba.njit(**_JIT)
+@kernel(**_JIT)
 def local_terms(pose, nu, ref, gains, robot, q3_out, z_out, delta_out, s_out):
     """Chained state (7), errors (9)-(10), Delta_j and s_j = (z1 + Delta, z2), complex-lifted.
 
@@ -92,7 +75,7 @@ def local_terms(pose, nu, ref, gains, robot, q3_out, z_out, delta_out, s_out):
         s_out[j, 0], s_out[j, 1] = z1 + delta, z2
 
 
-@numba.njit(**_JIT)
+@kernel(**_JIT)
 def cooperative_law(
     nu,
     a_hat,
@@ -116,8 +99,7 @@ def cooperative_law(
 ):
     """Laws (13)-(14) / (20)-(21) with ``received`` neighbour broadcasts, then (18)-(19),
     optionally projected onto ``bounds`` and stopped (wholly or directionally) at the torque
-    limit (beyond the paper: :func:`.adaptive.project_rate`, :func:`.adaptive.freeze_saturated`,
-    :func:`.adaptive.stop_saturating`)."""
+    limit (beyond the paper: docs/robust_adaptation.md)."""
     k3, K1, K2, G1, G2, h = gains[0], gains[1], gains[2], gains[3], gains[4], gains[5]
     limit = gains[8]
     corrected, chained_gain, kinematic, adapt = flags[0], flags[1], flags[2], flags[3]
@@ -190,7 +172,7 @@ def cooperative_law(
                         a_hat_dot_out[j, 1] = 0.0
 
 
-@numba.njit(**_JIT)
+@kernel(**_JIT)
 def finish_law(
     nu,
     a_hat,
@@ -249,7 +231,7 @@ def finish_law(
             out[j, E_NU + i] = nu[j, i] - nu_d[j, i].real
 
 
-@numba.njit(**_JIT)
+@kernel(**_JIT)
 def evaluate_current(
     pose, nu, a_hat, ref, gains, flags, bounds, robot, indptr, cols, weights, out, s
 ):

@@ -1,10 +1,9 @@
 """Column layout of the controller's output buffer, shared by Python and the kernels.
 
 One evaluation for m robots fills one (m, :data:`WIDTH`) float array
-(:class:`.controller.ControlOutput` names its views); the compiled twin
-(:mod:`._compiled`) and the MuJoCo plant's loop write and read it by these first columns.
-They are plain module-level ints, so numba folds them into the kernels as compile-time
-constants (the kernels' cache fence covers this file: see :mod:`..plants._compiled`).
+(:class:`coopmj.control.controller.ControlOutput` names its views); the law
+(:mod:`.law`) and the plants' loops write and read it by these first columns. They are
+plain module-level ints, so numba folds them into the kernels as compile-time constants.
 """
 
 from __future__ import annotations

@@ -1,12 +1,11 @@
-"""The law's constants packed as the compiled kernels take them (no numba here).
+"""The law's constants packed as the kernels take them, and the codes they fold in (no
+numba here).
 
-The compiled twin of the controller (:mod:`._compiled`) and the plants' compiled loops take
-the constants of laws (13)-(14) / (20)-(21) and (18)-(19) as a few arrays
-(:class:`LawConstants`), because a call's cost grows with its number of arguments (about
-0.15 us each) and the loop makes one call per control period. Packing them is plain numpy,
-so a run whose kernels were compiled ahead of time (:mod:`coopmj.aot`) never imports
-numba; the kernels read the ``*_AT_LIMIT`` codes below, so this file is in their fence
-(``_compiled.SOURCES``).
+The law (:mod:`.law`) and the plants' compiled loops take the constants of laws
+(13)-(14) / (20)-(21) and (18)-(19) as a few arrays (:class:`LawConstants`), because a
+call's cost grows with its number of arguments (about 0.15 us each) and the loop makes one
+call per control period. Packing them is plain numpy, so a run whose kernels were compiled
+ahead of time (:mod:`coopmj.aot`) never imports numba.
 """
 
 from __future__ import annotations
@@ -18,6 +17,9 @@ import numpy as np
 
 __all__ = [
     "ADAPT_AT_LIMIT",
+    "CIRCLE",
+    "FIGURE8",
+    "KNEE",
     "DIRECTIONAL_AT_LIMIT",
     "STOP_AT_LIMIT",
     "LawConstants",
@@ -25,12 +27,20 @@ __all__ = [
 ]
 
 
+KNEE = 0.8
+"""The command limit sat_L (docs/command_limits.md) is the identity for |x| <= KNEE L."""
+
+CIRCLE, FIGURE8 = 0.0, 1.0
+"""The reference families, as the first entry of the packed reference
+(:func:`coopmj.control.reference.pack_reference`, read by :mod:`.reference`)."""
+
+
 class LawConstants(NamedTuple):
     """The law's constants, packed in the order the kernels take them (see :func:`pack_law`)."""
 
     gains: np.ndarray
     """(9,) k3, K_1, K_2, Gamma_1, Gamma_2, h (the complex-step size), the command limits
-    on nu_d (speed [m/s], rate [rad/s]; inf: off, see :mod:`.command`), and the torque
+    on nu_d (speed [m/s], rate [rad/s]; inf: off, docs/command_limits.md), and the torque
     limit at which (19) stops (inf: none)."""
     flags: np.ndarray
     """(6,) int: corrected law, chained gain frame, kinematic dynamics, adapt, projection
@@ -51,7 +61,7 @@ class LawConstants(NamedTuple):
 ADAPT_AT_LIMIT, STOP_AT_LIMIT, DIRECTIONAL_AT_LIMIT = 0, 1, 2
 """(19) at the torque limit: unchanged (the paper), stopped for the robot (conditional
 integration) or stopped only in the components that drive a saturated wheel further into
-its limit (directional; :func:`.adaptive.stop_saturating`)."""
+its limit (directional; docs/robust_adaptation.md)."""
 
 
 def pack_law(
@@ -79,7 +89,7 @@ def pack_law(
     """The constants of laws (13)-(14) / (20)-(21) and (18)-(19) for m robots, packed;
     ``bounds`` (2, 2) the projection box of (19) (infinite: none), ``freeze_limit`` the
     torque limit at which (19) stops (None: never), ``adjacency`` the graph's weighted
-    adjacency in CSR layout (:class:`.graph.Csr`, or a scipy CSR matrix); ``command_speed``, ``command_rate`` the soft limits on
+    adjacency in CSR layout (:class:`coopmj.control.graph.Csr`, or a scipy CSR matrix); ``command_speed``, ``command_rate`` the soft limits on
     nu_d (inf: off, the paper's law); ``directional``: at ``freeze_limit`` stop only the
     components of (19) that push a saturated wheel further into the limit."""
     bounds = np.ascontiguousarray(bounds, dtype=float).reshape(2, 2)

@@ -6,43 +6,28 @@ ended period, evaluate the law at the new instant and hold its torques. With a f
 a control period costs about as much as MuJoCo's own physics step, so every Python
 operation and every argument of that call counts (see ``benchmarks/throughput.py``).
 
-The read-out computes what :func:`.scene.read_states`, :func:`.scene.wheel_slip` and
-:func:`.scene.floor_contacts` do (the readable reference, which the tests compare against),
+The read-out computes what :func:`coopmj.plants.scene.read_states`,
+:func:`coopmj.plants.scene.wheel_slip` and :func:`coopmj.plants.scene.floor_contacts` do (the readable reference, which the tests compare against),
 plus the heading unwrapping.
 
-The buffers' layout and the packed arguments are in :mod:`.loop_state`.
-
-The fence: :func:`control_period` calls the law (``control/_compiled.py``) and folds the
-output layout (``control/layout.py``) and the loop's (``plants/loop_state.py``), which
-numba's cache does not watch (it keys a kernel on its own file only). So this module
-records their hash, :data:`SOURCES_SHA256`, and caches its kernels only while it is
-current; after an edit of any of them, run ``python -m coopmj.plants._compiled --rehash``
-(a test fails until then). The kernels compiled ahead of time (:mod:`coopmj.aot`) are
-fenced by the same files.
+The buffers' layout and the packed arguments are in :mod:`.loop_layout`.
 """
 
 from __future__ import annotations
 
-import argparse
-import importlib
 import inspect
 import math
-import sys
-from pathlib import Path
 from typing import NamedTuple
 
-import numba
 import numpy as np
 from llvmlite import ir
 from numba import types
 from numba.extending import intrinsic
 
-from ..control import _compiled as law
-from ..control import fence, layout
-from ..control._compiled import evaluate_current
-from ..control.fence import cache_while_current, record_sha256
-from . import loop_state
-from .loop_state import (  # noqa: F401 (the layout, also read from here by the tests)
+from . import layout
+from .jit import kernel
+from .law import evaluate_current
+from .loop_layout import (  # noqa: F401 (the layout, also read from here by the tests)
     A_HAT,
     ADR_CTRL,
     ADR_QPOS,
@@ -71,27 +56,15 @@ from .loop_state import (  # noqa: F401 (the layout, also read from here by the 
     LoopArgs,
 )
 
-SOURCES = (
-    Path(layout.__file__),
-    Path(law.__file__),
-    Path(loop_state.__file__),
-    Path(fence.__file__),
-)
-"""The files other than this one whose contents the kernels compile in, or that this module
-imports from (the fence)."""
-SOURCES_SHA256 = "fd2cc1c8876f84aa9ece8a3f147a61558285ffd7aa8a94e1982326087375d2e0"
-"""Their :func:`..control.fence.sources_sha256` when this file was last updated."""
 
-_JIT = dict(cache=cache_while_current(__name__, SOURCES, SOURCES_SHA256), nogil=True)
-
-
-def bound(kernel, args: NamedTuple, skip: int) -> tuple:
-    """``kernel``'s arguments after its first ``skip``, taken from ``args`` by name."""
-    names = list(inspect.signature(kernel.py_func).parameters)[skip:]
+def bound(function, args: NamedTuple, skip: int) -> tuple:
+    """``function``'s (a kernel's) arguments after its first ``skip``, taken from ``args``
+    by name."""
+    names = list(inspect.signature(function.py_func).parameters)[skip:]
     return tuple(getattr(args, name) for name in names)
 
 
-@numba.njit(**_JIT)
+@kernel
 def read_robots(qpos, qvel, robot_adr, wheel_y, R, raw_theta, pose_out, nu_out, slip_out):
     """Poses with continuous heading (``pose_out[:, 2]`` and ``raw_theta`` carry it from the
     previous read), body velocities (v, omega) and wheel slip |v_centre - R omega_wheel|.
@@ -129,7 +102,7 @@ def read_robots(qpos, qvel, robot_adr, wheel_y, R, raw_theta, pose_out, nu_out, 
     return peak
 
 
-@numba.njit(**_JIT)
+@kernel
 def floor_contacts_into(ncon, pairs, points, floor, geom_info, xaxis, xanchor, R, tread, hit):
     """:func:`.scene.floor_contacts`, accumulated into ``hit`` (m,) (set to 1): a chassis
     geom on the floor, or a wheel touching it off its tread (about the hinge axle: radial
@@ -168,7 +141,7 @@ def floor_contacts_into(ncon, pairs, points, floor, geom_info, xaxis, xanchor, R
     return any_hit
 
 
-@numba.njit(**_JIT)
+@kernel
 def observe(
     ncon,
     contact_geom,
@@ -237,7 +210,7 @@ def observe(
     return True
 
 
-@numba.njit(**_JIT)
+@kernel
 def integrate_estimates(a_hat_dot, dt, bounds, state):
     """a_hat += dt a_hat_dot: (19) under the zero-order hold of one control period, then
     clipped to the projection box ``bounds`` (2, 2) (rows mass, inertia: [lo, hi]). The
@@ -253,7 +226,7 @@ def integrate_estimates(a_hat_dot, dt, bounds, state):
             state[j, A_HAT + i] = a
 
 
-@numba.njit(**_JIT)
+@kernel
 def hold(tau, limit, back_emf, robot_adr, qvel, ctrl, state):
     """The law's wheel torques into ``ctrl`` and ``state`` (with the wheels at the limit
     flagged) for the coming control period. Returns False, with nothing held, if a torque
@@ -282,7 +255,7 @@ def hold(tau, limit, back_emf, robot_adr, qvel, ctrl, state):
     return True
 
 
-@numba.njit(**_JIT)
+@kernel
 def control_period(
     ncon,
     contact_geom,
@@ -321,7 +294,7 @@ def control_period(
     broadcast received at once): :func:`observe`; a_hat integrated with the a_hat' held over
     the ended period (still in ``out``) and clipped to the law's ``bounds``; the law
     evaluated at the new instant (reference ``ref``) into ``out`` and ``s``
-    (:func:`..control._compiled.evaluate_current`); :func:`hold`. Returns False as soon as the state or the torques are not finite or
+    (:func:`.law.evaluate_current`); :func:`hold`. Returns False as soon as the state or the torques are not finite or
     MuJoCo has warned (see :func:`observe`).
 
     Arguments: :data:`PER_CALL`, then :class:`LoopArgs`, then the law's ``LawConstants``."""
@@ -365,7 +338,7 @@ def control_period(
     return hold(out[:, layout.TAU : layout.TAU + 2], limit, back_emf, robot_adr, qvel, ctrl, state)
 
 
-@numba.njit(**_JIT)
+@kernel
 def copy_into(target, source):
     """``target[:, :] = source`` for two arrays of one 2-d shape, element by element.
 
@@ -400,7 +373,7 @@ def call_c(typingctx, address, first, second):
     return types.void(address, first, second), codegen
 
 
-@numba.njit(**_JIT)
+@kernel
 def run_periods(
     n,
     refs,
@@ -526,23 +499,3 @@ def run_periods(
             state[:, CONTACT] = 0.0
             taken += 1
     return n, BLOCK_DONE, taken
-
-
-def rehash() -> None:
-    """Record the current source hashes in the kernel modules: the law's first, because
-    the plants' hashes cover the law's file."""
-    # By name: the ideal plant's kernels are fenced the same way, but this module's kernels
-    # compile in nothing of theirs (an import would put them in this fence's SOURCES).
-    ideal = importlib.import_module(f"{__package__}._ideal_compiled")
-    for module in (law, sys.modules[__name__], ideal):
-        changed = record_sha256(Path(str(module.__file__)), module.SOURCES)
-        print(f"{module.__file__}: {'updated' if changed else 'current'}")
-
-
-if __name__ == "__main__":
-    parser = argparse.ArgumentParser(description="The compiled loop's cache fence.")
-    parser.add_argument(
-        "--rehash", action="store_true", help="record the current hashes of the kernels' sources"
-    )
-    if parser.parse_args().rehash:
-        rehash()
