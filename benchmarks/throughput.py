@@ -9,7 +9,7 @@ Bare stepping replays the torques the closed loop applied, so both do the same p
 
 The closed loop runs as the runner runs it: whole blocks of control periods, physics
 included and samples taken, in one compiled call per block of 256 control instants
-(``plants._compiled.run_periods``, which calls ``mj_step`` through MuJoCo's C API). The reference path, one ``mj_step`` call from
+(``kernels.mujoco_loop.run_periods``, which calls ``mj_step`` through MuJoCo's C API). The reference path, one ``mj_step`` call from
 Python per period (``compiled_physics: False``), is timed the same way beside it (its own
 bare replay interleaved) unless ``--no-reference``.
 
@@ -18,7 +18,7 @@ be split by timers:
 
 - physics: inside ``mj_step``;
 - controller: the one compiled call per control period between physics calls
-  (``plants._compiled.control_period``: state read-out, contact and warning checks, laws
+  (``kernels.mujoco_loop.control_period``: state read-out, contact and warning checks, laws
   (13)-(14) and (18)-(19), the estimate update, the torque limit);
 - logging: taking snapshots and recording them (the derived series -- errors, Lyapunov
   functions -- and the metrics are computed once at the end and counted in "other");

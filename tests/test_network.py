@@ -84,7 +84,7 @@ def test_jitter_reorders_messages_and_the_newest_by_send_time_wins():
         newest = sent
     # Robot 0 received more messages from robot 1 than it took: some came in late.
     from_1 = net.messages_received[0]
-    assert from_1 == 300 - int(np.sum(net._slot_live[:, 0]))  # every one sent arrived
+    assert from_1 == 300 - int(np.sum(net._mailbox.slot_live[:, 0]))  # every one sent arrived
     assert changes < from_1
 
 

@@ -25,6 +25,7 @@ from typing import TypedDict
 
 import numpy as np
 
+from ..kernels.records import Channels, Delivered, Mailbox
 from .network_events import (
     Fault,
     FaultTable,
@@ -103,18 +104,10 @@ class Network:
         self.entry_channel = order
         self.indptr = np.concatenate([[0], np.cumsum(np.bincount(self.receiver, minlength=m))])
         self.entry_row = self.receiver[order]
-        self._entry_weight = spec.weights[self._link_of[order]]
         # In flight: one slot per control instant a message can stay in the air.
         horizon = float(self._delay.max(initial=0.0)) + spec.jitter
         q = int(math.ceil(horizon / dt + 1e-9)) + 2
         c = 2 * e
-        self._slot_sent = np.full((q, c), -np.inf)
-        self._slot_arrive = np.full((q, c), np.inf)
-        self._slot_value = np.zeros((q, c, width), complex)
-        self._slot_live = np.zeros((q, c), dtype=bool)
-        # Held: the newest message by send time each receiver has of each sender.
-        self._held_sent = np.full(c, -np.inf)
-        self._held_value = np.zeros((c, width), complex)
         seeds = np.random.SeedSequence([spec.seed, 14]).spawn(3)  # issue 14's streams
         self._jitter_rng = np.random.default_rng(seeds[0])
         self._loss = LossProcess(c, spec.loss, np.random.default_rng(seeds[1]))
@@ -130,8 +123,30 @@ class Network:
         self.halted = np.zeros(m, dtype=bool)  # stop_moving or remove: the plant's torque
         self.parked = np.zeros(m, dtype=bool)  # remove: braked to rest
         nnz = len(self.entry_channel)
-        self._out = (np.zeros((nnz, width), complex), np.zeros(nnz), np.zeros(m), np.zeros(c))
-        self._stats = np.zeros(3)  # sum, count and max of the ages the law combined
+        # The compiled delivery's records (coopmj.kernels.network).
+        self._channels = Channels(
+            sender=self.sender,
+            receiver=self.receiver,
+            entry_channel=self.entry_channel,
+            entry_row=self.entry_row,
+            entry_weight=np.ascontiguousarray(spec.weights[self._link_of[order]], dtype=float),
+            tol=1e-9 * spec.control_dt,
+            max_age=-1.0 if spec.max_age is None else float(spec.max_age),
+        )
+        self._mailbox = Mailbox(
+            slot_sent=np.full((q, c), -np.inf),
+            slot_arrive=np.full((q, c), np.inf),
+            slot_value=np.zeros((q, c, width), complex),
+            slot_live=np.zeros((q, c), dtype=bool),
+            # Held: the newest message by send time each receiver has of each sender.
+            held_sent=np.full(c, -np.inf),
+            held_value=np.zeros((c, width), complex),
+            received=self.messages_received,
+            stats=np.zeros(3),
+        )
+        self._out = Delivered(
+            np.zeros((nnz, width), complex), np.zeros(nnz), np.zeros(m), np.zeros(c)
+        )
         # Totals for the metrics.
         self._sent = 0
         self._lost = 0
@@ -188,39 +203,22 @@ class Network:
             arrive = arrive + spec.jitter * self._jitter_rng.random(len(arrive))
         self._sent += int(sending.sum())
         self._lost += int(lost.sum())
-        held, weights, degree, age = self._out
-        stats = self._stats
         # Store, deliver (newest by send time wins) and weigh, compiled (kernels.network;
         # imported here: a run without a network model never imports numba for it).
         from ..kernels.network import deliver
 
         deliver(
             t,
-            k % len(self._slot_sent),
-            1e-9 * spec.control_dt,
-            -1.0 if spec.max_age is None else spec.max_age,
+            k % len(self._mailbox.slot_sent),
             sending & ~lost,
             arrive,
             np.ascontiguousarray(s, dtype=complex),
-            self.sender,
-            self.receiver,
             ch_up,
-            self.entry_channel,
-            self.entry_row,
-            self._entry_weight,
-            self._slot_sent,
-            self._slot_arrive,
-            self._slot_value,
-            self._slot_live,
-            self._held_sent,
-            self._held_value,
-            self.messages_received,
-            held,
-            weights,
-            degree,
-            age,
-            stats,
+            self._channels,
+            self._mailbox,
+            self._out,
         )
+        held, weights, degree, age = self._out
         self.link_active = up.astype(float)
         self.message_age = np.where(np.isfinite(age), age, np.nan).reshape(-1, 2)
         if removed is not None:  # faults (without: all active, as initialised)
@@ -237,7 +235,7 @@ class Network:
         links that contribute: up, holding a message, younger than max_age), the links'
         mean uptime and the robots still active."""
         periods = max(self._periods, 1)
-        age_sum, count, age_max = self._stats
+        age_sum, count, age_max = self._mailbox.stats
         return {
             "network_messages_sent": float(self._sent),
             "network_message_loss_fraction": self._lost / self._sent if self._sent else 0.0,

@@ -17,6 +17,9 @@ import numpy as np
 
 __all__ = [
     "ADAPT_AT_LIMIT",
+    "Channels",
+    "Delivered",
+    "Mailbox",
     "CIRCLE",
     "FIGURE8",
     "KNEE",
@@ -110,3 +113,61 @@ def pack_law(
         cols=adjacency.indices.astype(np.int64),
         weights=adjacency.data.astype(float),
     )
+
+
+# The network model's delivery (:func:`.network.deliver`).
+
+
+class Channels(NamedTuple):
+    """The network's fixed layout: one channel per directed link (sender -> receiver), and
+    the law's CSR entries (row j: the channels robot j receives on)."""
+
+    sender: np.ndarray
+    """(c,) int: each channel's sending robot."""
+    receiver: np.ndarray
+    """(c,) int: its receiving robot."""
+    entry_channel: np.ndarray
+    """(nnz,) int: the channel of each CSR entry."""
+    entry_row: np.ndarray
+    """(nnz,) int: the receiving robot of each CSR entry."""
+    entry_weight: np.ndarray
+    """(nnz,) the graph's weight a_ij of each entry."""
+    tol: float
+    """Time tolerance of a due message [s]."""
+    max_age: float
+    """A held message older than this is not used [s] (<= 0: none is too old)."""
+
+
+class Mailbox(NamedTuple):
+    """What is in flight (one slot per control instant a message can stay in the air) and
+    what each channel holds; updated in place."""
+
+    slot_sent: np.ndarray
+    """(q, c) send times."""
+    slot_arrive: np.ndarray
+    """(q, c) arrival times."""
+    slot_value: np.ndarray
+    """(q, c, width) complex: the broadcasts in flight."""
+    slot_live: np.ndarray
+    """(q, c) bool: still in flight."""
+    held_sent: np.ndarray
+    """(c,) send time of the message each channel holds (-inf: none yet)."""
+    held_value: np.ndarray
+    """(c, width) complex: that message."""
+    received: np.ndarray
+    """(m,) messages received by each robot so far."""
+    stats: np.ndarray
+    """(3,) sum, count and max of the ages of the channels the law combined."""
+
+
+class Delivered(NamedTuple):
+    """What the law (20)-(21) combines at one instant, written by :func:`deliver`."""
+
+    held: np.ndarray
+    """(nnz, width) complex: the held value of each CSR entry."""
+    weights: np.ndarray
+    """(nnz,) its weight (0 where the link contributes nothing)."""
+    degree: np.ndarray
+    """(m,) each robot's weighted degree over the contributing links."""
+    age: np.ndarray
+    """(c,) the held message's age per channel (inf: none yet)."""
