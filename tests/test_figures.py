@@ -320,7 +320,7 @@ def test_paths_mark_where_a_robot_dropped_out(net4, run4):
 
 def test_network_figure_shows_uptime_ages_rates_and_the_dropout(net4):
     from coopmj.figures import network
-    from coopmj.viz.overlays import palette
+    from coopmj.palette import palette
 
     from .network_series import DROPPED, drop_index
 

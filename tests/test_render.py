@@ -277,7 +277,7 @@ def test_run_video_options_are_checked_as_render_checks_them(small, tmp_path, ca
 def test_frames_draw_the_links_up_and_cross_out_dropped_robots(small):
     """With a network state, a frame holds one line per link up (not per graph edge) and
     two strokes per robot that dropped out."""
-    from coopmj.viz.network_state import NetworkState
+    from coopmj.sim.network_state import NetworkState
     from coopmj.viz.overlays import PoseScene
     from coopmj.viz.render import FrameRenderer
 

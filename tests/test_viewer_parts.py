@@ -11,9 +11,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from coopmj.palette import palette
 from coopmj.scenario import build, load_scenario
 from coopmj.viz.camera import MIN_HEIGHT, above_floor, recentred
-from coopmj.viz.overlays import Trails, palette, robot_scale, scene_bounds
+from coopmj.viz.overlays import Trails, robot_scale, scene_bounds
 from coopmj.viz.pacing import Pacer
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -285,7 +286,7 @@ def test_loop_keeps_real_time_at_speed_1(small):
 
 
 def test_held_age_is_the_stalest_message_over_the_links_up():
-    from coopmj.viz.network_state import held_age
+    from coopmj.sim.network_state import held_age
 
     links = np.array([[0, 1], [1, 2]])
     age = np.array([[0.1, 0.2], [0.3, 0.4]])  # [link, end]: 0 at robot i, 1 at robot j
@@ -312,7 +313,7 @@ def test_links_up_are_drawn_and_the_others_parked_under_the_floor():
 def test_live_network_state_reads_the_contract():
     from types import SimpleNamespace
 
-    from coopmj.viz.network_state import live
+    from coopmj.sim.network_state import live
 
     links = np.array([[0.0, 1.0], [1.0, 2.0]])
     extras = {
@@ -354,7 +355,7 @@ def _drawn(points: np.ndarray) -> int:
 def test_replay_draws_the_links_up_and_crosses_out_dropped_robots(network_run):
     import viser
 
-    from coopmj.viz.network_state import held_age
+    from coopmj.sim.network_state import held_age
     from coopmj.viz.replay import load_replay
     from coopmj.viz.viewer import ReplaySource, Viewer
 

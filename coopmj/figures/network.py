@@ -2,7 +2,7 @@
 the run recorded one (``Timeseries.links`` is set).
 
 Three panels over time: the fraction of the links that are up; per robot, the age of the
-stalest message it holds over its links that are up (:func:`coopmj.viz.network_state.held_age`:
+stalest message it holds over its links that are up (:func:`coopmj.sim.network_state.held_age`:
 the oldest neighbour information its consensus term can be using); and per robot, the
 messages received per second over a sliding window. A dashed vertical line in the robot's
 colour marks where a robot dropped out (``robot_active`` falling to 0).
@@ -14,8 +14,8 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
+from ..sim.network_state import dropout_indices, held_age, received_rate
 from ..sim.timeseries import Timeseries
-from ..viz.network_state import dropout_indices, held_age, received_rate
 from .inputs import FigureInputs
 from .style import finish_axis, new_figure, positive, robot_colours, robot_key, scale_for
 

@@ -19,8 +19,8 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
 from ..sim.errors import formation_centre
+from ..sim.network_state import dropout_indices
 from ..sim.timeseries import Timeseries
-from ..viz.network_state import dropout_indices
 from .inputs import FigureInputs
 from .style import NEUTRAL, finish_axis, new_figure, robot_colours, robot_key
 

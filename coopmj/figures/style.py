@@ -2,7 +2,7 @@
 axes that only appear when the data span decades, and saving.
 
 Up to :data:`LEGEND_MAX` robots the colours are tab10's, the same the video gives each
-robot's deck, slot and trail (:func:`coopmj.viz.overlays.palette`), and a legend outside
+robot's deck, slot and trail (:func:`coopmj.palette.palette`), and a legend outside
 the axes names them; beyond that, ten colours would repeat and a legend would be a column
 of dozens of entries, so robot j takes a continuous colour map's colour and a colour bar
 (robot index) replaces the legend.
@@ -22,6 +22,8 @@ from matplotlib.axes import Axes  # noqa: E402
 from matplotlib.colors import BoundaryNorm, ListedColormap  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 from matplotlib.lines import Line2D  # noqa: E402
+
+from ..palette import palette  # noqa: E402
 
 __all__ = [
     "LEGEND_MAX",
@@ -48,8 +50,6 @@ def robot_colours(m: int) -> np.ndarray:
     """(m, 4) RGBA colour of each robot: tab10 up to :data:`LEGEND_MAX` robots, else
     viridis sampled evenly (robot 0 dark blue, the last yellow)."""
     if m <= LEGEND_MAX:  # the video's and the viewer's own colours, from their one table
-        from ..viz.overlays import palette
-
         return np.column_stack([palette(m) / 255.0, np.ones(m)])
     return plt.get_cmap("viridis")(np.linspace(0.0, 1.0, m))
 

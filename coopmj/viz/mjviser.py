@@ -20,7 +20,7 @@ import numpy as np
 import trimesh
 
 from ..scenario.build import Setup
-from .network_state import NetworkState
+from ..sim.network_state import NetworkState
 from .overlays import (
     PoseScene,
     Trails,

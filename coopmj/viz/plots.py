@@ -1,6 +1,6 @@
 """The viewer's uPlot charts: errors, estimates against true values, wheel torques, and
 with a network model the message age (the stalest message each robot holds over its links
-that are up, :func:`coopmj.viz.network_state.held_age`).
+that are up, :func:`coopmj.sim.network_state.held_age`).
 
 Live, a chart holds the run so far (:class:`History`, thinned to keep its whole span in
 ``PLOT_POINTS`` points). A replay's charts hold the whole recording from the start, with
@@ -18,8 +18,8 @@ from typing import Any
 import numpy as np
 
 from ..scenario.build import Setup
+from ..sim.network_state import held_age
 from ..sim.timeseries import Timeseries
-from .network_state import held_age
 
 __all__ = ["PLOT_POINTS", "History", "Plots", "torque_peaks"]
 

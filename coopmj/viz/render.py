@@ -29,15 +29,15 @@ import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 from tqdm import tqdm  # noqa: E402
 
+from ..palette import palette  # noqa: E402
 from ..plants.base import SimulationDiverged, Snapshot  # noqa: E402
 from ..scenario.build import Setup  # noqa: E402
-from .network_state import NetworkState, live  # noqa: E402
+from ..sim.network_state import NetworkState, live  # noqa: E402
 from .overlays import (  # noqa: E402
     PoseScene,
     Trails,
     display_scene,
     overlay,
-    palette,
     reference_path,
     scene_bounds,
     trail_seconds,

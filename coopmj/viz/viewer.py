@@ -31,14 +31,15 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from ..palette import palette
 from ..plants.base import Snapshot
 from ..scenario.build import Setup
+from ..sim.network_state import NetworkState, live, recorded
 from ..sim.recorder import sample_errors
 from ..sim.timeseries import Timeseries
 from .camera import above_floor, initial_view, recentred
 from .mjviser import FormationScene
-from .network_state import NetworkState, live, recorded
-from .overlays import PoseScene, display_scene, palette
+from .overlays import PoseScene, display_scene
 from .pacing import Pacer
 from .plots import Plots
 

@@ -20,7 +20,7 @@ import numpy as np
 
 if TYPE_CHECKING:
     from ..scenario.build import Setup
-    from ..sim.timeseries import Timeseries
+    from .timeseries import Timeseries
 
 __all__ = [
     "NETWORK_EXTRAS",
