@@ -50,6 +50,7 @@ import json, sys, time
 t0 = time.perf_counter()
 from coopmj.cli.load import load_setup
 from coopmj.cli.run import warn_feasibility
+from coopmj.figures.write import run_figures
 from coopmj.sim.loop import build_controller, make_plant
 from coopmj.sim.output import RunDirectory
 from coopmj.sim.runner import simulate
@@ -61,9 +62,9 @@ plant = make_plant(setup, build_controller(setup))
 t3 = time.perf_counter()
 result = simulate(setup, plant=plant, progress=False)
 t4 = time.perf_counter()
-RunDirectory(sys.argv[2] + "/a").write(setup, result, figures=False)
+RunDirectory(sys.argv[2] + "/a").write(setup, result)
 t5 = time.perf_counter()
-RunDirectory(sys.argv[2] + "/b").write(setup, result, figures=True)
+RunDirectory(sys.argv[2] + "/b").write(setup, result, figures=run_figures(setup, result))
 t6 = time.perf_counter()
 print(json.dumps({"imports": t1 - t0, "load and checks": t2 - t1, "plant build": t3 - t2,
                   "loop": t4 - t3, "files": t5 - t4, "files with figures": t6 - t5}))
@@ -89,7 +90,7 @@ memory["plant build"] = peak()
 result = simulate(setup, plant=plant, progress=False, spool=out.spool)
 memory["loop and metrics"] = peak()
 start = time.perf_counter()
-out.write(setup, result, figures=False)
+out.write(setup, result)
 files = time.perf_counter() - start
 memory["files"] = peak()
 size = sum(p.stat().st_size for p in Path(sys.argv[2]).iterdir()) / 2**20

@@ -165,7 +165,12 @@ class Run:
         """
         from .sim.output import write_run
 
-        return write_run(Path(path), self.setup, self._result, figures=figures, force=force)
+        draw = None
+        if figures:
+            from .figures.write import run_figures
+
+            draw = run_figures(self.setup, self._result)
+        return write_run(Path(path), self.setup, self._result, figures=draw, force=force)
 
 
 def simulate(scenario: Scenario | Setup, *, progress: bool = False) -> Run:

@@ -13,6 +13,7 @@ import pytest
 
 import coopmj
 from coopmj.cli import main
+from coopmj.figures.write import FIGURES
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -80,6 +81,9 @@ def test_a_run_from_the_api_has_its_metrics_and_series(small, tmp_path):
         (tmp_path / "r").mkdir()
         (tmp_path / "r" / "x").write_text("")
         run.save(tmp_path / "r")
+    drawn = run.save(tmp_path / "figures")  # with the figures `coopmj run` draws
+    assert sorted(p.name for p in drawn.glob("*.png")) == sorted(f"{s}.png" for s in FIGURES)
+    assert not list(run.save(tmp_path / "plain", figures=False).glob("*.png"))
 
 
 def test_import_coopmj_stays_light():

@@ -25,7 +25,7 @@ def run_dir(request, tmp_path):
         scenario["graph"].update(packet_loss=0.3, jitter=0.03)
         scenario["faults"] = [{"robot": 1, "at": 0.1, "kind": "remove"}]
     setup = build(load_scenario(scenario))
-    return write_run(tmp_path / "run", setup, simulate(setup, progress=False), figures=False)
+    return write_run(tmp_path / "run", setup, simulate(setup, progress=False))
 
 
 def _read(path):
@@ -91,7 +91,7 @@ def test_mat_file_holds_every_array(run_dir, tmp_path, capsys):
 def test_bad_input_is_refused_in_one_line(small, tmp_path, capsys):
     small["duration"] = 0.1
     setup = build(load_scenario(small))
-    run = write_run(tmp_path / "run", setup, simulate(setup, progress=False), figures=False)
+    run = write_run(tmp_path / "run", setup, simulate(setup, progress=False))
     (tmp_path / "empty").mkdir()
     (tmp_path / "broken").mkdir()
     (tmp_path / "broken" / "timeseries.npz").write_bytes(b"not a zip")
@@ -120,7 +120,7 @@ def test_outputs_get_the_umask_mode_not_the_staging_one(small, tmp_path):
     setup = build(load_scenario(small))
     old = os.umask(0o022)
     try:
-        run_dir = write_run(tmp_path / "run", setup, simulate(setup, progress=False), figures=False)
+        run_dir = write_run(tmp_path / "run", setup, simulate(setup, progress=False))
         assert main(["export", str(run_dir), "--format", "csv"]) == 0
         assert main(["export", str(run_dir), "--format", "mat"]) == 0
     finally:

@@ -215,7 +215,7 @@ def run_dir(tmp_path):
     setup = build(load_scenario(_scenario(duration=0.2)))
     from coopmj.sim.output import write_run
 
-    return write_run(tmp_path / "run", setup, simulate(setup, progress=False), figures=False)
+    return write_run(tmp_path / "run", setup, simulate(setup, progress=False))
 
 
 @pytest.mark.parametrize(

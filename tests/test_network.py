@@ -364,7 +364,7 @@ def test_a_network_run_replays(mj, tmp_path):
     from coopmj.viz.replay import load_replay
 
     setup = build(load_scenario(_lossy(mj)))
-    run = write_run(tmp_path / "run", setup, simulate(setup, progress=False), figures=False)
+    run = write_run(tmp_path / "run", setup, simulate(setup, progress=False))
     replayed, ts = load_replay(run)
     np.testing.assert_array_equal(ts.links, setup.links)
     assert replayed.links is not None and ts.message_age.shape[1:] == (len(setup.links), 2)

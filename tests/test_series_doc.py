@@ -42,7 +42,7 @@ def test_a_run_directory_describes_every_array_of_its_npz(request, plant, tmp_pa
     scenario = request.getfixturevalue("mj" if plant == "mujoco" else "small")
     scenario["duration"] = 0.2
     setup = build(load_scenario(scenario))
-    out = write_run(tmp_path / "run", setup, simulate(setup, progress=False), figures=False)
+    out = write_run(tmp_path / "run", setup, simulate(setup, progress=False))
     description = json.loads((out / "timeseries.json").read_text())
     with np.load(out / "timeseries.npz") as z:
         arrays = {k: z[k] for k in z.files}

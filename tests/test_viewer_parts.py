@@ -341,7 +341,7 @@ def network_run(small, tmp_path):
     small["duration"] = 2.0
     setup = build(load_scenario(small))
     result = simulate(setup, progress=False)
-    run = write_run(tmp_path / "run", setup, result, figures=False)
+    run = write_run(tmp_path / "run", setup, result)
     with_network(result.timeseries).save(run / "timeseries.npz")
     return run
 

@@ -191,8 +191,13 @@ def _keep_run(out, k, setup, overrides, result, overlays, no_figures) -> str:
     from ..sim.output import OutputError, RunDirectory
 
     rel = Path("runs") / _slug(k, setup, overrides)
+    figures = None
+    if not no_figures:
+        from ..figures.write import run_figures
+
+        figures = run_figures(setup, result)
     try:
-        RunDirectory(out.staging / rel).write(setup, result, figures=not no_figures)
+        RunDirectory(out.staging / rel).write(setup, result, figures=figures)
     except OutputError as exc:
         raise CliError(f"--out {exc}") from None
     e = setup.scenario.expect

@@ -192,7 +192,12 @@ def _cmd_run(args) -> int:
             print(f"coopmj: warning: MuJoCo: {text.strip()}", file=sys.stderr)
         if not args.quiet:
             print(summary(result.metrics), flush=True)  # before the files: it is what was asked
-        out.write(setup, result, figures=not args.no_figures, figure_format=args.format)
+        figures = None
+        if not args.no_figures:
+            from ..figures.write import run_figures
+
+            figures = run_figures(setup, result, args.format)
+        out.write(setup, result, figures=figures)
     except OutputError as exc:
         raise CliError(f"--out {exc}") from None
     except OSError as exc:  # the series' spool in the staging folder (a full disk)

@@ -18,12 +18,24 @@ import sys
 import threading
 from collections.abc import Callable
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from ..sim.timeseries import Timeseries
 from .formats import FORMATS
 from .inputs import FigureInputs
 
-__all__ = ["FIGURES", "NETWORK_FIGURES", "FigureInputs", "figures_of", "write_figures"]
+if TYPE_CHECKING:
+    from ..scenario.build import Setup
+    from ..sim.runner import RunResult
+
+__all__ = [
+    "FIGURES",
+    "NETWORK_FIGURES",
+    "FigureInputs",
+    "figures_of",
+    "run_figures",
+    "write_figures",
+]
 
 FIGURES = ("paths", "errors", "estimates", "estimate_error", "effort", "lyapunov")
 """The figures of every run, by file stem, in the order they are drawn."""
@@ -84,6 +96,17 @@ def write_figures(
     else:
         _in_two_processes(stems, draw)
     return [f"{stem}.{fmt}" for stem in stems]
+
+
+def run_figures(setup: Setup, result: RunResult, fmt: str = "png") -> Callable[[Path], list[str]]:
+    """What draws the figures of a run into the folder it is given (:func:`write_figures`
+    of its series): the ``figures`` of :meth:`coopmj.sim.output.RunDirectory.write`. Their
+    inputs are read, and matplotlib imported, only when it is called."""
+
+    def draw(out: Path) -> list[str]:
+        return write_figures(result.timeseries, FigureInputs.of(setup, result.metrics), out, fmt)
+
+    return draw
 
 
 def _in_two_processes(stems: tuple[str, ...], draw: Callable[[str], str]) -> None:

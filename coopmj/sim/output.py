@@ -1,5 +1,5 @@
-"""The run directory: metrics.json, timeseries.npz (described in timeseries.json), figures
-and the resolved scenario.
+"""The run directory: metrics.json, timeseries.npz (described in timeseries.json), the
+resolved scenario, and the figures that the caller draws into it.
 
 A run directory appears complete or not at all. :class:`RunDirectory` checks the place
 before the run starts (so a read-only or occupied ``--out`` is refused before minutes of
@@ -25,7 +25,12 @@ from .json_safe import json_safe
 from .runner import RunResult
 from .series_doc import DESCRIPTION_FILE, run_description
 
-__all__ = ["OutputError", "RunDirectory", "write_run"]
+__all__ = ["Draw", "OutputError", "RunDirectory", "write_run"]
+
+Draw = Callable[[Path], object]
+"""What draws a run's figures into the folder it is given (a command, or
+:meth:`coopmj.api.Run.save`, passes one built by the figures package); this module draws
+nothing itself and never imports matplotlib."""
 
 SPOOL_FOLDER = ".series"
 """The staging directory's folder for a recorder's spool (:attr:`RunDirectory.spool`)."""
@@ -70,9 +75,7 @@ class RunDirectory:
         except OSError as exc:
             raise OutputError(f"cannot write in {parent}: {exc.strerror}") from None
 
-    def write(
-        self, setup: Setup, result: RunResult, *, figures: bool = True, figure_format: str = "png"
-    ) -> Path:
+    def write(self, setup: Setup, result: RunResult, *, figures: Draw | None = None) -> Path:
         """Write every file into the staging directory, then move it to :attr:`path`.
 
         Parameters
@@ -83,9 +86,8 @@ class RunDirectory:
             What :func:`coopmj.sim.runner.simulate` returned (also for a run that stopped
             early: what it recorded).
         figures
-            Also draw the figures (matplotlib is imported only then).
-        figure_format
-            Their file format, one of :data:`coopmj.figures.formats.FORMATS`.
+            Called with the staging directory once the other files are in it, to draw the
+            figures there (:data:`Draw`); None: no figures.
 
         Returns
         -------
@@ -97,9 +99,7 @@ class RunDirectory:
         OutputError
             A file could not be written (the message names it); nothing is left behind.
         """
-        return self.write_files(
-            lambda staging: _write_files(staging, setup, result, figures, figure_format)
-        )
+        return self.write_files(lambda staging: _write_files(staging, setup, result, figures))
 
     @property
     def spool(self) -> Path:
@@ -169,19 +169,14 @@ def give_usual_mode(path: Path) -> None:
     os.chmod(path, (0o777 if path.is_dir() else 0o666) & ~umask)
 
 
-def _write_files(
-    out: Path, setup: Setup, result: RunResult, figures: bool, figure_format: str
-) -> None:
+def _write_files(out: Path, setup: Setup, result: RunResult, figures: Draw | None) -> None:
     (out / "scenario.yaml").write_text(yaml.safe_dump(to_mapping(setup.scenario), sort_keys=False))
     result.timeseries.save(out / "timeseries.npz")
     description = run_description(result.timeseries)  # what each array is, beside it
     (out / DESCRIPTION_FILE).write_text(json.dumps(description, indent=2) + "\n")
     (out / "metrics.json").write_text(json.dumps(json_safe(result.metrics), indent=2) + "\n")
-    if figures:
-        from ..figures.write import FigureInputs, write_figures  # matplotlib: only then
-
-        inputs = FigureInputs.of(setup, result.metrics)
-        write_figures(result.timeseries, inputs, out, figure_format)
+    if figures is not None:
+        figures(out)
 
 
 def write_run(
@@ -189,9 +184,8 @@ def write_run(
     setup: Setup,
     result: RunResult,
     *,
-    figures: bool = True,
+    figures: Draw | None = None,
     force: bool = False,
-    figure_format: str = "png",
 ) -> Path:
     """Write a run directory, atomically (:class:`RunDirectory`).
 
@@ -199,23 +193,21 @@ def write_run(
     ----------
     out
         The directory: ``scenario.yaml`` (every default filled in), ``timeseries.npz``
-        with its description ``timeseries.json``, ``metrics.json`` and the figures. Missing or empty, or replaced with ``force``.
+        with its description ``timeseries.json``, ``metrics.json`` and, with ``figures``, the
+        figures. Missing or empty, or replaced with ``force``.
     setup
         The built scenario that was run.
     result
         What :func:`coopmj.sim.runner.simulate` returned (also for a run that diverged).
     figures
-        Also draw the figures.
+        Draws the figures into the directory before it is moved into place (:data:`Draw`);
+        None: no figures.
     force
         Replace a non-empty directory at ``out``.
-    figure_format
-        The figures' file format: png, pdf or svg.
 
     Returns
     -------
     Path
         ``out``.
     """
-    return RunDirectory(out, force=force).write(
-        setup, result, figures=figures, figure_format=figure_format
-    )
+    return RunDirectory(out, force=force).write(setup, result, figures=figures)
