@@ -1,4 +1,5 @@
-"""Layering: no import circles among coopmj's modules, and the control layer stays pure.
+"""Layering: no import circles among coopmj's modules, no module imports one of a layer
+above its own, and the control layer stays pure.
 
 Every import counts, also those inside functions (a lazy import hides a circle at run
 time but not from a reader); only ``if TYPE_CHECKING:`` blocks are left out.
@@ -96,6 +97,43 @@ def test_no_import_circles():
 
 def test_the_cycle_finder_finds_a_circle():
     assert _cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]
+
+
+LAYERS = (
+    ("coopmj.fields", "coopmj.heap", "coopmj.resources", "coopmj.palette"),
+    ("coopmj.control",),
+    ("coopmj.aot",),
+    ("coopmj.plants",),
+    ("coopmj.scenario",),
+    ("coopmj.sim",),
+    ("coopmj.viz", "coopmj.sweep", "coopmj.figures"),
+    ("coopmj.api",),
+    ("coopmj.cli", "coopmj"),
+)
+"""coopmj's packages and top-level modules from the ground up (README.md, Layout)."""
+
+
+def _unit(mod: str) -> str:
+    """The package or top-level module of LAYERS that ``mod`` belongs to."""
+    return ".".join(mod.split(".")[:2])
+
+
+def test_every_module_has_a_layer():
+    units = {u for layer in LAYERS for u in layer}
+    assert {_unit(mod) for mod in _modules()} <= units
+
+
+def test_no_module_imports_a_layer_above_its_own():
+    """Imports run down the layers only; the packages of one layer import none of each
+    other (the viewer, the sweeps and the figures each stand on the run alone)."""
+    floor = {u: k for k, layer in enumerate(LAYERS) for u in layer}
+    wrong = sorted(
+        f"{mod} -> {dep}"
+        for mod, deps in _graph().items()
+        for dep in deps
+        if _unit(dep) != _unit(mod) and floor[_unit(dep)] >= floor[_unit(mod)]
+    )
+    assert wrong == []
 
 
 def test_control_layer_imports_nothing_above_it():
