@@ -215,7 +215,7 @@ def run_dir(tmp_path):
     setup = build(load_scenario(_scenario(duration=0.2)))
     from coopmj.sim.output import write_run
 
-    return write_run(tmp_path / "run", setup, simulate(setup, progress=False), figures=False)
+    return write_run(tmp_path / "run", setup, simulate(setup, progress=False))
 
 
 @pytest.mark.parametrize(
@@ -320,7 +320,7 @@ def test_paths_mark_where_a_robot_dropped_out(net4, run4):
 
 def test_network_figure_shows_uptime_ages_rates_and_the_dropout(net4):
     from coopmj.figures import network
-    from coopmj.viz.overlays import palette
+    from coopmj.palette import palette
 
     from .network_series import DROPPED, drop_index
 
