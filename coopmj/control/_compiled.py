@@ -10,6 +10,13 @@ Pass 1 (:func:`local_terms`) is what robot j computes from its own state: z_j, D
 its broadcast s_j, all lifted to complex numbers x + i h x' (see :mod:`.controller`).
 Pass 2 (:func:`cooperative_law`) combines the broadcasts as received with the own terms.
 
+With the creep estimate (``flags[6]``, beyond the paper: :mod:`.creep`) both passes take
+``creep`` (m, 2): column 0 each robot's theta_hat_j, which the caller integrates between
+evaluations, and column 1, into which pass 1 writes its rate theta_hat_j' (projected onto
+[-limit, limit]), computed from z's real part before theta_hat is lifted to
+theta_hat + i h theta_hat', as :meth:`.controller.CooperativeController.evaluate` does.
+Without it ``creep`` is not read or written.
+
 The constants travel packed (:class:`.law_pack.LawConstants`, built by
 :func:`.law_pack.pack_law`), because a call's cost grows with its number of arguments
 (about 0.15 us each) and the loop makes one call per control step.
@@ -43,7 +50,7 @@ SOURCES = (
 )
 """The files other than this one whose contents the kernels compile in (the layout, KNEE,
 the packed constants' codes) or that this module imports from (the fence)."""
-SOURCES_SHA256 = "041f57b2a5c0e345e319f0f5cb6ac50c1b7ee6790bbf6ec04583f8ca9106ac3b"
+SOURCES_SHA256 = "3d9713f764bee1582ed781314a7efd9f4fb1d00097a666ea7e7ad00cfef99ef1"
 """Their :func:`.fence.sources_sha256` when this file was last updated (:data:`.fence.REHASH`)."""
 
 _JIT = dict(
@@ -63,11 +70,13 @@ def soft_limit(x, limit):
 
 
 @numba.njit(**_JIT)
-def local_terms(pose, nu, ref, gains, robot, q3_out, z_out, delta_out, s_out):
-    """Chained state (7), errors (9)-(10), Delta_j and s_j = (z1 + Delta, z2), complex-lifted.
+def local_terms(pose, nu, creep, ref, gains, flags, robot, q3_out, z_out, delta_out, s_out):
+    """Chained state (7), errors (9)-(10), Delta_j and s_j = (z1 + Delta, z2), complex-lifted;
+    with the creep estimate, z2 gains theta_hat_j and its rate goes into ``creep[:, 1]``.
 
     ``ref`` = (q_d1, q_d2, q_d3, w1, w1', w1'', w2, w2')."""
     k3, h = gains[0], gains[5]
+    creep_on, creep_gain, creep_limit = flags[6] != 0, gains[9], gains[10]
     qd1 = ref[0] + 1j * h * ref[3]
     qd2 = ref[1] + 1j * h * ref[6]
     qd3 = ref[2] + 1j * h * ref[3] * ref[1]
@@ -85,6 +94,17 @@ def local_terms(pose, nu, ref, gains, robot, q3_out, z_out, delta_out, s_out):
         z1 = q1 - qd1
         z3 = q3 - qd3
         z2 = q2 - qd2 + k3 * w1 * z3
+        if creep_on:
+            # theta_hat enters z2, so its lift needs its rate, which needs z: z's real part
+            # first (it does not depend on the lifts), then theta_hat + i h theta_hat'.
+            theta = creep[j, 0]
+            z3r = q3r - ref[2]
+            z2r = q2r - ref[1] + k3 * ref[3] * z3r + theta
+            rate = creep_gain * ref[3] * (z3r + k3 * ref[3] * z2r)
+            if (theta <= -creep_limit and rate < 0.0) or (theta >= creep_limit and rate > 0.0):
+                rate = 0.0
+            creep[j, 1] = rate
+            z2 = z2 + (theta + 1j * h * rate)
         delta = (k3 * w1 * z2 + z3) * q2
         q3_out[j] = q3
         z_out[j, 0], z_out[j, 1], z_out[j, 2] = z1, z2, z3
@@ -96,6 +116,7 @@ def local_terms(pose, nu, ref, gains, robot, q3_out, z_out, delta_out, s_out):
 def cooperative_law(
     nu,
     a_hat,
+    creep,
     ref,
     gains,
     flags,
@@ -117,11 +138,13 @@ def cooperative_law(
     """Laws (13)-(14) / (20)-(21) with ``received`` neighbour broadcasts, then (18)-(19),
     optionally projected onto ``bounds`` and stopped (wholly or directionally) at the torque
     limit (beyond the paper: :func:`.adaptive.project_rate`, :func:`.adaptive.freeze_saturated`,
-    :func:`.adaptive.stop_saturating`)."""
+    :func:`.adaptive.stop_saturating`); with the creep estimate eta2 gains -theta_hat_j',
+    complex-lifted (its imaginary part carries h theta_hat_j'')."""
     k3, K1, K2, G1, G2, h = gains[0], gains[1], gains[2], gains[3], gains[4], gains[5]
     limit = gains[8]
     corrected, chained_gain, kinematic, adapt = flags[0], flags[1], flags[2], flags[3]
     project, freeze = flags[4], flags[5]
+    creep_on, creep_gain, creep_limit = flags[6] != 0, gains[9], gains[10]
     w1 = ref[3] + 1j * h * ref[4]
     w1_dot = ref[4] + 1j * h * ref[5]
     w2 = ref[6] + 1j * h * ref[7]
@@ -139,6 +162,13 @@ def cooperative_law(
         eta2 = (
             -dis2 - mu * s[j, 1] - k3 * z3 * w1_dot - k3 * w1 * (-k3 * w1 * w1 * z3 + w1 * z2) + w2
         )
+        if creep_on:
+            theta, theta_dot = creep[j, 0], creep_gain * w1 * (z3 + k3 * w1 * z2)
+            if (theta <= -creep_limit and theta_dot.real < 0.0) or (
+                theta >= creep_limit and theta_dot.real > 0.0
+            ):
+                theta_dot = 0j
+            eta2 = eta2 - theta_dot
         if corrected:
             eta2 = eta2 - w1 * z3
         nu_d_v = soft_limit(eta2 + eta1 * q3[j], gains[6])
@@ -194,6 +224,7 @@ def cooperative_law(
 def finish_law(
     nu,
     a_hat,
+    creep,
     ref,
     gains,
     flags,
@@ -218,6 +249,7 @@ def finish_law(
     cooperative_law(
         nu,
         a_hat,
+        creep,
         ref,
         gains,
         flags,
@@ -251,14 +283,30 @@ def finish_law(
 
 @numba.njit(**_JIT)
 def evaluate_current(
-    pose, nu, a_hat, ref, gains, flags, bounds, robot, indptr, cols, weights, out, s
+    pose, nu, a_hat, creep, ref, gains, flags, bounds, robot, indptr, cols, weights, out, s
 ):
     """Both passes in one call when every broadcast is received at once (Theorem 1)."""
     m = pose.shape[0]
     q3 = np.empty(m, np.complex128)
     z = np.empty((m, 3), np.complex128)
     delta = np.empty(m, np.complex128)
-    local_terms(pose, nu, ref, gains, robot, q3, z, delta, s)
+    local_terms(pose, nu, creep, ref, gains, flags, robot, q3, z, delta, s)
     finish_law(
-        nu, a_hat, ref, gains, flags, bounds, robot, indptr, cols, weights, q3, z, delta, s, s, out
+        nu,
+        a_hat,
+        creep,
+        ref,
+        gains,
+        flags,
+        bounds,
+        robot,
+        indptr,
+        cols,
+        weights,
+        q3,
+        z,
+        delta,
+        s,
+        s,
+        out,
     )

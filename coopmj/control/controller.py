@@ -117,8 +117,9 @@ class CooperativeController:
 
     With ``cfg.creep_adaptation`` (beyond the paper, :mod:`.creep`) the controller carries
     one more estimate per robot, theta_hat_j, which it integrates itself (explicit Euler
-    between :meth:`commit` calls, as the MuJoCo plant integrates a_hat); that option
-    runs in the numpy implementation whatever ``compiled`` says.
+    between :meth:`commit` calls, as the MuJoCo plant integrates a_hat), in either
+    implementation. The MuJoCo plant's compiled loop holds its own copy instead
+    (:mod:`..plants._compiled`), integrated the same way.
     """
 
     def __init__(
@@ -176,7 +177,8 @@ class CooperativeController:
         # theta_hat and its rate at the last commit, and that instant (docs/creep.md)
         self._creep_state = (np.zeros(m), np.zeros(m), 0.0)
         self._creep_pending = self._creep_state
-        compiled = compiled and self.creep is None  # the kernels have no creep estimate
+        # The compiled law's creep buffer: theta_hat in, its rate out (see _compiled).
+        self._creep_buffer = np.zeros((m, 2))
         self.compiled_law: LawConstants | None = None
         """The law's constants as the kernels of :mod:`._compiled` take them (if compiled)."""
         if compiled:
@@ -203,6 +205,8 @@ class CooperativeController:
                 command_speed=math.inf if p.command_limits is None else p.command_limits.speed,
                 command_rate=math.inf if p.command_limits is None else p.command_limits.rate,
                 directional=self._directional,
+                creep_gain=None if self.creep is None else self.creep.gain,
+                creep_limit=limit,
             )
 
     @cached_property
@@ -331,12 +335,25 @@ class CooperativeController:
         a_hat = np.ascontiguousarray(a_hat, dtype=float)
         out = np.empty((m, WIDTH))
         s = np.empty((m, 2), complex)
+        creep = self._creep_buffer
+        if self.creep is not None:
+            creep[:, 0] = theta = self.creep_estimate(t)
         if self.network is None and self.history is None:
-            k.evaluate_current(pose, nu, a_hat, ref, *law, out, s)
-            return ControlOutput(out, s)
+            k.evaluate_current(pose, nu, a_hat, creep, ref, *law, out, s)
+        else:
+            self._finish_compiled(t, pose, nu, a_hat, creep, ref, out, s)
+        if self.creep is not None:
+            self._creep_pending = (theta, creep[:, 1].copy(), t)
+        return ControlOutput(out, s)
+
+    def _finish_compiled(self, t, pose, nu, a_hat, creep, ref, out, s) -> None:
+        """:meth:`_evaluate_compiled`'s two passes, with the broadcasts received through the
+        network model or the delay history in between."""
+        k, law, m = self._kernels, self.compiled_law, self.size
+        assert law is not None
         q3, delta = np.empty(m, complex), np.empty(m, complex)
         z = np.empty((m, 3), complex)
-        k.local_terms(pose, nu, ref, law.gains, law.robot, q3, z, delta, s)
+        k.local_terms(pose, nu, creep, ref, law.gains, law.flags, law.robot, q3, z, delta, s)
         if self.network is not None:
             # Per-link values: entry k of row j is what j holds of its k-th neighbour, so
             # the kernel reads them in order (cols = arange) with the contributing weights
@@ -348,7 +365,7 @@ class CooperativeController:
             links = law._replace(
                 robot=robot, indptr=net.indptr, cols=self._entry_cols, weights=weights
             )
-            k.finish_law(nu, a_hat, ref, *links, q3, z, delta, s, held, out)
+            k.finish_law(nu, a_hat, creep, ref, *links, q3, z, delta, s, held, out)
         else:
             # The history's compiled twin: the values of history.received without numpy's
             # per-call cost (the ideal plant's snapshots read the history every sample).
@@ -357,8 +374,7 @@ class CooperativeController:
             self._read_history(
                 *h.buffers(), h.delays, h.derivative_scale, h.step_nodes, t, s, received
             )
-            k.finish_law(nu, a_hat, ref, *law, q3, z, delta, s, received, out)
-        return ControlOutput(out, s)
+            k.finish_law(nu, a_hat, creep, ref, *law, q3, z, delta, s, received, out)
 
     def creep_estimate(self, t: float) -> np.ndarray:
         """theta_hat_j at time t >= the last commit (docs/creep.md): the committed value

@@ -53,6 +53,7 @@ from .loop_state import (  # noqa: F401 (the layout, also read from here by the 
     BLOCK_LAYOUT,
     CONTACT,
     COUNTERS,
+    CREEP,
     GEOM_JOINT,
     GEOM_ROBOT,
     GEOM_ROLE,
@@ -79,7 +80,7 @@ SOURCES = (
 )
 """The files other than this one whose contents the kernels compile in, or that this module
 imports from (the fence)."""
-SOURCES_SHA256 = "fd2cc1c8876f84aa9ece8a3f147a61558285ffd7aa8a94e1982326087375d2e0"
+SOURCES_SHA256 = "e8f7c91dd8115adb859131f98219493e63accbf0a919343673d1a289a671e2d3"
 """Their :func:`..control.fence.sources_sha256` when this file was last updated."""
 
 _JIT = dict(cache=cache_while_current(__name__, SOURCES, SOURCES_SHA256), nogil=True)
@@ -238,11 +239,17 @@ def observe(
 
 
 @numba.njit(**_JIT)
-def integrate_estimates(a_hat_dot, dt, bounds, state):
+def integrate_estimates(a_hat_dot, dt, bounds, creep_limit, state):
     """a_hat += dt a_hat_dot: (19) under the zero-order hold of one control period, then
     clipped to the projection box ``bounds`` (2, 2) (rows mass, inertia: [lo, hi]). The
     projected rate stops only at a bound, so a discrete step taken from inside can overshoot
-    it; clipping (the identity for infinite bounds) keeps the estimates in the box."""
+    it; clipping (the identity for infinite bounds) keeps the estimates in the box.
+
+    With ``creep_limit`` > 0, the creep estimate too (docs/creep.md): theta_hat += dt
+    theta_hat', the rate the law computed at the start of the period (``state``'s second
+    :data:`CREEP` column), clipped to [-creep_limit, creep_limit]: explicit Euler from the
+    last evaluation, as :meth:`..control.controller.CooperativeController.creep_estimate`
+    integrates it. 0: no creep estimate (its columns are left alone)."""
     for j in range(state.shape[0]):
         for i in range(2):
             a = state[j, A_HAT + i] + dt * a_hat_dot[j, i]
@@ -251,6 +258,13 @@ def integrate_estimates(a_hat_dot, dt, bounds, state):
             elif a > bounds[i, 1]:
                 a = bounds[i, 1]
             state[j, A_HAT + i] = a
+        if creep_limit > 0.0:
+            theta = state[j, CREEP] + dt * state[j, CREEP + 1]
+            if theta < -creep_limit:
+                theta = -creep_limit
+            elif theta > creep_limit:
+                theta = creep_limit
+            state[j, CREEP] = theta
 
 
 @numba.njit(**_JIT)
@@ -319,7 +333,9 @@ def control_period(
 ):
     """End one control period and start the next (law (13)-(14) under (18)-(19), every
     broadcast received at once): :func:`observe`; a_hat integrated with the a_hat' held over
-    the ended period (still in ``out``) and clipped to the law's ``bounds``; the law
+    the ended period (still in ``out``) and clipped to the law's ``bounds``, and with the
+    creep estimate (``flags[6]``) theta_hat with its rate held in ``state``
+    (:func:`integrate_estimates`); the law
     evaluated at the new instant (reference ``ref``) into ``out`` and ``s``
     (:func:`..control._compiled.evaluate_current`); :func:`hold`. Returns False as soon as the state or the torques are not finite or
     MuJoCo has warned (see :func:`observe`).
@@ -346,11 +362,15 @@ def control_period(
         counters,
     ):
         return False
-    integrate_estimates(out[:, layout.A_HAT_DOT : layout.A_HAT_DOT + 2], dt, bounds, state)
+    creep_limit = gains[10] if flags[6] != 0 else 0.0
+    integrate_estimates(
+        out[:, layout.A_HAT_DOT : layout.A_HAT_DOT + 2], dt, bounds, creep_limit, state
+    )
     evaluate_current(
         state[:, POSE : POSE + 3],
         state[:, NU : NU + 2],
         state[:, A_HAT : A_HAT + 2],
+        state[:, CREEP : CREEP + 2],
         ref,
         gains,
         flags,

@@ -48,7 +48,7 @@ SOURCES = (
 )
 """The files other than this one whose contents the kernels compile in, or that this module
 imports from (the fence)."""
-SOURCES_SHA256 = "502091b7867f985b3c06128d20aa7ede212ae654ec2c3132f9c783e6e1245a7c"
+SOURCES_SHA256 = "6f6233bbbd51ad504cf33f755a3e8d82f75efd6c2d4d292f7ce4c03955047854"
 """Their :func:`..control.fence.sources_sha256` when this file was last updated."""
 
 # error_model="numpy": a division by zero gives inf or NaN, as in scipy's numpy arithmetic,
@@ -115,7 +115,9 @@ def dop853_tableau() -> Tableau:
 @numba.njit(**_JIT)
 def work_arrays(m):
     """Scratch arrays of one right-hand side evaluation for m robots: pose, nu, a_hat,
-    the reference, the law's outputs, its broadcasts s and those received, q3, z, Delta."""
+    the reference, the law's outputs, its broadcasts s and those received, q3, z, Delta,
+    and the law's creep buffer (theta_hat zero: the ideal plant has no creep to estimate,
+    and nothing here integrates it)."""
     return (
         np.empty((m, 3)),
         np.empty((m, 2)),
@@ -127,6 +129,7 @@ def work_arrays(m):
         np.empty(m, np.complex128),
         np.empty((m, 3), np.complex128),
         np.empty(m, np.complex128),
+        np.zeros((m, 2)),
     )
 
 
@@ -158,20 +161,21 @@ def rhs(t, y, model, clip, refp, hist, law, w, dydt):
     ``LawConstants``."""
     gains, flags, bounds, robot, indptr, cols, weights = law
     times, values, count, delays, h, step_nodes = hist
-    pose, nu, a_hat, ref, out, s, got, q3, z, delta = w
+    pose, nu, a_hat, ref, out, s, got, q3, z, delta, creep = w
     m = pose.shape[0]
     split(y, bounds, clip, pose, nu, a_hat)
     chained_reference(refp, t, ref)
     if count[0] < 0:
         evaluate_current(
-            pose, nu, a_hat, ref, gains, flags, bounds, robot, indptr, cols, weights, out, s
+            pose, nu, a_hat, creep, ref, gains, flags, bounds, robot, indptr, cols, weights, out, s
         )
     else:
-        local_terms(pose, nu, ref, gains, robot, q3, z, delta, s)
+        local_terms(pose, nu, creep, ref, gains, flags, robot, q3, z, delta, s)
         received(times, values, count, delays, h, step_nodes, t, s, got)
         finish_law(
             nu,
             a_hat,
+            creep,
             ref,
             gains,
             flags,
@@ -369,12 +373,12 @@ def dense_value(solver, y_old, F, t, out):
 def commit(t, y, refp, hist, law, w):
     """Store the broadcasts at an accepted step's (t, y) in the history (delays only):
     :meth:`.ideal.IdealPlant`'s commit. Returns False if the history is full."""
-    gains, _, bounds, robot, _, _, _ = law
+    gains, flags, bounds, robot, _, _, _ = law
     times, values, count, _, _, _ = hist
-    pose, nu, a_hat, ref, _, s, _, q3, z, delta = w
+    pose, nu, a_hat, ref, _, s, _, q3, z, delta, creep = w
     split(y, bounds, False, pose, nu, a_hat)  # s_j does not depend on the estimates
     chained_reference(refp, t, ref)
-    local_terms(pose, nu, ref, gains, robot, q3, z, delta, s)
+    local_terms(pose, nu, creep, ref, gains, flags, robot, q3, z, delta, s)
     return push(times, values, count, t, s)
 
 

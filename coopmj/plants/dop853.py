@@ -52,6 +52,11 @@ class CompiledDop853:
                 "integrator.backend: compiled needs the compiled law (a controller built "
                 "with compiled=True); allowed otherwise: scipy"
             )
+        if controller.creep is not None:
+            raise ValueError(
+                "controller.creep_adaptation estimates the MuJoCo plant's wheel creep: the "
+                "compiled ideal plant does not integrate it (allowed otherwise: scipy)"
+            )
         self._law = law
         self._ref = pack_reference(controller.trajectory)
         self._model = np.column_stack([params, controller.R, controller.L]).astype(float)

@@ -23,9 +23,12 @@ import numpy as np
 
 # The plant's per-robot state buffer: first columns of pose (x, y, continuous heading),
 # body velocity, wheel slip, heading as last read (before unwrapping), estimates, applied
-# torques, wheels at the torque limit (0/1), floor contact since the last snapshot (0/1).
+# torques, wheels at the torque limit (0/1), floor contact since the last snapshot (0/1),
+# the creep estimate theta_hat and its rate held over the period (controller.creep_adaptation;
+# zero without it).
 POSE, NU, SLIP, RAW_HEADING, A_HAT, TORQUE, SATURATED, CONTACT = 0, 3, 5, 7, 8, 10, 12, 14
-STATE_WIDTH = 15
+CREEP = 15
+STATE_WIDTH = 17
 STATE_COLUMNS = {
     "pose": (POSE, POSE + 3),
     "nu": (NU, NU + 2),
@@ -35,6 +38,7 @@ STATE_COLUMNS = {
     "tau": (TORQUE, TORQUE + 2),
     "saturated": (SATURATED, SATURATED + 2),
     "contact": (CONTACT, CONTACT + 1),
+    "creep": (CREEP, CREEP + 2),
 }
 """Field name -> (first, end) column of the state buffer."""
 

@@ -4,7 +4,8 @@ Every ``control_dt`` the controller reads the robots' poses (continuous heading)
 velocities (optionally with Gaussian sensor noise), computes wheel torques through
 Bbar^-1, and those torques, clipped to the motor limit, are held over the physics steps of
 the control period (zero-order hold). The estimates a_hat follow (19) with the same hold,
-clipped to the controller's projection box (if any) after each period.
+clipped to the controller's projection box (if any) after each period, and so does the
+creep estimate theta_hat of ``controller.creep_adaptation`` (docs/creep.md).
 The true masses and inertias exist only inside the compiled model.
 
 Between two physics calls the loop makes one compiled call
@@ -43,6 +44,7 @@ from .loop_state import (
     BLOCK_DONE,
     BLOCK_LAYOUT,
     COUNTERS,
+    CREEP,
     STATE_COLUMNS,
     STATE_WIDTH,
     LoopArgs,
@@ -170,6 +172,8 @@ class MujocoPlant:
         self._pose, self._nu, self.a_hat = col["pose"], col["nu"], col["a_hat"]
         self._slip, self._tau, self._saturated = col["slip"], col["tau"], col["saturated"]
         self._contact = col["contact"][:, 0]  # since the last snapshot
+        self._creep = controller.creep is not None
+        self._theta_hat = col["creep"][:, 0]  # the creep estimate (zero without it)
         # Index tuples of the columns a snapshot hands out (built once: indexing is cheaper).
         views: list[tuple[slice, slice | int]] = [
             (slice(None), slice(*STATE_COLUMNS[name]))
@@ -331,11 +335,14 @@ class MujocoPlant:
             self._out[:, A_HAT_DOT : A_HAT_DOT + 2],
             self._dt,
             self.controller.estimate_bounds,
+            0.0,  # the controller integrates its creep estimate itself on this path
             self._state,
         )
         t = self.time
         out = self.controller.evaluate(t, *self._measure(self._pose, self._nu), self.a_hat)
         self.controller.commit(t, out)
+        if self._creep:
+            self._theta_hat[:] = self.controller.creep_estimate(t)
         self._out[:], self._broadcast[:] = out.values, out.broadcast
         if self._network is not None and self._network.halted.any():
             self._halt(self._network.halted, self._network.parked)
@@ -477,16 +484,10 @@ class MujocoPlant:
         pose, nu, a_hat, tau, slip, saturated, contact = (
             state[(slice(None), *v)] for v in self._views
         )
-        return Samples(
-            t,
-            pose,
-            nu,
-            a_hat,
-            ControlOutput(out[:n], s[:n]),
-            tau,
-            self._params,
-            {"wheel_slip": slip, "saturated": saturated, "floor_contact": contact},
-        )
+        extras = {"wheel_slip": slip, "saturated": saturated, "floor_contact": contact}
+        if self._creep:
+            extras["creep_estimate"] = state[:, :, CREEP]
+        return Samples(t, pose, nu, a_hat, ControlOutput(out[:n], s[:n]), tau, self._params, extras)
 
     @staticmethod
     def _stack(snap: Snapshot) -> Samples:
@@ -518,8 +519,8 @@ class MujocoPlant:
         extras = {"wheel_slip": slip, "saturated": saturated, "floor_contact": contact}
         if self._network is not None:
             extras.update(self._network.record())
-        if self.controller.creep is not None:
-            extras["creep_estimate"] = self.controller.creep_estimate(self.time)
+        if self._creep:
+            extras["creep_estimate"] = state[:, CREEP]
         return Snapshot(
             self.time,
             pose,
