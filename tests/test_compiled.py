@@ -1,5 +1,6 @@
 """The compiled twins (numba) compute exactly what the numpy reference implementation does."""
 
+import dataclasses
 import inspect
 import itertools
 
@@ -15,7 +16,7 @@ from coopmj.control import (
     Figure8,
     make_graph,
 )
-from coopmj.control.config import CommandLimitsCfg
+from coopmj.control.config import CommandLimitsCfg, CreepAdaptationCfg
 from coopmj.plants._compiled import read_robots
 from coopmj.plants.scene import compose_scene, read_states, robot_spec, wheel_slip
 
@@ -261,3 +262,67 @@ def test_kernel_arguments_are_bound_in_signature_order():
         assert names[start : start + n] == LawConstants._fields, kernel
     assert set(params(loop.observe)[3:]) <= set(loop.LoopArgs._fields)
     assert set(params(loop.hold)[1:]) <= set(loop.LoopArgs._fields)
+
+
+@pytest.mark.parametrize("law", ["paper", "corrected"])
+@pytest.mark.parametrize("delayed", [False, True], ids=["current", "delayed"])
+@pytest.mark.parametrize(
+    "traj", [Circle(4.0, 0.25), Figure8(4.0, 0.3, (1.0, 2.0))], ids=["circle", "figure8"]
+)
+def test_compiled_creep_estimate_matches_numpy(traj, delayed, law):
+    """Creep adaptation (docs/creep.md) in the compiled twin: the same outputs and exact
+    time derivatives (z', eta', nu_d', which carry theta_hat' and theta_hat''), the same
+    broadcasts and the same rate of theta_hat, its projection included (estimates inside,
+    at and beyond both limits), and the same Euler integration between commits."""
+    m, limit = 8, 0.05
+    rng = np.random.default_rng(11)
+    params = ControllerCfg(
+        law=law,
+        k=0.7,
+        mu=0.5,
+        creep_adaptation=CreepAdaptationCfg(gain=3.0, limit=limit),
+        estimate_bounds=EstimateBoundsCfg(mass=[0.5, 10.0], inertia=[0.005, 0.5]),
+    )
+    graph = make_graph("ring", m)
+    offsets = rng.normal(size=(m, 2))
+    delays = rng.uniform(0, 0.2, m) if delayed else None
+    pose = np.column_stack([rng.normal(size=(m, 2)), rng.normal(size=m)])
+    nu = rng.normal(size=(m, 2))
+    a_hat = np.abs(rng.normal(size=(m, 2))) + 0.1
+    # theta_hat inside, at and beyond each limit; both rate signs meet each case below.
+    theta = np.array([-0.06, -0.05, -0.02, 0.0, 0.01, 0.03, 0.05, 0.06])
+
+    def evaluate(compiled):
+        c = CooperativeController(params, graph, offsets, 0.05, 0.16, traj, delays, compiled)
+        assert c.compiled == compiled
+        for k in range(30):  # fill the history (and move theta_hat through its commits)
+            c.commit(0.01 * k, c.evaluate(0.01 * k, pose + 0.01 * k, nu, a_hat))
+        c._creep_state = (theta, np.zeros(m), 0.3)  # then the chosen estimates at t = 0.3
+        out = c.evaluate(0.3, pose, nu, a_hat)
+        rate = c._creep_pending[1]
+        c.commit(0.3, out)
+        return c, out, rate
+
+    (ref, a, rate_a), (fast, b, rate_b) = evaluate(False), evaluate(True)
+    for name in FIELDS:
+        x, y = getattr(a, name), getattr(b, name)
+        np.testing.assert_allclose(
+            y, x, rtol=1e-10, atol=1e-10 * (1 + np.abs(x).max()), err_msg=name
+        )
+    np.testing.assert_allclose(b.broadcast, a.broadcast, rtol=1e-12)
+    np.testing.assert_array_equal(rate_b == 0, rate_a == 0)
+    np.testing.assert_allclose(rate_b, rate_a, rtol=1e-10, atol=1e-14)
+    stopped = (rate_a == 0) & (np.abs(theta) >= limit)
+    assert stopped.any() and (rate_a[np.abs(theta) >= limit] != 0).any()
+    assert (rate_a[np.abs(theta) < limit] != 0).all()
+    # theta_hat' enters eta2: the law differs from the one without the estimate
+    plain = CooperativeController(
+        dataclasses.replace(params, creep_adaptation=None), graph, offsets, 0.05, 0.16, traj
+    )
+    assert np.abs(plain.evaluate(0.3, pose, nu, a_hat).eta_dot - a.eta_dot).max() > 1e-6
+    # explicit Euler from the commit, clipped to the limit
+    for t in (0.35, 3.0):
+        np.testing.assert_allclose(
+            fast.creep_estimate(t), ref.creep_estimate(t), rtol=1e-10, atol=1e-16
+        )
+    np.testing.assert_array_equal(np.abs(ref.creep_estimate(3.0)) <= limit, True)

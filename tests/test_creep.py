@@ -10,7 +10,7 @@ import pytest
 
 from coopmj.control.kinematic import lyapunov_kinematic
 from coopmj.scenario import build, load_scenario
-from coopmj.sim.loop import build_controller
+from coopmj.sim.loop import build_controller, make_plant
 from coopmj.sim.runner import simulate
 
 from .conftest import SCENARIOS
@@ -139,3 +139,43 @@ def test_a_halted_robot_stops_adapting_its_creep_estimate():
     theta = ts.creep_estimate[after]
     assert np.ptp(theta[:, 1]) == 0.0
     assert np.ptp(theta[:, [0, 2, 3, 4]], axis=0).min() > 0.0
+
+
+def _creep_runs(path, overrides):
+    """The same MuJoCo run with the compiled law (the plant's fastest path for the
+    scenario) and with the numpy law (the step-by-step path), as time series."""
+    setup = build(load_scenario(path, overrides=overrides))
+    runs = []
+    for compiled in (True, False):
+        plant = make_plant(setup, build_controller(setup, compiled=compiled))
+        runs.append((plant, simulate(setup, plant=plant, progress=False).timeseries))
+    return runs
+
+
+def test_creep_scenarios_run_in_the_compiled_block_loop_as_the_numpy_law_does():
+    """mujoco_circle_creep.yaml runs through run_periods (theta_hat integrated in the loop's
+    state buffer, sampled from it) and gives the numpy law's closed loop to rounding."""
+    (fast, a), (slow, b) = _creep_runs(SCENARIOS / "mujoco_circle_creep.yaml", ["duration=10"])
+    assert fast.fused and fast.compiled_physics and fast.controller.compiled
+    assert not slow.fused and not slow.controller.compiled
+    assert np.abs(b.creep_estimate).max() == pytest.approx(0.003)  # the limit is reached
+    np.testing.assert_allclose(a.creep_estimate, b.creep_estimate, rtol=0, atol=1e-14)
+    np.testing.assert_allclose(a.pose, b.pose, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(a.torque, b.torque, rtol=0, atol=1e-10)
+    np.testing.assert_allclose(a.estimates, b.estimates, rtol=0, atol=1e-12)
+
+
+def test_compiled_and_numpy_creep_estimates_agree_on_the_network():
+    """With a network model the plant steps period by period and the controller holds
+    theta_hat; its compiled law and the numpy one give the same run, a halted robot's
+    estimate frozen in both."""
+    overrides = [
+        "duration=3",
+        "controller.creep_adaptation={gain: 1.0, limit: 1.0}",
+        "faults=[{robot: 1, at: 1.0, kind: stop_moving}]",
+    ]
+    (fast, a), (slow, b) = _creep_runs(SCENARIOS / "mujoco_dropout.yaml", overrides)
+    assert fast.controller.compiled and not fast.fused
+    np.testing.assert_allclose(a.creep_estimate, b.creep_estimate, rtol=0, atol=1e-14)
+    np.testing.assert_allclose(a.pose, b.pose, rtol=0, atol=1e-12)
+    assert np.ptp(a.creep_estimate[a.time >= 1.05, 1]) == 0.0

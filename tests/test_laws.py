@@ -7,6 +7,7 @@ from scipy.integrate import solve_ivp
 
 from coopmj.control import Circle, ControllerCfg, CooperativeController, Figure8, make_graph
 from coopmj.control.chained import body_to_chained_inputs, to_chained
+from coopmj.control.config import CreepAdaptationCfg
 from coopmj.control.kinematic import z_dynamics
 from coopmj.scenario import build, load_scenario
 from coopmj.sim.runner import simulate
@@ -16,12 +17,14 @@ from .motion import arc, random_state
 M = 5
 
 
-def _controller(traj, law="corrected", k3=1.0, mu=1.0, topology="ring"):
+def _controller(traj, law="corrected", k3=1.0, mu=1.0, topology="ring", creep=None, compiled=True):
     graph = make_graph(topology, M)
     ang = 2 * np.pi * np.arange(M) / M
     offsets = np.column_stack([np.cos(ang), np.sin(ang)])
-    params = ControllerCfg(law=law, k=k3, mu=[mu] * M, K=[20.0, 2.0], Gamma=[5.0, 0.5])
-    return CooperativeController(params, graph, offsets, 0.05, 0.16, traj)
+    params = ControllerCfg(
+        law=law, k=k3, mu=[mu] * M, K=[20.0, 2.0], Gamma=[5.0, 0.5], creep_adaptation=creep
+    )
+    return CooperativeController(params, graph, offsets, 0.05, 0.16, traj, compiled=compiled)
 
 
 @pytest.mark.parametrize(
@@ -50,6 +53,37 @@ def test_exact_eta_dot_matches_finite_difference(traj, law):
             (plus.nu_d - minus.nu_d) / (2 * h),
             atol=1e-5 * (1 + np.abs(out.nu_d_dot).max()),
         )
+
+
+@pytest.mark.parametrize("compiled", [True, False], ids=["compiled", "numpy"])
+@pytest.mark.parametrize(
+    "traj", [Circle(4.0, 0.25, (1.0, -2.0)), Figure8(4.0, 0.3)], ids=["offset-circle", "figure8"]
+)
+def test_exact_eta_dot_with_the_creep_estimate_matches_finite_difference(traj, compiled):
+    """With creep adaptation (docs/creep.md) theta_hat enters z2 and theta_hat' enters eta2,
+    so z', eta' and nu_d' carry theta_hat' and theta_hat'' (complex step on the lifted
+    estimate): against central differences along the motion, with theta_hat moved on from
+    a commit at t by its rate there (the controller's Euler step: exact to first order,
+    which is what a central difference needs)."""
+    ctrl = _controller(traj, creep=CreepAdaptationCfg(gain=2.0, limit=1.0), compiled=compiled)
+    assert ctrl.compiled == compiled
+    rng = np.random.default_rng(4)
+    a_hat = np.tile([1.0, 0.01], (M, 1))
+    for _ in range(5):
+        t = rng.uniform(0, 10)
+        pose, nu = random_state(ctrl, rng, t)
+        ctrl._creep_state = (rng.uniform(-0.05, 0.05, M), np.zeros(M), t)
+        out = ctrl.evaluate(t, pose, nu, a_hat)
+        ctrl.commit(t, out)  # theta_hat(t + s) = theta_hat(t) + s theta_hat'(t)
+        assert np.abs(ctrl._creep_state[1]).min() > 1e-4  # the estimate moves
+        h = 1e-5
+        plus = ctrl.evaluate(t + h, arc(pose, nu, h), nu, a_hat)
+        minus = ctrl.evaluate(t - h, arc(pose, nu, -h), nu, a_hat)
+        for name in ("z", "eta", "nu_d"):
+            exact = getattr(out, f"{name}_dot")
+            diff = (getattr(plus, name) - getattr(minus, name)) / (2 * h)
+            scale = 1 + np.abs(exact).max()
+            np.testing.assert_allclose(exact, diff, atol=1e-5 * scale, err_msg=name)
 
 
 @pytest.mark.parametrize("law", ["paper", "corrected"])
