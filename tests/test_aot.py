@@ -61,14 +61,21 @@ def _assert_same_run(a, b, plants):
 
 @pytest.mark.parametrize(
     "variant",
-    ["saturating", "speed_limited_with_events", "projected_kinematic", "period_by_period"],
+    [
+        "saturating",
+        "speed_limited_with_events",
+        "projected_kinematic",
+        "period_by_period",
+        "robust_with_creep",
+    ],
 )
 def test_compiled_kernels_give_the_jits_run_bit_for_bit(mj, monkeypatch, variant):
     """Every recorded series, the engine's final state and every metric but the wall time
     are the same with the kernels compiled at install and with numba's JIT: at the torque
     limit, with a motor speed limit and a push and a payload change (blocks cut at events),
-    with the projection of (19) and the kinematic law, and period by period (mj_step
-    from Python, then the compiled control_period)."""
+    with the projection of (19) and the kinematic law, period by period (mj_step
+    from Python, then the compiled control_period), and with the robust options and the
+    creep estimate (integrated in the loop's state buffer)."""
     _aot_or_fail()
     blocks = variant != "period_by_period"
     if variant in ("saturating", "period_by_period"):
@@ -77,14 +84,24 @@ def test_compiled_kernels_give_the_jits_run_bit_for_bit(mj, monkeypatch, variant
         mj["robots"]["no_load_speed"] = 12.0
         mj["disturbances"] = [{"robot": 1, "at": 1.0, "duration": 0.3, "force": [6.0, 0.0]}]
         mj["payload"] = [{"robot": 2, "at": 2.0, "mass": 0.5, "inertia": 0.005}]
+    elif variant == "robust_with_creep":
+        mj["robots"]["torque_limit"] = 0.1
+        mj["controller"].update(
+            estimate_bounds={"mass": [0.5, 20.0], "inertia": [0.005, 0.5]},
+            adapt_when_saturated="directional",
+            command_limits={"speed": 3.0, "rate": 1.5},
+            creep_adaptation={"gain": 1.0, "limit": 0.003},
+        )
     else:
         mj["controller"]["estimate_bounds"] = {"mass": [0.5, 20.0], "inertia": [0.005, 0.5]}
         mj["controller"]["dynamics"] = "kinematic"
     (pa, a), (pb, b) = (_run(mj, k, monkeypatch, blocks) for k in ("aot", "jit"))
     assert a.diverged is None and b.diverged is None
     _assert_same_run(a, b, (pa, pb))
-    if variant in ("saturating", "period_by_period"):
+    if variant in ("saturating", "period_by_period", "robust_with_creep"):
         assert 0 < a.metrics["torque_saturation_fraction"] < 1
+    if variant == "robust_with_creep":
+        assert np.abs(a.timeseries.creep_estimate).max() > 0
 
 
 def test_compiled_kernels_stop_where_the_jit_stops(mj, monkeypatch):
