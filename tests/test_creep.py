@@ -179,3 +179,24 @@ def test_compiled_and_numpy_creep_estimates_agree_on_the_network():
     np.testing.assert_allclose(a.creep_estimate, b.creep_estimate, rtol=0, atol=1e-14)
     np.testing.assert_allclose(a.pose, b.pose, rtol=0, atol=1e-12)
     assert np.ptp(a.creep_estimate[a.time >= 1.05, 1]) == 0.0
+
+
+def test_the_compiled_ideal_plant_refuses_the_creep_estimate():
+    """The ideal plant has no creep, and its compiled integrator does not carry theta_hat
+    (scenarios refuse the option there; this is the guard for direct use)."""
+    from coopmj.plants.dop853 import CompiledDop853
+
+    setup = build(load_scenario(SCENARIOS / "mujoco_circle_creep.yaml"))
+    ctrl = build_controller(setup)
+    assert ctrl.compiled
+    m = setup.size
+    with pytest.raises(ValueError, match="creep_adaptation"):
+        CompiledDop853(
+            np.zeros(7 * m),
+            ctrl,
+            np.ones((m, 2)),
+            t_bound=1.0,
+            rtol=1e-6,
+            atol=1e-9,
+            max_step=0.1,
+        )
