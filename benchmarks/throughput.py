@@ -256,6 +256,7 @@ def interleaved(
         "bare_wall": bare.wall,
         "bare_cpu": bare.cpu,
         "bare_stepping": bare.stepping,
+        "kernels_compiled_ahead": bool(plant.kernels_compiled_ahead),
         "closed_loop_qpos_max_diff": float(np.max(np.abs(qpos - applied.qpos))),
         "replay_qpos_max_diff": bare.qpos_max_diff(qpos),
     }
@@ -324,6 +325,7 @@ def mujoco_row(setup: Setup, repeat: int, reference: bool) -> dict:
         **split,
         "bare_throughput": sim / np.median(bares),
         "bare_stepping": runs[0]["bare_stepping"],
+        "kernels_compiled_ahead": runs[0]["kernels_compiled_ahead"],
         "ratio_to_bare": float(np.median(bares / walls)),
         "overhead": overhead,
         "overhead_range": overhead_range,
