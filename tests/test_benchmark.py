@@ -8,15 +8,6 @@ from pathlib import Path
 
 import numpy as np
 
-from benchmarks.throughput import (
-    BareReplay,
-    _plant,
-    applied_controls,
-    interleaved,
-    mujoco_scenario,
-)
-from coopmj.scenario import build, load_scenario
-
 SCRIPT = Path(__file__).resolve().parents[1] / "benchmarks" / "throughput.py"
 
 
@@ -60,6 +51,15 @@ def test_benchmark_script_runs(tmp_path):
 def test_replay_check_sees_a_one_period_shift():
     """The replay ends exactly where the closed loop ends, and the check would see the
     controls replayed one period early (the initial hold skipped)."""
+    from benchmarks.throughput import (
+        BareReplay,
+        _plant,
+        applied_controls,
+        interleaved,
+        mujoco_scenario,
+    )
+    from coopmj.scenario import build, load_scenario
+
     setup = build(load_scenario(mujoco_scenario(5, 0.3)))
     applied = applied_controls(setup)
     assert len(applied.ctrl) == 30 and np.any(applied.ctrl[0] != applied.ctrl[1])
