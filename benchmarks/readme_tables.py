@@ -1,9 +1,10 @@
-"""Write the benchmark tables of ``benchmarks/results.json`` into README.md.
+"""Write the benchmark tables of ``benchmarks/results.json`` into README.md and the docs.
 
-Each table in README.md sits between ``<!-- results.json: KEY -->`` and ``<!-- end -->``,
-where KEY names a list of markdown lines in results.json (``table``, ``ideal_table``,
-``command_table``). This script replaces what is between the markers; ``--check`` only
-reports whether README.md is current (``tests/test_readme_tables.py`` runs that).
+Each table sits between ``<!-- results.json: KEY -->`` and ``<!-- end -->`` in one of
+:data:`FILES`, where KEY names a list of markdown lines in results.json (``table``,
+``ideal_table``, ``command_table``). This script replaces what is between the markers;
+``--check`` only reports whether every file is current (``tests/test_readme_tables.py``
+runs that).
 
 Usage:  python benchmarks/readme_tables.py [--check]
 """
@@ -18,6 +19,8 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 BLOCK = re.compile(r"(<!-- results\.json: (\w+) -->\n)(.*?)(<!-- end -->)", re.S)
+FILES = ("README.md", "docs/performance.md", "docs/ideal_plant.md")
+"""The files, relative to the repository's root, whose marked tables come from results.json."""
 
 
 def render(readme: str, results: dict) -> str:
@@ -26,7 +29,7 @@ def render(readme: str, results: dict) -> str:
     def table(match: re.Match) -> str:
         key = match.group(2)
         if key not in results:
-            raise KeyError(f"README.md asks for {key!r}, which results.json lacks")
+            raise KeyError(f"a document asks for {key!r}, which results.json lacks")
         return match.group(1) + "\n".join(results[key]) + "\n" + match.group(4)
 
     return BLOCK.sub(table, readme)
@@ -34,17 +37,23 @@ def render(readme: str, results: dict) -> str:
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--check", action="store_true", help="only check README.md is current")
+    parser.add_argument("--check", action="store_true", help="only check the files are current")
     args = parser.parse_args()
-    readme = (ROOT / "README.md").read_text()
-    new = render(readme, json.loads((ROOT / "benchmarks" / "results.json").read_text()))
-    if args.check:
-        if new != readme:
-            print("README.md's tables differ from benchmarks/results.json", file=sys.stderr)
-            return 1
-        return 0
-    (ROOT / "README.md").write_text(new)
-    print(f"README.md: {len(BLOCK.findall(new))} tables from benchmarks/results.json")
+    results = json.loads((ROOT / "benchmarks" / "results.json").read_text())
+    stale = []
+    for name in FILES:
+        path = ROOT / name
+        text = path.read_text()
+        new = render(text, results)
+        if new == text:
+            continue
+        stale.append(name)
+        if not args.check:
+            path.write_text(new)
+            print(f"{name}: {len(BLOCK.findall(new))} tables from benchmarks/results.json")
+    if args.check and stale:
+        print(f"{', '.join(stale)}: tables differ from benchmarks/results.json", file=sys.stderr)
+        return 1
     return 0
 
 
