@@ -27,7 +27,7 @@ ROOT = Path(__file__).resolve().parent.parent
 
 
 def _aot_or_fail():
-    module, reason = load._compiled_module()
+    module, reason, _ = load._compiled_module()
     assert module is not None, (
         f"the compiled kernels are not usable ({reason}): install the package "
         "(pip install -e .) or run `python -m coopmj.aot.build`"
@@ -146,7 +146,7 @@ def _recording_kernels(calls: dict):
                 calls.setdefault(kernel.name, set()).add(tuple(numba.typeof(a) for a in args))
                 return function(*args)
 
-            return load.Kernel(kernel.name, call, False)
+            return load.Kernel(kernel.name, call)
 
         return jit._replace(
             control_period=recorded(jit.control_period), run_periods=recorded(jit.run_periods)
@@ -157,9 +157,10 @@ def _recording_kernels(calls: dict):
 
 def test_exported_types_are_the_types_of_the_plants_arguments(mj, monkeypatch):
     """Every call the plant makes, on either path (whole blocks; period by period), with a
-    torque and speed limit and bounds, passes exactly the exported types in the exported
-    order: the compiled module's signatures are the ones numba's JIT compiles."""
-    from coopmj.aot.build import _numba_type
+    torque and speed limit and bounds, passes exactly the types the kernels' annotations
+    state (records included): the compiled module's signatures are the ones numba's JIT
+    compiles."""
+    from coopmj.aot.build import numba_type
     from coopmj.plants import mujoco_plant
 
     calls: dict = {}
@@ -175,53 +176,45 @@ def test_exported_types_are_the_types_of_the_plants_arguments(mj, monkeypatch):
     assert set(calls) == set(exports.EXPORTS)
     for name, export in exports.EXPORTS.items():
         kernel = getattr(importlib.import_module(export.module), export.function)
-        params = tuple(inspect.signature(kernel.py_func).parameters)
-        assert tuple(a.name for a in export.args) == params, name
-        want = tuple(_numba_type(a) for a in export.args)
+        signature = exports.signature(kernel.py_func)
+        assert [a for a, _ in signature["args"]] == list(
+            inspect.signature(kernel.py_func).parameters
+        )
+        want = tuple(numba_type(spec) for _, spec in signature["args"])
         assert calls[name] == {want}, name
 
 
-def _zeros(arg: exports.Arg):
-    """A value of ``arg``'s exported type (never passed to compiled code here)."""
-    if arg.ndim == 0:
-        return np.int64(0) if arg.dtype == "int64" else 0.0
-    value = np.zeros((1,) * arg.ndim, dtype=arg.dtype)
-    value.flags.writeable = not arg.readonly
-    return value
-
-
-def test_a_compiled_kernel_refuses_arguments_of_another_type():
+def test_a_compiled_kernel_refuses_arguments_of_another_type(mj, monkeypatch):
     """Compiled code would read a wrong array as the exported one: the loader refuses it
-    first, naming the argument and what it must be."""
+    first, naming the argument (a record's field by its path) and what it must be."""
     _aot_or_fail()
-    kernel = load._compiled_module()[0]
-    law = exports.EXPORTS["run_periods"].args[-7:]
-    run_periods = load.Kernel("run_periods", kernel.run_periods, True)
-    good = tuple(_zeros(a) for a in law)
+    monkeypatch.setenv(load.ENV, "aot")
+    setup = build(load_scenario(mj))
+    plant = make_plant(setup, build_controller(setup))
+    loop, law = plant._period_args
+    control_period = load.loop_kernels().control_period
     with pytest.raises(
-        TypeError, match="'weights' must be float64 1-d, aligned, C-contiguous, not float32"
+        TypeError, match="'law.weights' must be float64 1-d, aligned, C-contiguous, not float32"
     ):
-        run_periods.bind(good[:-1] + (np.zeros(1, dtype=np.float32),))
-    with pytest.raises(TypeError, match="'bounds' must be float64 2-d"):
-        run_periods.bind(good[:2] + (np.zeros((2, 4))[:, ::2],) + good[3:])
-    misaligned = np.zeros(9, dtype=np.uint8)[1:].view(np.float64)
-    with pytest.raises(TypeError, match="'weights' must be .* aligned False"):
-        run_periods.bind(good[:-1] + (misaligned,))
-    readonly = np.zeros(1)
+        control_period.bind((loop, law._replace(weights=law.weights.astype(np.float32))))
+    with pytest.raises(TypeError, match="'law.bounds' must be float64 2-d"):
+        control_period.bind((loop, law._replace(bounds=np.zeros((2, 4))[:, ::2])))
+    misaligned = np.zeros(9 * len(law.weights) + 1, dtype=np.uint8)[1:].view(np.float64)
+    with pytest.raises(TypeError, match="'law.weights' must be .* aligned False"):
+        control_period.bind((loop, law._replace(weights=misaligned)))
+    readonly = loop.state.copy()
     readonly.flags.writeable = False
-    with pytest.raises(TypeError, match="'gains' must be .* writeable False"):
-        run_periods.bind((readonly,) + good[1:])
-    with pytest.raises(TypeError, match="'flags' must be int64 1-d"):
-        run_periods.bind(good[:1] + ([0],) + good[2:])
-    control_period = load.Kernel("control_period", kernel.control_period, True)
-    call = control_period.bind(tuple(_zeros(a) for a in exports.EXPORTS["control_period"].args[1:]))
+    with pytest.raises(TypeError, match="'loop.state' must be .* writeable False"):
+        control_period.bind((loop._replace(state=readonly), law))
+    with pytest.raises(TypeError, match="'law.at_limit' must be int64, not str"):
+        control_period.bind((loop, law._replace(at_limit="1")))
+    with pytest.raises(TypeError, match="'law' must be a Law, not tuple"):
+        control_period.bind((loop, tuple(law)))
+    call = control_period.bind((loop, law))
+    contact = plant.data.contact
     with pytest.raises(TypeError, match="'ncon' must be int64, not float"):
-        call(0.0)
-    with pytest.raises(TypeError, match="'R' must be float64, not str"):
-        control_period.bind(
-            ("1.0",) + tuple(_zeros(a) for a in exports.EXPORTS["control_period"].args[14:])
-        )
-    with pytest.raises(TypeError, match="control_period takes 1 arguments besides the bound"):
+        call(0.0, contact.geom, contact.pos, np.zeros(8))
+    with pytest.raises(TypeError, match="control_period takes 4 arguments besides the bound"):
         call(0, 1)
 
 

@@ -159,7 +159,8 @@ def test_option_off_is_the_default_and_packs_as_infinite():
     cfg = ControllerCfg()
     assert cfg.command_limits is None
     ctrl = _controller(None, True)
-    assert ctrl.compiled_law is not None and np.all(np.isinf(ctrl.compiled_law.gains[6:8]))
-    limited = _controller(dataclasses.replace(LIMITS), True)
-    assert limited.compiled_law is not None
-    assert limited.compiled_law.gains[6:8].tolist() == [LIMITS.speed, LIMITS.rate]
+    law = ctrl.compiled_law
+    assert law is not None and np.isinf(law.speed_limit) and np.isinf(law.rate_limit)
+    limited = _controller(dataclasses.replace(LIMITS), True).compiled_law
+    assert limited is not None
+    assert (limited.speed_limit, limited.rate_limit) == (LIMITS.speed, LIMITS.rate)

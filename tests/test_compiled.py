@@ -243,25 +243,16 @@ def test_layouts_are_contiguous_and_named_once():
     assert (loop.ROLE_CHASSIS, loop.ROLE_WHEEL) == (scene.ROLE_CHASSIS, scene.ROLE_WHEEL)
 
 
-def test_kernel_arguments_are_bound_in_signature_order():
-    """The plant binds control_period's arguments from ordered tuples: their fields are the
-    kernel's parameters, in order, and observe/hold find theirs among them by name."""
-    from coopmj.kernels import law
+def test_loop_kernels_take_named_records():
+    """The plant binds the loop kernels' records after their per-call arguments: the
+    signatures it relies on (loop_layout.PER_CALL, PER_BLOCK)."""
     from coopmj.kernels import mujoco_loop as loop
-    from coopmj.kernels.records import LawConstants
 
     def params(kernel):
         return tuple(inspect.signature(kernel.py_func).parameters)
 
-    assert params(loop.control_period) == (
-        loop.PER_CALL + loop.LoopArgs._fields + LawConstants._fields
-    )
-    for kernel in (law.cooperative_law, law.finish_law, law.evaluate_current):
-        names, n = params(kernel), len(LawConstants._fields)
-        start = names.index("gains")
-        assert names[start : start + n] == LawConstants._fields, kernel
-    assert set(params(loop.observe)[3:]) <= set(loop.LoopArgs._fields)
-    assert set(params(loop.hold)[1:]) <= set(loop.LoopArgs._fields)
+    assert params(loop.control_period) == (*loop.PER_CALL, "loop", "law")
+    assert params(loop.run_periods) == (*loop.PER_BLOCK, "mj", "loop", "law")
 
 
 @pytest.mark.parametrize("law", ["paper", "corrected"])

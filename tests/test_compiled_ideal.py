@@ -114,7 +114,7 @@ def test_compiled_rhs_matches_the_scipy_paths(small, variant):
         y = y0 + rng.normal(size=y0.size) * 0.3
         y[5 * m :] = rng.choice([0.1, 0.5, 2.0, 12.0, 0.001, 0.7], 2 * m)
         expected, got = plant._rhs(t, y), np.empty(y.size)
-        k.rhs(t, y, *compiled._model_args(), work, got)
+        k.rhs(t, y, compiled._loop(), work, got)
         np.testing.assert_allclose(got, expected, rtol=1e-10, atol=1e-10 * np.abs(expected).max())
 
 

@@ -161,3 +161,18 @@ def test_a_mujoco_run_imports_no_plotting_and_no_sparse_algebra(tmp_path):
     )
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert done.stdout.strip().splitlines()[-1] == "[]", done.stdout
+
+
+def test_no_function_takes_more_than_twelve_parameters():
+    """Kernels take named records, not long positional lists (self and cls not counted)."""
+    too_many = []
+    for mod, path in _modules().items():
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                a = node.args
+                names = [x.arg for x in a.posonlyargs + a.args + a.kwonlyargs]
+                n = len(names) + (a.vararg is not None) + (a.kwarg is not None)
+                n -= bool(names) and names[0] in ("self", "cls")
+                if n > 12:
+                    too_many.append(f"{mod}.{node.name}: {n}")
+    assert too_many == []

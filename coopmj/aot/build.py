@@ -34,25 +34,26 @@ from .exports import record_path
 __all__ = ["build", "record_path"]
 
 
-def _numba_type(arg: exports.Arg):
+def numba_type(spec: dict):
+    """numba's type of an :func:`.exports.spec`."""
     from numba import types
 
-    scalar = {
-        "float64": types.float64,
-        "int64": types.int64,
-        "int32": types.int32,
-        "complex128": types.complex128,
-    }
-    if arg.ndim == 0:
-        return scalar[arg.dtype]
-    return types.Array(scalar[arg.dtype], arg.ndim, arg.layout, readonly=arg.readonly)
+    kind = spec["kind"]
+    if kind == "scalar":
+        return {"float64": types.float64, "int64": types.int64, "bool": types.boolean}[
+            spec["dtype"]
+        ]
+    if kind == "array":
+        dtype = getattr(types, spec["dtype"])
+        return types.Array(dtype, spec["ndim"], spec["layout"], readonly=spec["readonly"])
+    if kind == "tuple":
+        return types.Tuple([numba_type(item) for item in spec["items"]])
+    record = getattr(importlib.import_module(spec["module"]), spec["name"])
+    return types.NamedTuple([numba_type(f) for _, f in spec["fields"]], record)
 
 
-def _signature(export: exports.Export):
-    from numba import types
-
-    returns = {"bool": types.boolean, "int64x3": types.UniTuple(types.int64, 3)}
-    return returns[export.returns](*(_numba_type(a) for a in export.args))
+def _signature(sig: dict):
+    return numba_type(sig["returns"])(*(numba_type(a) for _, a in sig["args"]))
 
 
 def _releasing_gil(flags: type) -> type:
@@ -82,11 +83,12 @@ def build(folder: Path) -> list[Path]:
         name: getattr(importlib.import_module(e.module), e.function).py_func
         for name, e in exports.EXPORTS.items()
     }
+    signatures = {name: exports.signature(function) for name, function in kernels.items()}
     cc = CC(exports.MODULE)
     cc.output_dir = str(folder)
     cc.verbose = False
     for name, function in kernels.items():
-        cc.export(name, _signature(exports.EXPORTS[name]))(function)
+        cc.export(name, _signature(signatures[name]))(function)
     # pycc's exports are numba's own CPython wrappers, made with the compile flags, which
     # pycc creates without the one that the JIT's nogil=True sets: set it for them.
     flags = compiler.Flags
@@ -99,7 +101,7 @@ def build(folder: Path) -> list[Path]:
     record = {
         "sources_sha256": digest,
         "module": module.name,
-        "exports": sorted(exports.EXPORTS),
+        "signatures": signatures,
         "numba": numba.__version__,
         "numpy": numpy.__version__,
         "python": sys.version.split()[0],

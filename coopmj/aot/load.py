@@ -39,34 +39,39 @@ REBUILD = "python -m coopmj.aot.build"
 
 
 class Kernel:
-    """One kernel: ``bind(constants)`` gives the callable of the remaining arguments."""
+    """One kernel: ``bind(constants)`` gives the callable of the remaining arguments.
+    ``signature``: the kernel's types as its module's record holds them
+    (:func:`.exports.signature`; None: numba's JIT, which checks its own arguments)."""
 
-    def __init__(self, name: str, function: Callable, compiled: bool):
-        self.name, self.function, self.compiled = name, function, compiled
-        self._args = exports.EXPORTS[name].args
+    def __init__(self, name: str, function: Callable, signature: dict | None = None):
+        self.name, self.function, self.compiled = name, function, signature is not None
+        self._args = [] if signature is None else signature["args"]
 
     def bind(self, constants: tuple) -> Callable[..., Any]:
         """The kernel with its last ``len(constants)`` arguments fixed to ``constants``;
         the returned callable takes the first ones. Compiled: every argument is checked
         (the constants now, the rest at every call: about 0.5 us each) and scalars are
-        converted to the exported int or float."""
-        function, k = self.function, len(self._args) - len(constants)
-        if k < 0:
-            raise TypeError(f"{self.name} takes {len(self._args)} arguments")
+        converted to the exported int, float or bool."""
+        function = self.function
         if not self.compiled:
             return lambda *first: function(*first, *constants)
-        name = self.name
+        name, k = self.name, len(self._args) - len(constants)
+        if k < 0:
+            raise TypeError(f"{name} takes {len(self._args)} arguments")
         fixed = tuple(
-            _checked(_Check.of(a), v, name) for a, v in zip(self._args[k:], constants, strict=True)
+            _checked(spec, value, name, arg)
+            for (arg, spec), value in zip(self._args[k:], constants, strict=True)
         )
-        checks = tuple(_Check.of(a) for a in self._args[:k])
+        first_args = self._args[:k]
 
         def call(*first):
             if len(first) != k:
                 raise TypeError(f"{name} takes {k} arguments besides the bound ones")
-            return function(
-                *[_checked(c, v, name) for c, v in zip(checks, first, strict=True)], *fixed
-            )
+            checked = [
+                _checked(spec, value, name, arg)
+                for (arg, spec), value in zip(first_args, first, strict=True)
+            ]
+            return function(*checked, *fixed)
 
         return call
 
@@ -82,81 +87,77 @@ class LoopKernels(NamedTuple):
     """Why not, when not ('' when they are)."""
 
 
-class _Check(NamedTuple):
-    """An :class:`.exports.Arg` as it is checked: the values compared, looked up once."""
-
-    arg: exports.Arg
-    dtype: np.dtype
-    ndim: int
-    contiguous: bool
-    writeable: bool
-    integer: bool
-
-    @classmethod
-    def of(cls, arg: exports.Arg) -> _Check:
-        dtype = np.dtype(arg.dtype)
-        integer = dtype.kind == "i"
-        return cls(arg, dtype, arg.ndim, arg.layout == "C", not arg.readonly, integer)
-
-
-def _checked(check: _Check, value, kernel: str):
-    """``value`` if it has the exported type (a scalar converted to it), else raise."""
-    if check.ndim == 0:
-        if isinstance(value, (int, np.integer)) and not isinstance(value, bool):
-            return operator.index(value) if check.integer else float(value)
-        if not check.integer and isinstance(value, (float, np.floating)):
+def _checked(spec: dict, value, kernel: str, arg: str):
+    """``value`` if it has the type ``spec`` (:func:`.exports.spec`; a scalar converted to
+    it, a record rebuilt from its checked fields), else raise TypeError naming ``arg``."""
+    kind = spec["kind"]
+    if kind == "scalar":
+        dtype = spec["dtype"]
+        if dtype == "bool" and isinstance(value, (bool, np.bool_)):
+            return bool(value)
+        if dtype != "bool" and isinstance(value, (int, np.integer)) and not isinstance(value, bool):
+            return operator.index(value) if dtype == "int64" else float(value)
+        if dtype == "float64" and isinstance(value, (float, np.floating)):
             return float(value)
-        raise TypeError(
-            f"{kernel}: argument {check.arg.name!r} must be {check.arg.dtype}, not "
-            f"{type(value).__name__}"
+        raise TypeError(f"{kernel}: argument {arg!r} must be {dtype}, not {type(value).__name__}")
+    if kind == "record":
+        fields = spec["fields"]
+        if type(value).__name__ != spec["name"] or len(value) != len(fields):
+            raise TypeError(
+                f"{kernel}: argument {arg!r} must be a {spec['name']}, not {type(value).__name__}"
+            )
+        return type(value)(
+            *(_checked(f, v, kernel, f"{arg}.{n}") for (n, f), v in zip(fields, value, strict=True))
         )
+    contiguous, writeable = spec["layout"] == "C", not spec["readonly"]
     if (
         type(value) is np.ndarray
-        and value.dtype == check.dtype  # (dtype.name would take 6 us)
-        and value.ndim == check.ndim
+        and value.dtype == spec["dtype"]
+        and value.ndim == spec["ndim"]
         and value.flags.aligned
-        and (value.flags.c_contiguous or not check.contiguous)
-        and (value.flags.writeable or not check.writeable)
+        and (value.flags.c_contiguous or not contiguous)
+        and (value.flags.writeable or not writeable)
     ):
         return value
-    arg = check.arg
     got = (
         f"{value.dtype.name} {value.ndim}-d, C-contiguous {value.flags.c_contiguous}, "
         f"writeable {value.flags.writeable}, aligned {value.flags.aligned}"
         if isinstance(value, np.ndarray)
         else type(value).__name__
     )
-    want = f"{arg.dtype} {arg.ndim}-d, aligned" + (", C-contiguous" if check.contiguous else "")
-    raise TypeError(f"{kernel}: argument {arg.name!r} must be {want}, not {got}")
+    want = f"{spec['dtype']} {spec['ndim']}-d, aligned" + (", C-contiguous" if contiguous else "")
+    raise TypeError(f"{kernel}: argument {arg!r} must be {want}, not {got}")
 
 
 @cache
-def _compiled_module() -> tuple[Any, str]:
-    """The compiled module, or None and why not."""
+def _compiled_module() -> tuple[Any, str, dict]:
+    """The compiled module, or None and why not, and the kernels' signatures it was
+    compiled with (from its record)."""
     record_file = exports.record_path(Path(__file__).resolve().parent)
     if not record_file.is_file():
-        return None, "not compiled (a source checkout, or an install that skipped it)"
+        return None, "not compiled (a source checkout, or an install that skipped it)", {}
     try:
         record = json.loads(record_file.read_text())
     except (OSError, ValueError) as exc:
-        return None, _stale(f"its record {record_file.name} is unreadable ({exc})")
+        return None, _stale(f"its record {record_file.name} is unreadable ({exc})"), {}
     if "failed" in record:  # written by the install when compiling failed
-        return None, _stale(f"compiling it at install failed: {record['failed']}")
+        return None, _stale(f"compiling it at install failed: {record['failed']}"), {}
     if record.get("sources_sha256") != exports.sources_sha256():
-        return None, _stale("the kernels' sources changed since it was compiled")
+        return None, _stale("the kernels' sources changed since it was compiled"), {}
     built = str(record.get("numpy", "")).split(".")[0]
     if built != np.__version__.split(".")[0]:
-        return None, _stale(f"it was compiled with numpy {record.get('numpy')}")
+        return None, _stale(f"it was compiled with numpy {record.get('numpy')}"), {}
     try:
         module = importlib.import_module(f"{__package__}.{exports.MODULE}")
     except ImportError as exc:
-        return None, _stale(f"it does not load ({exc})")
+        return None, _stale(f"it does not load ({exc})"), {}
     if Path(str(module.__file__)).name != record.get("module"):
         # Another Python's build beside it (one record per folder): not this one's.
-        return None, _stale(f"its record is of {record.get('module')}, not of this Python's")
-    if not all(hasattr(module, name) for name in exports.EXPORTS):
-        return None, _stale("it lacks some of the kernels")
-    return module, ""
+        return None, _stale(f"its record is of {record.get('module')}, not of this Python's"), {}
+    signatures = record.get("signatures", {})
+    if not all(hasattr(module, name) and name in signatures for name in exports.EXPORTS):
+        return None, _stale("it lacks some of the kernels"), {}
+    return module, "", signatures
 
 
 def _stale(reason: str) -> str:
@@ -174,14 +175,16 @@ def loop_kernels() -> LoopKernels:
     choice = os.environ.get(ENV, "auto")
     if choice not in ("auto", "jit", "aot"):
         raise ValueError(f"{ENV}={choice!r}: expected auto, jit or aot")
-    module, reason = (None, f"{ENV}=jit") if choice == "jit" else _compiled_module()
+    module, reason, signatures = (None, f"{ENV}=jit", {}) if choice == "jit" else _compiled_module()
     if module is None and choice == "aot":
         raise RuntimeError(f"{ENV}=aot, but the compiled kernels cannot be used: {reason}")
     if module is not None:
-        kernels = {name: Kernel(name, getattr(module, name), True) for name in exports.EXPORTS}
+        kernels = {
+            name: Kernel(name, getattr(module, name), signatures[name]) for name in exports.EXPORTS
+        }
     else:
         kernels = {
-            name: Kernel(name, getattr(importlib.import_module(e.module), e.function), False)
+            name: Kernel(name, getattr(importlib.import_module(e.module), e.function))
             for name, e in exports.EXPORTS.items()
         }
     return LoopKernels(compiled=module is not None, reason=reason, **kernels)

@@ -33,7 +33,7 @@ from .network import Network, NetworkSpec, neighbour_sum
 from .reference import Trajectory
 
 if TYPE_CHECKING:
-    from ..kernels.records import LawConstants
+    from ..kernels.records import Law
 
 __all__ = ["ControlOutput", "CooperativeController"]
 
@@ -179,34 +179,45 @@ class CooperativeController:
         self._creep_pending = self._creep_state
         # The compiled law's creep buffer: theta_hat in, its rate out (see kernels.law).
         self._creep_buffer = np.zeros((m, 2))
-        self.compiled_law: LawConstants | None = None
-        """The law's constants as the kernels of :mod:`coopmj.kernels.law` take them (if compiled)."""
+        self.compiled_law: Law | None = None
+        """The law's constants as the kernels of :mod:`coopmj.kernels.law` take them (if
+        compiled)."""
         if compiled:
-            from ..kernels.records import pack_law
+            from ..kernels.records import ADAPT_AT_LIMIT, DIRECTIONAL_AT_LIMIT, STOP_AT_LIMIT, Law
 
-            p = cfg
-            self.compiled_law = pack_law(
-                k3=p.k,
-                K=self.K,
-                Gamma=self.Gamma,
+            p, csr, limits = cfg, graph.csr, cfg.command_limits
+            if self._freeze_limit is None:
+                at_limit = ADAPT_AT_LIMIT
+            else:
+                at_limit = DIRECTIONAL_AT_LIMIT if self._directional else STOP_AT_LIMIT
+            self.compiled_law = Law(
+                k3=float(p.k),
+                K1=float(self.K[0]),
+                K2=float(self.K[1]),
+                Gamma1=float(self.Gamma[0]),
+                Gamma2=float(self.Gamma[1]),
                 h=_H,
+                speed_limit=math.inf if limits is None else float(limits.speed),
+                rate_limit=math.inf if limits is None else float(limits.rate),
+                torque_limit=math.inf if torque_limit is None else float(torque_limit),
+                at_limit=at_limit,
                 corrected=p.law == "corrected",
                 chained_gain=p.gain_frame == "chained",
                 kinematic=p.dynamics == "kinematic",
-                adapt=p.adapt,
-                bounds=self.estimate_bounds,
-                freeze_limit=self._freeze_limit,
-                offsets=self.offsets,
+                adapt=bool(p.adapt),
+                project=bool(np.any(np.isfinite(self.estimate_bounds))),
+                creep=self.creep is not None,
+                creep_gain=0.0 if self.creep is None else float(self.creep.gain),
+                creep_limit=limit,
+                bounds=np.ascontiguousarray(self.estimate_bounds, dtype=float),
+                offsets=np.ascontiguousarray(self.offsets),
                 mu=self.mu,
                 R=self.R,
                 L=self.L,
-                degree=graph.degree,
-                adjacency=graph.csr,
-                command_speed=math.inf if p.command_limits is None else p.command_limits.speed,
-                command_rate=math.inf if p.command_limits is None else p.command_limits.rate,
-                directional=self._directional,
-                creep_gain=None if self.creep is None else self.creep.gain,
-                creep_limit=limit,
+                degree=np.ascontiguousarray(graph.degree, dtype=float),
+                indptr=csr.indptr.astype(np.int64),
+                cols=csr.indices.astype(np.int64),
+                weights=csr.data.astype(float),
             )
 
     @cached_property
@@ -339,7 +350,7 @@ class CooperativeController:
         if self.creep is not None:
             creep[:, 0] = theta = self.creep_estimate(t)
         if self.network is None and self.history is None:
-            k.evaluate_current(pose, nu, a_hat, creep, ref, *law, out, s)
+            k.evaluate_current(pose, nu, a_hat, creep, ref, law, out, s)
         else:
             self._finish_compiled(t, pose, nu, a_hat, creep, ref, out, s)
         if self.creep is not None:
@@ -353,19 +364,17 @@ class CooperativeController:
         assert law is not None
         q3, delta = np.empty(m, complex), np.empty(m, complex)
         z = np.empty((m, 3), complex)
-        k.local_terms(pose, nu, creep, ref, law.gains, law.flags, law.robot, q3, z, delta, s)
+        k.local_terms(pose, nu, creep, ref, law, q3, z, delta, s)
         if self.network is not None:
             # Per-link values: entry k of row j is what j holds of its k-th neighbour, so
             # the kernel reads them in order (cols = arange) with the contributing weights
             # and the weighted degree over the links that contribute now.
             net = self.network
             held, weights, degree = net.exchange(t, s)
-            robot = law.robot.copy()
-            robot[:, 5] = degree
             links = law._replace(
-                robot=robot, indptr=net.indptr, cols=self._entry_cols, weights=weights
+                degree=degree, indptr=net.indptr, cols=self._entry_cols, weights=weights
             )
-            k.finish_law(nu, a_hat, creep, ref, *links, q3, z, delta, s, held, out)
+            k.finish_law(nu, a_hat, creep, ref, links, q3, z, delta, s, held, out)
         else:
             # The history's compiled twin: the values of history.received without numpy's
             # per-call cost (the ideal plant's snapshots read the history every sample).
@@ -374,7 +383,7 @@ class CooperativeController:
             self._read_history(
                 *h.buffers(), h.delays, h.derivative_scale, h.step_nodes, t, s, received
             )
-            k.finish_law(nu, a_hat, creep, ref, *law, q3, z, delta, s, received, out)
+            k.finish_law(nu, a_hat, creep, ref, law, q3, z, delta, s, received, out)
 
     def creep_estimate(self, t: float) -> np.ndarray:
         """theta_hat_j at time t >= the last commit (docs/creep.md): the committed value

@@ -27,6 +27,7 @@ from . import layout
 from .history import push, received
 from .jit import kernel
 from .law import evaluate_current, finish_law, local_terms
+from .records import Law
 from .reference import chained_reference
 
 # error_model="numpy": a division by zero gives inf or NaN, as in scipy's numpy arithmetic,
@@ -46,6 +47,23 @@ SOLVER_WIDTH = 10
 OK, TOO_SMALL_STEP, NOT_FINITE, FINISHED, HISTORY_FULL = range(5)
 TOO_SMALL_MESSAGE = "Required step size is less than spacing between numbers."
 """scipy's message for a step that would be below the spacing of floats."""
+
+
+class IdealLoop(NamedTuple):
+    """The closed loop the integrator's kernels evaluate (:func:`rhs`)."""
+
+    model: np.ndarray
+    """(m, 4) the true mass and inertia, the wheels' R and L."""
+    clip: bool
+    """Clip the estimates to the law's projection box before the law sees them."""
+    reference: np.ndarray
+    """The packed reference (:func:`coopmj.control.reference.pack_reference`)."""
+    history: tuple
+    """(times, values, count, delays, h, step_nodes): the broadcast history
+    (:class:`coopmj.control.delay.MessageHistory`); ``count`` of -1: no delays, every
+    broadcast received at once."""
+    law: Law
+    """The law's constants."""
 
 
 class Tableau(NamedTuple):
@@ -124,47 +142,25 @@ def split(y, bounds, clip, pose, nu, a_hat):
 
 
 @kernel(**_JIT)
-def rhs(t, y, model, clip, refp, hist, law, w, dydt):
+def rhs(t, y, loop, w, dydt):
     """y' of the closed loop at (t, y) into ``dydt``: (6) driven by the law's torques,
     x' = v cos(theta), y' = v sin(theta), theta' = omega, m_j v' = (tau_r + tau_l) / R,
     I_j omega' = L (tau_r - tau_l) / R, and the update (19) of the estimates.
 
-    ``model`` (m, 4): true mass and inertia, the wheels' R and L; ``refp`` the packed
-    reference; ``hist`` (times, values, count, delays, h, step_nodes) the broadcast
-    history (``count`` of -1: no delays, every broadcast received at once); ``law`` the
-    ``LawConstants``."""
-    gains, flags, bounds, robot, indptr, cols, weights = law
-    times, values, count, delays, h, step_nodes = hist
+    ``loop``: the closed loop (:class:`IdealLoop`); ``w`` the work arrays
+    (:func:`work_arrays`)."""
+    model, clip, refp, law = loop.model, loop.clip, loop.reference, loop.law
+    times, values, count, delays, h, step_nodes = loop.history
     pose, nu, a_hat, ref, out, s, got, q3, z, delta, creep = w
     m = pose.shape[0]
-    split(y, bounds, clip, pose, nu, a_hat)
+    split(y, law.bounds, clip, pose, nu, a_hat)
     chained_reference(refp, t, ref)
     if count[0] < 0:
-        evaluate_current(
-            pose, nu, a_hat, creep, ref, gains, flags, bounds, robot, indptr, cols, weights, out, s
-        )
+        evaluate_current(pose, nu, a_hat, creep, ref, law, out, s)
     else:
-        local_terms(pose, nu, creep, ref, gains, flags, robot, q3, z, delta, s)
+        local_terms(pose, nu, creep, ref, law, q3, z, delta, s)
         received(times, values, count, delays, h, step_nodes, t, s, got)
-        finish_law(
-            nu,
-            a_hat,
-            creep,
-            ref,
-            gains,
-            flags,
-            bounds,
-            robot,
-            indptr,
-            cols,
-            weights,
-            q3,
-            z,
-            delta,
-            s,
-            got,
-            out,
-        )
+        finish_law(nu, a_hat, creep, ref, law, q3, z, delta, s, got, out)
     for j in range(m):
         v, theta = nu[j, 0], pose[j, 2]
         dydt[3 * j] = v * math.cos(theta)
@@ -189,12 +185,12 @@ def _rms(x, scale):
 
 
 @kernel(**_JIT)
-def start(solver, y, f, K, model, clip, refp, hist, law):
+def start(solver, y, f, K, loop):
     """scipy's ``RungeKutta.__init__``: f = y'(t0, y0), then ``select_initial_step``
     (Hairer, Norsett & Wanner, Sec. II.4) for the error estimator's order 7."""
     w = work_arrays(y.shape[0] // 7)
     t0, rtol, atol = solver[T], solver[RTOL], solver[ATOL]
-    rhs(t0, y, model, clip, refp, hist, law, w, f)
+    rhs(t0, y, loop, w, f)
     n = y.shape[0]
     interval = abs(solver[T_BOUND] - t0)
     scale = np.empty(n)
@@ -207,7 +203,7 @@ def start(solver, y, f, K, model, clip, refp, hist, law):
     for i in range(n):
         y1[i] = y[i] + h0 * f[i]
     f1 = K[1]
-    rhs(t0 + h0, y1, model, clip, refp, hist, law, w, f1)
+    rhs(t0 + h0, y1, loop, w, f1)
     for i in range(n):
         f1[i] -= f[i]
     d2 = _rms(f1, scale) / h0
@@ -230,7 +226,7 @@ def _stage_state(y, K, A, s, h, out):
 
 
 @kernel(**_JIT)
-def step(solver, y, f, y_old, K, tab, model, clip, refp, hist, law, w, ytmp):
+def step(solver, y, f, y_old, K, tab, loop, w, ytmp):
     """One accepted step of scipy's ``RungeKutta._step_impl`` with DOP853's error norm:
     y, f advanced in place (the previous y into ``y_old``, the stages in ``K``). Returns
     False if the step would have to be below ten times the spacing of floats at t."""
@@ -258,13 +254,13 @@ def step(solver, y, f, y_old, K, tab, model, clip, refp, hist, law, w, ytmp):
             K[0, i] = f[i]
         for s in range(1, N_STAGES):
             _stage_state(y, K, A, s, h, ytmp)
-            rhs(t + C[s] * h, ytmp, model, clip, refp, hist, law, w, K[s])
+            rhs(t + C[s] * h, ytmp, loop, w, K[s])
         for i in range(n):
             acc = 0.0
             for j in range(N_STAGES):
                 acc += K[j, i] * B[j]
             y_new[i] = y[i] + h * acc
-        rhs(t + h, y_new, model, clip, refp, hist, law, w, K[N_STAGES])
+        rhs(t + h, y_new, loop, w, K[N_STAGES])
         solver[NFEV] += N_STAGES
         # DOP853._estimate_error_norm
         err5, err3 = 0.0, 0.0
@@ -308,7 +304,7 @@ def step(solver, y, f, y_old, K, tab, model, clip, refp, hist, law, w, ytmp):
 
 
 @kernel(**_JIT)
-def dense_coefficients(solver, y, f, y_old, K, F, tab, model, clip, refp, hist, law, w, ytmp):
+def dense_coefficients(solver, y, f, y_old, K, F, tab, loop, w, ytmp):
     """scipy's ``DOP853._dense_output_impl`` for the last step: its 3 extra stages into K,
     the interpolant's coefficients into F (7, n)."""
     A, _, C, _, _, D = tab
@@ -316,7 +312,7 @@ def dense_coefficients(solver, y, f, y_old, K, F, tab, model, clip, refp, hist, 
     n = y.shape[0]
     for s in range(N_STAGES + 1, 16):
         _stage_state(y_old, K, A, s, h, ytmp)
-        rhs(t_old + C[s] * h, ytmp, model, clip, refp, hist, law, w, K[s])
+        rhs(t_old + C[s] * h, ytmp, loop, w, K[s])
     solver[NFEV] += 3
     for i in range(n):
         dy = y[i] - y_old[i]
@@ -344,26 +340,26 @@ def dense_value(solver, y_old, F, t, out):
 
 
 @kernel(**_JIT)
-def commit(t, y, refp, hist, law, w):
+def commit(t, y, loop, w):
     """Store the broadcasts at an accepted step's (t, y) in the history (delays only):
     :meth:`.ideal.IdealPlant`'s commit. Returns False if the history is full."""
-    gains, flags, bounds, robot, _, _, _ = law
-    times, values, count, _, _, _ = hist
+    times, values, count, _, _, _ = loop.history
     pose, nu, a_hat, ref, _, s, _, q3, z, delta, creep = w
-    split(y, bounds, False, pose, nu, a_hat)  # s_j does not depend on the estimates
-    chained_reference(refp, t, ref)
-    local_terms(pose, nu, creep, ref, gains, flags, robot, q3, z, delta, s)
+    split(y, loop.law.bounds, False, pose, nu, a_hat)  # s_j does not depend on the estimates
+    chained_reference(loop.reference, t, ref)
+    local_terms(pose, nu, creep, ref, loop.law, q3, z, delta, s)
     return push(times, values, count, t, s)
 
 
 @kernel(**_JIT)
-def advance(t_end, solver, y, f, y_old, K, F, tab, model, clip, refp, hist, law, y_out):
+def advance(t_end, solver, y, f, y_old, K, F, tab, loop, y_out):
     """:meth:`.ideal.IdealPlant.advance`: step until t >= t_end (less 1e-12), storing the
     broadcasts of each accepted step (at a third and two thirds of it, from its dense
     output, and at its end), then the state at t_end into ``y_out`` (the dense output if
     t_end falls inside the last step). Returns :data:`OK`, or why it stopped:
     :data:`TOO_SMALL_STEP`, :data:`NOT_FINITE` (the state after a step), :data:`FINISHED`
     (t_bound reached before t_end), :data:`HISTORY_FULL` (make room, then call again)."""
+    hist = loop.history
     delayed, nodes = hist[2][0] >= 0, hist[5]  # nodes: broadcasts stored per step
     w = work_arrays(y.shape[0] // 7)
     ytmp = np.empty(y.shape[0])
@@ -372,22 +368,20 @@ def advance(t_end, solver, y, f, y_old, K, F, tab, model, clip, refp, hist, law,
             return FINISHED
         if delayed and hist[2][0] + nodes > hist[0].shape[0]:
             return HISTORY_FULL
-        if not step(solver, y, f, y_old, K, tab, model, clip, refp, hist, law, w, ytmp):
+        if not step(solver, y, f, y_old, K, tab, loop, w, ytmp):
             return TOO_SMALL_STEP
         for i in range(y.shape[0]):
             if not math.isfinite(y[i]):
                 return NOT_FINITE
         solver[DENSE] = 0.0
         if delayed or t_end < solver[T]:  # before the commit, as scipy's path builds it
-            dense_coefficients(
-                solver, y, f, y_old, K, F, tab, model, clip, refp, hist, law, w, ytmp
-            )
+            dense_coefficients(solver, y, f, y_old, K, F, tab, loop, w, ytmp)
         if delayed:
             for k in range(1, nodes):
                 t_node = solver[T_OLD] + solver[H_PREV] * k / nodes
                 dense_value(solver, y_old, F, t_node, ytmp)
-                commit(t_node, ytmp, refp, hist, law, w)
-            commit(solver[T], y, refp, hist, law, w)
+                commit(t_node, ytmp, loop, w)
+            commit(solver[T], y, loop, w)
     if solver[DENSE] and t_end < solver[T]:
         dense_value(solver, y_old, F, t_end, y_out)
     else:

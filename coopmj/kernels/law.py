@@ -14,15 +14,13 @@ derivative, so one evaluation in complex arithmetic gives each output and, from 
 imaginary part over h, its exact time derivative (eta', nu_d' for (18)-(19)); see
 docs/math.md.
 
-With the creep estimate (``flags[6]``, beyond the paper: docs/creep.md) both passes take
+With the creep estimate (``law.creep``, beyond the paper: docs/creep.md) both passes take
 ``creep`` (m, 2): column 0 each robot's theta_hat_j, which the caller integrates between
 evaluations, and column 1, into which pass 1 writes its rate theta_hat_j' (projected onto
 [-limit, limit]), computed from z's real part before theta_hat is lifted to
 theta_hat + i h theta_hat'. Without it ``creep`` is not read or written.
 
-The constants travel packed (:class:`.records.LawConstants`, built by
-:func:`.records.pack_law`), because a call's cost grows with its number of arguments
-(about 0.15 us each) and the loop makes one call per control period.
+The constants travel as one named record, :class:`.records.Law`.
 """
 
 from __future__ import annotations
@@ -52,20 +50,20 @@ def soft_limit(x, limit):
 
 
 @kernel(**_JIT)
-def local_terms(pose, nu, creep, ref, gains, flags, robot, q3_out, z_out, delta_out, s_out):
+def local_terms(pose, nu, creep, ref, law, q3_out, z_out, delta_out, s_out):
     """Chained state (7), errors (9)-(10), Delta_j and s_j = (z1 + Delta, z2), complex-lifted;
     with the creep estimate, z2 gains theta_hat_j and its rate goes into ``creep[:, 1]``.
 
-    ``ref`` = (q_d1, q_d2, q_d3, w1, w1', w1'', w2, w2')."""
-    k3, h = gains[0], gains[5]
-    creep_on, creep_gain, creep_limit = flags[6] != 0, gains[9], gains[10]
+    ``ref`` = (q_d1, q_d2, q_d3, w1, w1', w1'', w2, w2'); ``law`` a :class:`.records.Law`."""
+    k3, h = law.k3, law.h
+    creep_on, creep_gain, creep_limit = law.creep, law.creep_gain, law.creep_limit
     qd1 = ref[0] + 1j * h * ref[3]
     qd2 = ref[1] + 1j * h * ref[6]
     qd3 = ref[2] + 1j * h * ref[3] * ref[1]
     w1 = ref[3] + 1j * h * ref[4]
     for j in range(pose.shape[0]):
-        X = pose[j, 0] - robot[j, 0]
-        Y = pose[j, 1] - robot[j, 1]
+        X = pose[j, 0] - law.offsets[j, 0]
+        Y = pose[j, 1] - law.offsets[j, 1]
         c, s = math.cos(pose[j, 2]), math.sin(pose[j, 2])
         q2r = X * c + Y * s
         q3r = X * s - Y * c
@@ -95,42 +93,23 @@ def local_terms(pose, nu, creep, ref, gains, flags, robot, q3_out, z_out, delta_
 
 
 @kernel(**_JIT)
-def cooperative_law(
-    nu,
-    a_hat,
-    creep,
-    ref,
-    gains,
-    flags,
-    bounds,
-    robot,
-    indptr,
-    cols,
-    weights,
-    q3,
-    z,
-    s,
-    received,
-    eta_out,
-    nu_d_out,
-    force_out,
-    tau_out,
-    a_hat_dot_out,
-):
+def cooperative_law(nu, a_hat, creep, ref, law, q3, z, s, received, eta_out, nu_d_out, out):
     """Laws (13)-(14) / (20)-(21) with ``received`` neighbour broadcasts, then (18)-(19),
-    optionally projected onto ``bounds`` and stopped (wholly or directionally) at the torque
-    limit (beyond the paper: docs/robust_adaptation.md); with the creep estimate eta2 gains
-    -theta_hat_j', complex-lifted (its imaginary part carries h theta_hat_j'')."""
-    k3, K1, K2, G1, G2, h = gains[0], gains[1], gains[2], gains[3], gains[4], gains[5]
-    limit = gains[8]
-    corrected, chained_gain, kinematic, adapt = flags[0], flags[1], flags[2], flags[3]
-    project, freeze = flags[4], flags[5]
-    creep_on, creep_gain, creep_limit = flags[6] != 0, gains[9], gains[10]
+    optionally projected onto ``law.bounds`` and stopped (wholly or directionally) at the
+    torque limit (beyond the paper: docs/robust_adaptation.md); with the creep estimate
+    eta2 gains -theta_hat_j', complex-lifted (its imaginary part carries h theta_hat_j'').
+    eta and nu_d (complex-lifted) go into ``eta_out`` and ``nu_d_out``; Bbar tau, tau and
+    (19) into their columns of ``out`` (:mod:`.layout`)."""
+    k3, K1, K2, G1, G2, h = law.k3, law.K1, law.K2, law.Gamma1, law.Gamma2, law.h
+    limit, freeze, bounds = law.torque_limit, law.at_limit, law.bounds
+    creep_on, creep_gain, creep_limit = law.creep, law.creep_gain, law.creep_limit
+    indptr, cols, weights = law.indptr, law.cols, law.weights
+    a_hat_dot_out = out[:, A_HAT_DOT : A_HAT_DOT + 2]
     w1 = ref[3] + 1j * h * ref[4]
     w1_dot = ref[4] + 1j * h * ref[5]
     w2 = ref[6] + 1j * h * ref[7]
     for j in range(nu.shape[0]):
-        mu, R, L, degree = robot[j, 2], robot[j, 3], robot[j, 4], robot[j, 5]
+        mu, R, L, degree = law.mu[j], law.R[j], law.L[j], law.degree[j]
         acc1 = 0j
         acc2 = 0j
         for k in range(indptr[j], indptr[j + 1]):
@@ -150,21 +129,21 @@ def cooperative_law(
             ):
                 theta_dot = 0j
             eta2 = eta2 - theta_dot
-        if corrected:
+        if law.corrected:
             eta2 = eta2 - w1 * z3
-        nu_d_v = soft_limit(eta2 + eta1 * q3[j], gains[6])
-        nu_d_w = soft_limit(eta1, gains[7])
+        nu_d_v = soft_limit(eta2 + eta1 * q3[j], law.speed_limit)
+        nu_d_w = soft_limit(eta1, law.rate_limit)
         eta_out[j, 0], eta_out[j, 1] = eta1, eta2
         nu_d_out[j, 0], nu_d_out[j, 1] = nu_d_v, nu_d_w
         ndv_dot, ndw_dot = nu_d_v.imag / h, nu_d_w.imag / h
         e_v = nu[j, 0] - nu_d_v.real
         e_w = nu[j, 1] - nu_d_w.real
         q3r = q3[j].real
-        if kinematic:
+        if law.kinematic:
             fv, fw = -K1 * e_v, -K2 * e_w
             a_hat_dot_out[j, 0], a_hat_dot_out[j, 1] = 0.0, 0.0
         else:
-            if chained_gain:
+            if law.chained_gain:
                 ke1, ke2 = K1 * e_w, K2 * (e_v - q3r * e_w)
                 kv, kw = ke2, ke1 - q3r * ke2
             else:
@@ -172,16 +151,16 @@ def cooperative_law(
             lam1, lam2 = s[j, 0].real, s[j, 1].real
             fv = -kv + ndv_dot * a_hat[j, 0] - lam2
             fw = -kw + ndw_dot * a_hat[j, 1] - (lam1 - q3r * lam2)
-            if adapt:
+            if law.adapt:
                 a_hat_dot_out[j, 0] = -G1 * ndv_dot * e_v
                 a_hat_dot_out[j, 1] = -G2 * ndw_dot * e_w
             else:
                 a_hat_dot_out[j, 0], a_hat_dot_out[j, 1] = 0.0, 0.0
-        force_out[j, 0], force_out[j, 1] = fv, fw
+        out[j, FORCE], out[j, FORCE + 1] = fv, fw
         tau_r = R * (0.5 * fv + fw / (2.0 * L))
         tau_l = R * (0.5 * fv - fw / (2.0 * L))
-        tau_out[j, 0], tau_out[j, 1] = tau_r, tau_l
-        if project:
+        out[j, TAU], out[j, TAU + 1] = tau_r, tau_l
+        if law.project:
             for i in range(2):
                 rate, a = a_hat_dot_out[j, i], a_hat[j, i]
                 if (a <= bounds[i, 0] and rate < 0.0) or (a >= bounds[i, 1] and rate > 0.0):
@@ -202,53 +181,14 @@ def cooperative_law(
 
 
 @kernel(**_JIT)
-def finish_law(
-    nu,
-    a_hat,
-    creep,
-    ref,
-    gains,
-    flags,
-    bounds,
-    robot,
-    indptr,
-    cols,
-    weights,
-    q3,
-    z,
-    delta,
-    s,
-    received,
-    out,
-):
+def finish_law(nu, a_hat, creep, ref, law, q3, z, delta, s, received, out):
     """:func:`cooperative_law` on the received broadcasts, everything written into ``out``
     (columns :mod:`.layout`): values from the real parts, time derivatives from the
     imaginary ones."""
-    m, h = nu.shape[0], gains[5]
+    m, h = nu.shape[0], law.h
     eta = np.empty((m, 2), np.complex128)
     nu_d = np.empty((m, 2), np.complex128)
-    cooperative_law(
-        nu,
-        a_hat,
-        creep,
-        ref,
-        gains,
-        flags,
-        bounds,
-        robot,
-        indptr,
-        cols,
-        weights,
-        q3,
-        z,
-        s,
-        received,
-        eta,
-        nu_d,
-        out[:, FORCE : FORCE + 2],
-        out[:, TAU : TAU + 2],
-        out[:, A_HAT_DOT : A_HAT_DOT + 2],
-    )
+    cooperative_law(nu, a_hat, creep, ref, law, q3, z, s, received, eta, nu_d, out)
     for j in range(m):
         for i in range(3):
             out[j, Z + i] = z[j, i].real
@@ -263,31 +203,11 @@ def finish_law(
 
 
 @kernel(**_JIT)
-def evaluate_current(
-    pose, nu, a_hat, creep, ref, gains, flags, bounds, robot, indptr, cols, weights, out, s
-):
+def evaluate_current(pose, nu, a_hat, creep, ref, law, out, s):
     """Both passes in one call when every broadcast is received at once (Theorem 1)."""
     m = pose.shape[0]
     q3 = np.empty(m, np.complex128)
     z = np.empty((m, 3), np.complex128)
     delta = np.empty(m, np.complex128)
-    local_terms(pose, nu, creep, ref, gains, flags, robot, q3, z, delta, s)
-    finish_law(
-        nu,
-        a_hat,
-        creep,
-        ref,
-        gains,
-        flags,
-        bounds,
-        robot,
-        indptr,
-        cols,
-        weights,
-        q3,
-        z,
-        delta,
-        s,
-        s,
-        out,
-    )
+    local_terms(pose, nu, creep, ref, law, q3, z, delta, s)
+    finish_law(nu, a_hat, creep, ref, law, q3, z, delta, s, s, out)

@@ -17,9 +17,17 @@ Packed arguments (bound once by :class:`coopmj.plants.mujoco_plant.MujocoPlant` 
 
 from __future__ import annotations
 
-from typing import NamedTuple
+from typing import Annotated, NamedTuple
 
 import numpy as np
+
+from .records import C16_2, C16_3, F8_1, F8_2, F8_3, I8_1, I8_2, Array
+
+I4_1 = Annotated[np.ndarray, Array("int32", 1)]
+I4_1A = Annotated[np.ndarray, Array("int32", 1, "A")]  # a strided view of MjData's structs
+I4_2A = Annotated[np.ndarray, Array("int32", 2, "A")]
+F8_2A = Annotated[np.ndarray, Array("float64", 2, "A")]
+F8_2R = Annotated[np.ndarray, Array("float64", 2, readonly=True)]
 
 # The plant's per-robot state buffer: first columns of pose (x, y, continuous heading),
 # body velocity, wheel slip, heading as last read (before unwrapping), estimates, applied
@@ -55,22 +63,21 @@ COUNTERS = 5
 
 
 class LoopArgs(NamedTuple):
-    """The plant's arguments of :func:`.mujoco_loop.control_period`, bound once, in its order:
-    after :data:`PER_CALL`, before the law's :class:`.records.LawConstants`.
-    :func:`.mujoco_loop.observe` and :func:`.mujoco_loop.hold` take theirs from it by name
-    (:func:`.mujoco_loop.bound`)."""
+    """The plant's record of :func:`.mujoco_loop.control_period` (after :data:`PER_CALL`,
+    before the law's :class:`.records.Law`), bound once: views of MjData's arrays, the
+    scene's indices and the loop's own buffers."""
 
-    warnings: np.ndarray
+    warnings: I4_1A
     """MjData's warning counters (``data.warning.number``)."""
-    qpos: np.ndarray
-    qvel: np.ndarray
-    xaxis: np.ndarray
-    xanchor: np.ndarray
-    ctrl: np.ndarray
-    robot_adr: np.ndarray
-    wheel_y: np.ndarray
+    qpos: F8_1
+    qvel: F8_1
+    xaxis: F8_2
+    xanchor: F8_2
+    ctrl: F8_1
+    robot_adr: I8_2
+    wheel_y: F8_2R
     """(m, 2) lateral offsets of the wheels' contact lines."""
-    geom_info: np.ndarray
+    geom_info: I8_2
     R: float
     """Wheel radius."""
     tread: float
@@ -78,19 +85,17 @@ class LoopArgs(NamedTuple):
     floor: int
     """The floor's geom id."""
     slip_threshold: float
-    warnings0: np.ndarray
+    warnings0: I4_1
     """The warning counters at the start: any rise stops the run."""
-    limit: float
-    """Torque limit (inf: none)."""
     back_emf: float
     """The motors' back-EMF constant limit / no-load speed [N m s] (0: no speed limit)."""
     dt: float
     """Control period."""
-    state: np.ndarray
-    counters: np.ndarray
-    out: np.ndarray
+    state: F8_2
+    counters: F8_1
+    out: F8_2
     """(m, layout.WIDTH) the law's outputs."""
-    s: np.ndarray
+    s: C16_2
     """(m, 2) complex: the broadcasts."""
 
 
@@ -102,5 +107,39 @@ PER_CALL = ("ncon", "contact_geom", "contact_pos", "ref")
 # finite (as control_period's False), the contacts are not where the layout says.
 BLOCK_DONE, BLOCK_DIVERGED, BLOCK_LAYOUT = 0, 1, 2
 
-PER_BLOCK = ("n", "refs", "first", "marks", "taken_state", "taken_out", "taken_s")
+PER_BLOCK = ("n", "refs", "first", "taken")
 """:func:`.mujoco_loop.run_periods`' first arguments, which change every call."""
+
+
+class Taken(NamedTuple):
+    """Where :func:`.mujoco_loop.run_periods` copies the samples of a block."""
+
+    marks: I8_1
+    """(k,) int: the period (counted from 1 in the block) after which each sample is taken."""
+    state: F8_3
+    """(k, m, STATE_WIDTH) the state buffer at each sample."""
+    out: F8_3
+    """(k, m, layout.WIDTH) the law's outputs."""
+    s: C16_3
+    """(k, m, 2) complex: the broadcasts."""
+
+
+class MjViews(NamedTuple):
+    """MuJoCo's C side as :func:`.mujoco_loop.run_periods` reads it (built by
+    :func:`coopmj.plants.mujoco_c.data_views`)."""
+
+    step: I8_1
+    """(4,) int: mj_step's address, the MjModel's and the MjData's, physics steps per period."""
+    ncon: I4_1
+    """(1,) int32: a view of ``d->ncon``."""
+    contact: I8_1
+    """(1,) int: a view of the pointer ``d->contact``."""
+    arena: I8_1
+    """(1,) int: a view of the pointer ``d->arena``."""
+    arena_i32: I4_1
+    """The arena as int32 words."""
+    arena_f64: F8_1
+    """The arena as float64 words."""
+    arena_layout: I8_1
+    """(5,) int: the arena's address and size, sizeof(mjContact), and the byte offsets of
+    its ``geom`` and ``pos``."""

@@ -15,9 +15,7 @@ The buffers' layout and the packed arguments are in :mod:`.loop_layout`.
 
 from __future__ import annotations
 
-import inspect
 import math
-from typing import NamedTuple
 
 import numpy as np
 from llvmlite import ir
@@ -39,9 +37,11 @@ from .loop_layout import (  # noqa: F401 (the layout, also read from here by the
     CONTACT,
     COUNTERS,
     CREEP,
+    F8_2A,
     GEOM_JOINT,
     GEOM_ROBOT,
     GEOM_ROLE,
+    I4_2A,
     NU,
     PER_BLOCK,
     PER_CALL,
@@ -55,14 +55,10 @@ from .loop_layout import (  # noqa: F401 (the layout, also read from here by the
     STATE_WIDTH,
     TORQUE,
     LoopArgs,
+    MjViews,
+    Taken,
 )
-
-
-def bound(function, args: NamedTuple, skip: int) -> tuple:
-    """``function``'s (a kernel's) arguments after its first ``skip``, taken from ``args``
-    by name."""
-    names = list(inspect.signature(function.py_func).parameters)[skip:]
-    return tuple(getattr(args, name) for name in names)
+from .records import F8_1, F8_2, Law
 
 
 @kernel
@@ -143,32 +139,16 @@ def floor_contacts_into(ncon, pairs, points, floor, geom_info, xaxis, xanchor, R
 
 
 @kernel
-def observe(
-    ncon,
-    contact_geom,
-    contact_pos,
-    warnings,
-    qpos,
-    qvel,
-    xaxis,
-    xanchor,
-    robot_adr,
-    wheel_y,
-    geom_info,
-    R,
-    tread,
-    floor,
-    slip_threshold,
-    warnings0,
-    state,
-    counters,
-):
+def observe(ncon, contact_geom, contact_pos, loop):
     """After a control period: the saturation of the torques held over it and the state
     read into ``state`` (:func:`read_robots`), floor contacts (:func:`floor_contacts_into`)
     and the slip statistics, all counted in ``counters``.
 
     Returns False if the state is not finite or MuJoCo has counted a warning (``warnings``,
-    MjData's counters, above ``warnings0``): it has then already reset or clamped something."""
+    MjData's counters, above ``warnings0``): it has then already reset or clamped something.
+    ``loop``: the plant's :class:`.loop_layout.LoopArgs`."""
+    warnings, warnings0, state, counters = loop.warnings, loop.warnings0, loop.state, loop.counters
+    R, tread = loop.R, loop.tread
     for i in range(warnings.shape[0]):
         if warnings[i] > warnings0[i]:
             return False
@@ -180,10 +160,10 @@ def observe(
         counters[0] += 1
         counters[1] += hits
     peak = read_robots(
-        qpos,
-        qvel,
-        robot_adr,
-        wheel_y,
+        loop.qpos,
+        loop.qvel,
+        loop.robot_adr,
+        loop.wheel_y,
         R,
         state[:, RAW_HEADING],
         state[:, POSE : POSE + 3],
@@ -196,17 +176,17 @@ def observe(
         ncon,
         contact_geom,
         contact_pos,
-        floor,
-        geom_info,
-        xaxis,
-        xanchor,
+        loop.floor,
+        loop.geom_info,
+        loop.xaxis,
+        loop.xanchor,
         R,
         tread,
         state[:, CONTACT],
     ):
         counters[4] = 1.0
     counters[2] = max(counters[2], peak)
-    if peak > slip_threshold:
+    if peak > loop.slip_threshold:
         counters[3] += 1
     return True
 
@@ -271,73 +251,25 @@ def hold(tau, limit, back_emf, robot_adr, qvel, ctrl, state):
 
 @kernel
 def control_period(
-    ncon,
-    contact_geom,
-    contact_pos,
-    ref,
-    warnings,
-    qpos,
-    qvel,
-    xaxis,
-    xanchor,
-    ctrl,
-    robot_adr,
-    wheel_y,
-    geom_info,
-    R,
-    tread,
-    floor,
-    slip_threshold,
-    warnings0,
-    limit,
-    back_emf,
-    dt,
-    state,
-    counters,
-    out,
-    s,
-    gains,
-    flags,
-    bounds,
-    robot,
-    indptr,
-    cols,
-    weights,
-):
+    ncon: int, contact_geom: I4_2A, contact_pos: F8_2A, ref: F8_1, loop: LoopArgs, law: Law
+) -> bool:
     """End one control period and start the next (law (13)-(14) under (18)-(19), every
     broadcast received at once): :func:`observe`; a_hat integrated with the a_hat' held over
-    the ended period (still in ``out``) and clipped to the law's ``bounds``, and with the
-    creep estimate (``flags[6]``) theta_hat with its rate held in ``state``
-    (:func:`integrate_estimates`); the law
-    evaluated at the new instant (reference ``ref``) into ``out`` and ``s``
-    (:func:`.law.evaluate_current`); :func:`hold`. Returns False as soon as the state or the torques are not finite or
-    MuJoCo has warned (see :func:`observe`).
+    the ended period (still in ``loop.out``) and clipped to ``law.bounds``, and with the
+    creep estimate theta_hat with its rate held in ``loop.state``
+    (:func:`integrate_estimates`); the law evaluated at the new instant (reference ``ref``)
+    into ``loop.out`` and ``loop.s`` (:func:`.law.evaluate_current`); :func:`hold` at
+    ``law.torque_limit``. Returns False as soon as the state or the torques are not finite
+    or MuJoCo has warned (see :func:`observe`).
 
-    Arguments: :data:`PER_CALL`, then :class:`LoopArgs`, then the law's ``LawConstants``."""
-    if not observe(
-        ncon,
-        contact_geom,
-        contact_pos,
-        warnings,
-        qpos,
-        qvel,
-        xaxis,
-        xanchor,
-        robot_adr,
-        wheel_y,
-        geom_info,
-        R,
-        tread,
-        floor,
-        slip_threshold,
-        warnings0,
-        state,
-        counters,
-    ):
+    Arguments: :data:`.loop_layout.PER_CALL`, then the plant's :class:`.loop_layout.LoopArgs`
+    and the law's :class:`.records.Law`."""
+    if not observe(ncon, contact_geom, contact_pos, loop):
         return False
-    creep_limit = gains[10] if flags[6] != 0 else 0.0
+    state, out = loop.state, loop.out
+    creep_limit = law.creep_limit if law.creep else 0.0
     integrate_estimates(
-        out[:, layout.A_HAT_DOT : layout.A_HAT_DOT + 2], dt, bounds, creep_limit, state
+        out[:, layout.A_HAT_DOT : layout.A_HAT_DOT + 2], loop.dt, law.bounds, creep_limit, state
     )
     evaluate_current(
         state[:, POSE : POSE + 3],
@@ -345,17 +277,12 @@ def control_period(
         state[:, A_HAT : A_HAT + 2],
         state[:, CREEP : CREEP + 2],
         ref,
-        gains,
-        flags,
-        bounds,
-        robot,
-        indptr,
-        cols,
-        weights,
+        law,
         out,
-        s,
+        loop.s,
     )
-    return hold(out[:, layout.TAU : layout.TAU + 2], limit, back_emf, robot_adr, qvel, ctrl, state)
+    tau = out[:, layout.TAU : layout.TAU + 2]
+    return hold(tau, law.torque_limit, loop.back_emf, loop.robot_adr, loop.qvel, loop.ctrl, state)
 
 
 @kernel
@@ -395,72 +322,37 @@ def call_c(typingctx, address, first, second):
 
 @kernel
 def run_periods(
-    n,
-    refs,
-    first,
-    marks,
-    taken_state,
-    taken_out,
-    taken_s,
-    step,
-    ncon,
-    contact,
-    arena,
-    arena_i32,
-    arena_f64,
-    arena_layout,
-    warnings,
-    qpos,
-    qvel,
-    xaxis,
-    xanchor,
-    ctrl,
-    robot_adr,
-    wheel_y,
-    geom_info,
-    R,
-    tread,
-    floor,
-    slip_threshold,
-    warnings0,
-    limit,
-    back_emf,
-    dt,
-    state,
-    counters,
-    out,
-    s,
-    gains,
-    flags,
-    bounds,
-    robot,
-    indptr,
-    cols,
-    weights,
-):
-    """``n`` whole control periods, physics included: for each, ``step[3]`` calls of
-    ``mj_step`` through the C API (:func:`call_c`; ``step`` = its address, the MjModel's
-    and the MjData's) under the held torques, then :func:`control_period` at the next
-    instant, whose reference is ``refs[first + i]``. The same work as the plant's
-    ``step_physics`` then ``end_period``, period by period, with nothing between them.
+    n: int, refs: F8_2, first: int, taken: Taken, mj: MjViews, loop: LoopArgs, law: Law
+) -> tuple[int, int, int]:
+    """``n`` whole control periods, physics included: for each, ``mj.step[3]`` calls of
+    ``mj_step`` through the C API (:func:`call_c`; ``mj.step`` = its address, the
+    MjModel's and the MjData's) under the held torques, then :func:`control_period` at the
+    next instant, whose reference is ``refs[first + i]``. The same work as stepping MuJoCo
+    from Python and calling :func:`control_period`, period by period, with nothing between
+    them.
 
-    The contacts are read as :mod:`.mujoco_c` lays them out: ``ncon``, ``contact`` and
-    ``arena`` are views of ``d->ncon``, ``d->contact`` and ``d->arena``, the arena is seen
-    through ``arena_i32`` and ``arena_f64``, and ``arena_layout`` gives its address, size,
-    sizeof(mjContact) and the byte offsets of its ``geom`` and ``pos``. ``d->contact`` is
-    read again after every period, as MuJoCo sets it anew in each collision pass.
+    The contacts are read as :mod:`coopmj.plants.mujoco_c` lays them out
+    (:class:`.loop_layout.MjViews`): ``ncon``, ``contact`` and ``arena`` are views of
+    ``d->ncon``, ``d->contact`` and ``d->arena``, the arena is seen through ``arena_i32``
+    and ``arena_f64``, and ``arena_layout`` gives its address, size, sizeof(mjContact) and
+    the byte offsets of its ``geom`` and ``pos``. ``d->contact`` is read again after every
+    period, as MuJoCo sets it anew in each collision pass.
 
-    Samples are taken in the loop too, as the plant's ``snapshot`` takes them: after
-    period ``marks[j]`` (counted from 1, non-decreasing) ``state``, ``out`` and ``s`` are
-    copied into row j of ``taken_state``, ``taken_out`` and ``taken_s``, and the contact
-    column is cleared (contacts are reported per sample).
+    Samples are taken in the loop too, as the plant's ``snapshot`` takes them
+    (:class:`.loop_layout.Taken`): after period ``taken.marks[j]`` (counted from 1,
+    non-decreasing) the loop's ``state``, ``out`` and ``s`` are copied into row j of
+    ``taken.state``, ``taken.out`` and ``taken.s``, and the contact column is cleared
+    (contacts are reported per sample).
 
     Returns (periods whose physics ran, status ``BLOCK_*``, samples taken); on a failure
-    the last period run is the one that failed, as when ``end_period`` raises after
-    ``step_physics``, and no sample is taken after it."""
+    the last period run is the one that failed, as when a failed control period follows its
+    physics, and no sample is taken after it."""
+    step, ncon, contact, arena = mj.step, mj.ncon, mj.contact, mj.arena
+    arena_i32, arena_f64, arena_layout = mj.arena_i32, mj.arena_f64, mj.arena_layout
+    marks, state, out, s = taken.marks, loop.state, loop.out, loop.s
     function, model, data, nstep = step[0], step[1], step[2], step[3]
     size, geom_at, pos_at = arena_layout[2], arena_layout[3] // 4, arena_layout[4] // 8
-    taken = 0
+    count = 0
     for i in range(n):
         for _ in range(nstep):
             call_c(function, model, data)
@@ -474,7 +366,7 @@ def run_periods(
                 or start % 8 != 0
                 or start + m * size > arena_layout[1]
             ):
-                return i + 1, BLOCK_LAYOUT, taken
+                return i + 1, BLOCK_LAYOUT, count
         rows = arena_i32[start // 4 : start // 4 + m * (size // 4)].reshape((m, size // 4))
         words = arena_f64[start // 8 : start // 8 + m * (size // 8)].reshape((m, size // 8))
         if not control_period(
@@ -482,40 +374,14 @@ def run_periods(
             rows[:, geom_at : geom_at + 2],
             words[:, pos_at : pos_at + 3],
             refs[first + i],
-            warnings,
-            qpos,
-            qvel,
-            xaxis,
-            xanchor,
-            ctrl,
-            robot_adr,
-            wheel_y,
-            geom_info,
-            R,
-            tread,
-            floor,
-            slip_threshold,
-            warnings0,
-            limit,
-            back_emf,
-            dt,
-            state,
-            counters,
-            out,
-            s,
-            gains,
-            flags,
-            bounds,
-            robot,
-            indptr,
-            cols,
-            weights,
+            loop,
+            law,
         ):
-            return i + 1, BLOCK_DIVERGED, taken
-        while taken < marks.shape[0] and marks[taken] == i + 1:
-            copy_into(taken_state[taken], state)
-            copy_into(taken_out[taken], out)
-            copy_into(taken_s[taken], s)
+            return i + 1, BLOCK_DIVERGED, count
+        while count < marks.shape[0] and marks[count] == i + 1:
+            copy_into(taken.state[count], state)
+            copy_into(taken.out[count], out)
+            copy_into(taken.s[count], s)
             state[:, CONTACT] = 0.0
-            taken += 1
-    return n, BLOCK_DONE, taken
+            count += 1
+    return n, BLOCK_DONE, count

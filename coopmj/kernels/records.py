@@ -1,33 +1,53 @@
-"""The law's constants packed as the kernels take them, and the codes they fold in (no
-numba here).
+"""The records the kernels take, and the codes they fold in (no numba here).
 
-The law (:mod:`.law`) and the plants' compiled loops take the constants of laws
-(13)-(14) / (20)-(21) and (18)-(19) as a few arrays (:class:`LawConstants`), because a
-call's cost grows with its number of arguments (about 0.15 us each) and the loop makes one
-call per control period. Packing them is plain numpy, so a run whose kernels were compiled
-ahead of time (:mod:`coopmj.aot`) never imports numba.
+A kernel takes a few named records (NamedTuples of arrays and scalars, which numba passes
+as typed tuples) instead of dozens of positional arguments: the law's constants
+(:class:`Law`) and the network's delivery here, the MuJoCo loop's in :mod:`.loop_layout`.
+They are plain numpy, so a run whose kernels were compiled ahead of time
+(:mod:`coopmj.aot`) never imports numba.
 """
 
 from __future__ import annotations
 
-import math
-from typing import NamedTuple
+from typing import Annotated, NamedTuple
 
 import numpy as np
 
 __all__ = [
+    "Array",
     "ADAPT_AT_LIMIT",
-    "Channels",
-    "Delivered",
-    "Mailbox",
     "CIRCLE",
+    "DIRECTIONAL_AT_LIMIT",
     "FIGURE8",
     "KNEE",
-    "DIRECTIONAL_AT_LIMIT",
     "STOP_AT_LIMIT",
-    "LawConstants",
-    "pack_law",
+    "Channels",
+    "Delivered",
+    "Law",
+    "Mailbox",
 ]
+
+
+class Array(NamedTuple):
+    """An array field's type, for the kernels compiled ahead of time (:mod:`coopmj.aot`):
+    its dtype, rank, layout ("C": contiguous, "A": any strides) and whether it is read-only.
+    Annotated on a record's field (``Annotated[np.ndarray, Array(...)]``), it is the one
+    statement of that type: the compiler's signature and the loader's checks are derived
+    from it."""
+
+    dtype: str
+    ndim: int
+    layout: str = "C"
+    readonly: bool = False
+
+
+F8_1 = Annotated[np.ndarray, Array("float64", 1)]
+F8_2 = Annotated[np.ndarray, Array("float64", 2)]
+F8_3 = Annotated[np.ndarray, Array("float64", 3)]
+I8_1 = Annotated[np.ndarray, Array("int64", 1)]
+I8_2 = Annotated[np.ndarray, Array("int64", 2)]
+C16_2 = Annotated[np.ndarray, Array("complex128", 2)]
+C16_3 = Annotated[np.ndarray, Array("complex128", 3)]
 
 
 KNEE = 0.8
@@ -37,94 +57,71 @@ CIRCLE, FIGURE8 = 0.0, 1.0
 """The reference families, as the first entry of the packed reference
 (:func:`coopmj.control.reference.pack_reference`, read by :mod:`.reference`)."""
 
-
-class LawConstants(NamedTuple):
-    """The law's constants, packed in the order the kernels take them (see :func:`pack_law`)."""
-
-    gains: np.ndarray
-    """(11,) k3, K_1, K_2, Gamma_1, Gamma_2, h (the complex-step size), the command limits
-    on nu_d (speed [m/s], rate [rad/s]; inf: off, docs/command_limits.md), the torque
-    limit at which (19) stops (inf: none), and the creep estimate's gain gamma_c and
-    limit [m] (docs/creep.md; 0 and inf without it)."""
-    flags: np.ndarray
-    """(7,) int: corrected law, chained gain frame, kinematic dynamics, adapt, projection
-    of (19) onto ``bounds`` (each 0/1), (19) at the torque limit: :data:`ADAPT_AT_LIMIT`,
-    :data:`STOP_AT_LIMIT` or :data:`DIRECTIONAL_AT_LIMIT`, and the creep estimate (0/1)."""
-    bounds: np.ndarray
-    """(2, 2) the projection box, rows (mass, inertia) of [lo, hi] (infinite: none)."""
-    robot: np.ndarray
-    """(m, 6) per robot: offset x, offset y, mu_j, R_j, L_j, weighted degree."""
-    indptr: np.ndarray
-    """(m + 1,) int: the weighted adjacency as CSR (row pointers) ..."""
-    cols: np.ndarray
-    """... its column indices ..."""
-    weights: np.ndarray
-    """... and its weights."""
-
-
 ADAPT_AT_LIMIT, STOP_AT_LIMIT, DIRECTIONAL_AT_LIMIT = 0, 1, 2
 """(19) at the torque limit: unchanged (the paper), stopped for the robot (conditional
 integration) or stopped only in the components that drive a saturated wheel further into
 its limit (directional; docs/robust_adaptation.md)."""
 
 
-def pack_law(
-    *,
-    k3: float,
-    K: np.ndarray,
-    Gamma: np.ndarray,
-    h: float,
-    corrected: bool,
-    chained_gain: bool,
-    kinematic: bool,
-    adapt: bool,
-    bounds: np.ndarray,
-    freeze_limit: float | None,
-    offsets: np.ndarray,
-    mu: np.ndarray,
-    R: np.ndarray,
-    L: np.ndarray,
-    degree: np.ndarray,
-    adjacency,
-    command_speed: float = math.inf,
-    command_rate: float = math.inf,
-    directional: bool = False,
-    creep_gain: float | None = None,
-    creep_limit: float = math.inf,
-) -> LawConstants:
-    """The constants of laws (13)-(14) / (20)-(21) and (18)-(19) for m robots, packed;
-    ``bounds`` (2, 2) the projection box of (19) (infinite: none), ``freeze_limit`` the
-    torque limit at which (19) stops (None: never), ``adjacency`` the graph's weighted
-    adjacency in CSR layout (:class:`coopmj.control.graph.Csr`, or a scipy CSR matrix); ``command_speed``, ``command_rate`` the soft limits on
-    nu_d (inf: off, the paper's law); ``directional``: at ``freeze_limit`` stop only the
-    components of (19) that push a saturated wheel further into the limit; ``creep_gain``,
-    ``creep_limit`` the creep estimate's gamma_c and limit (docs/creep.md; None: no
-    estimate, the paper's law)."""
-    bounds = np.ascontiguousarray(bounds, dtype=float).reshape(2, 2)
-    project = bool(np.any(np.isfinite(bounds)))
-    if freeze_limit is None:
-        freeze = ADAPT_AT_LIMIT
-    else:
-        freeze = DIRECTIONAL_AT_LIMIT if directional else STOP_AT_LIMIT
-    limit = np.inf if freeze_limit is None else float(freeze_limit)
-    return LawConstants(
-        gains=np.array(
-            [
-                *(k3, *K, *Gamma, h, command_speed, command_rate, limit),
-                *((0.0, math.inf) if creep_gain is None else (creep_gain, creep_limit)),
-            ],
-            dtype=float,
-        ),
-        flags=np.array(
-            [corrected, chained_gain, kinematic, adapt, project, freeze, creep_gain is not None],
-            dtype=np.int64,
-        ),
-        bounds=bounds,
-        robot=np.column_stack([offsets, mu, R, L, degree]).astype(float),
-        indptr=adjacency.indptr.astype(np.int64),
-        cols=adjacency.indices.astype(np.int64),
-        weights=adjacency.data.astype(float),
-    )
+class Law(NamedTuple):
+    """The constants of laws (13)-(14) / (20)-(21) and (18)-(19) for m robots, by name, as
+    the kernels of :mod:`.law` take them (built by
+    :class:`coopmj.control.controller.CooperativeController`)."""
+
+    k3: float
+    """The gain k of the errors (10)."""
+    K1: float
+    """K = diag(K1, K2) of (18)."""
+    K2: float
+    Gamma1: float
+    """Gamma = diag(Gamma1, Gamma2) of (19)."""
+    Gamma2: float
+    h: float
+    """The complex-step size of the lifted derivatives."""
+    speed_limit: float
+    """The command limit on v_d [m/s] (inf: off; docs/command_limits.md)."""
+    rate_limit: float
+    """The command limit on omega_d [rad/s] (inf: off)."""
+    torque_limit: float
+    """The wheels' torque limit [N m] the law knows (inf: none), where ``at_limit``
+    applies."""
+    at_limit: int
+    """(19) at the torque limit: :data:`ADAPT_AT_LIMIT`, :data:`STOP_AT_LIMIT` or
+    :data:`DIRECTIONAL_AT_LIMIT`."""
+    corrected: bool
+    """eta2 with the backstepping term -w1 z3 (docs/math.md); False: the printed law."""
+    chained_gain: bool
+    """K acts on the chained-frame error (the printed (18)); False: on the body frame."""
+    kinematic: bool
+    """The velocity loop -K (nu - nu_d) instead of (18)-(19)."""
+    adapt: bool
+    """Integrate (19); False: the estimates stay fixed."""
+    project: bool
+    """Project (19) onto ``bounds`` (docs/robust_adaptation.md)."""
+    creep: bool
+    """The creep estimate theta_hat (docs/creep.md)."""
+    creep_gain: float
+    """Its gain gamma_c (0 without it)."""
+    creep_limit: float
+    """Its projection limit [m] (inf without it)."""
+    bounds: F8_2
+    """(2, 2) the projection box, rows (mass, inertia) of [lo, hi] (infinite: none)."""
+    offsets: F8_2
+    """(m, 2) the formation offsets p_j [m]."""
+    mu: F8_1
+    """(m,) mu_j of (13)-(14)."""
+    R: F8_1
+    """(m,) the wheel radii the robots know [m]."""
+    L: F8_1
+    """(m,) their half axles [m]."""
+    degree: F8_1
+    """(m,) each robot's weighted degree sum_i a_ji."""
+    indptr: I8_1
+    """(m + 1,) int: the weighted adjacency as CSR (row pointers) ..."""
+    cols: I8_1
+    """... its column indices ..."""
+    weights: F8_1
+    """... and its weights a_ji."""
 
 
 # The network model's delivery (:func:`.network.deliver`).

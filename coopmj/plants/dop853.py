@@ -86,17 +86,17 @@ class CompiledDop853:
             atol,
             max_step,
         )
-        k.start(s, self.y, self._f, self._K, *self._model_args())
+        k.start(s, self.y, self._f, self._K, self._loop())
 
-    def _model_args(self) -> tuple:
-        """The kernels' arguments after the solver's own: model, clip, reference, history, law."""
+    def _loop(self) -> k.IdealLoop:
+        """The closed loop as the kernels take it (the history's buffers as they are now)."""
         h = self._history
         if h is None:
             hist = self._no_history
         else:
             times, values, count = h.buffers()
             hist = (times, values, count, h.delays, h.derivative_scale, h.step_nodes)
-        return self._model, self._clip, self._ref, hist, self._law
+        return k.IdealLoop(self._model, self._clip, self._ref, hist, self._law)
 
     @property
     def t(self) -> float:
@@ -122,7 +122,7 @@ class CompiledDop853:
                 self._K,
                 self._F,
                 self._tab,
-                *self._model_args(),
+                self._loop(),
                 out,
             )
             if status != k.HISTORY_FULL:

@@ -44,6 +44,8 @@ from ..kernels.loop_layout import (
     STATE_COLUMNS,
     STATE_WIDTH,
     LoopArgs,
+    MjViews,
+    Taken,
 )
 from . import mujoco_c
 from .base import PlantMetrics, Samples, SimulationDiverged, Snapshot
@@ -131,6 +133,12 @@ class MujocoPlant:
                 "the MuJoCo plant commits one broadcast per control period: build its "
                 "controller with delay_step_nodes=1"
             )
+        if controller.torque_limit != cfg.torque_limit:
+            # The compiled loop holds torques at the limit the law knows (one value).
+            raise ValueError(
+                f"the controller's torque_limit ({controller.torque_limit}) is not the "
+                f"motors' ({cfg.torque_limit}): build it with the plant's"
+            )
         self.cfg, self.controller = cfg, controller
         self.model, self.index = compose_scene(
             robot_spec() if robot is None else robot, cfg.mass, cfg.inertia, initial.pose
@@ -216,7 +224,6 @@ class MujocoPlant:
             floor=int(idx.floor_geom),
             slip_threshold=SLIP_THRESHOLD,
             warnings0=self._warnings0,
-            limit=np.inf if self._limit is None else float(self._limit),
             back_emf=self._back_emf,
             dt=self._dt,
             state=self._state,
@@ -237,29 +244,29 @@ class MujocoPlant:
             kernels = loop_kernels()
             self.kernels_compiled_ahead = kernels.compiled
             """Whether the loop runs the kernels compiled at install (else numba's JIT)."""
-            # control_period's arguments after the per-period ones (loop_layout.PER_CALL).
-            self._period_args: tuple = (*loop, *law)
+            # control_period's records after the per-period arguments (loop_layout.PER_CALL).
+            self._period_args: tuple = (loop, law)
             self._control_period = kernels.control_period.bind(self._period_args)
         else:
             # The period's steps one by one from Python, with numba's kernels.
-            from ..kernels.mujoco_loop import bound, hold, integrate_estimates, observe
+            from ..kernels.mujoco_loop import hold, integrate_estimates, observe
 
             self.kernels_compiled_ahead = False
-            observe_args = bound(observe, loop, skip=3)  # after the contacts
-            hold_args = bound(hold, loop, skip=1)  # after the torques
-            self._observe = lambda ncon, geom, pos: observe(ncon, geom, pos, *observe_args)
-            self._hold = lambda tau: hold(tau, *hold_args)
+            limit = np.inf if self._limit is None else float(self._limit)
+            held = (limit, loop.back_emf, loop.robot_adr, loop.qvel, loop.ctrl, loop.state)
+            self._observe = lambda ncon, geom, pos: observe(ncon, geom, pos, loop)
+            self._hold = lambda tau: hold(tau, *held)
             self._integrate_estimates = integrate_estimates
             self._period_args = ()
         self._references, self._reference_k0 = np.empty((0, 8)), 0
-        # run_periods' arguments after the per-block ones (loop_layout.PER_BLOCK), when whole
-        # blocks of periods, physics included, run in one compiled call.
+        # run_periods' records after the per-block arguments (loop_layout.PER_BLOCK), when
+        # whole blocks of periods, physics included, run in one compiled call.
         block_args = self._bind_blocks() if self.fused and cfg.compiled_physics else ()
         self.compiled_physics = bool(block_args)
         if block_args:
             self._run_periods = kernels.run_periods.bind(block_args)
         # advance() takes no samples: empty marks and sample buffers.
-        self._no_samples = (
+        self._no_samples = Taken(
             np.zeros(0, dtype=np.int64),
             np.zeros((0, m, STATE_WIDTH)),
             np.zeros((0, m, WIDTH)),
@@ -293,7 +300,7 @@ class MujocoPlant:
                 stacklevel=3,
             )
             return ()
-        return (step, *views, *self._period_args)
+        return (MjViews(step, *views), *self._period_args)
 
     @property
     def time(self) -> float:
@@ -416,10 +423,10 @@ class MujocoPlant:
                 self.end_period()
             return
         while self._k < k_end:
-            if not self._run_block(k_end, *self._no_samples)[1]:
+            if not self._run_block(k_end, self._no_samples)[1]:
                 self._unstable("non-finite state or torque")
 
-    def _run_block(self, k_end: int, marks, taken_state, taken_out, taken_s) -> tuple[int, bool]:
+    def _run_block(self, k_end: int, taken: Taken) -> tuple[int, bool]:
         """One call of run_periods: periods up to k_end, or to the end of the current block
         of references (the same blocks as period by period, hence the same reference
         values), taking the samples ``marks`` asks for. Returns how many it took, and
@@ -428,16 +435,14 @@ class MujocoPlant:
         self._reference(self._k + 1)
         first = self._k + 1 - self._reference_k0
         n = int(min(k_end - self._k, len(self._references) - first, self._next_event - self._k))
-        ran, status, taken = self._run_periods(
-            n, self._references, first, marks, taken_state, taken_out, taken_s
-        )
+        ran, status, count = self._run_periods(n, self._references, first, taken)
         self._k += ran
         if status == BLOCK_LAYOUT:
             raise RuntimeError(
                 f"MuJoCo's contacts left the arena at t = {self.time:.4g} s "
                 "(a layout the C API path did not expect); run with compiled_physics off"
             )
-        return taken, status == BLOCK_DONE
+        return count, status == BLOCK_DONE
 
     def samples(self, times: np.ndarray) -> Iterator[Samples]:
         """Snapshots at ``times`` (increasing), as :func:`..sim.loop.drive` would yield them
@@ -470,8 +475,8 @@ class MujocoPlant:
             taken_out = np.empty((n, m, WIDTH))
             taken_s = np.empty((n, m, 2), complex)
             at = ks[i:j]
-            buffers = (at - self._k, taken_state, taken_out, taken_s)
-            taken, ok = self._run_block(int(at[-1]) if j > i else last, *buffers)
+            buffers = Taken(at - self._k, taken_state, taken_out, taken_s)
+            taken, ok = self._run_block(int(at[-1]) if j > i else last, buffers)
             if taken:
                 yield self._samples(at * self._dt, *buffers[1:], taken)
             if not ok:
