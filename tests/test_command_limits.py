@@ -8,13 +8,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from coopmj.control import Circle, ControllerCfg, CooperativeController, make_graph
-from coopmj.control.command import KNEE, soft_limit
+from coopmj.control import Circle, ControllerCfg, make_graph
 from coopmj.control.config import CommandLimitsCfg
+from coopmj.kernels.records import KNEE
 from coopmj.scenario import ScenarioError, build, load_scenario
 from coopmj.sim.runner import simulate
 
 from .motion import arc, random_state
+from .oracle import controller_class, soft_limit
 
 CIRCLE = Path(__file__).resolve().parents[1] / "scenarios" / "mujoco_circle.yaml"
 M = 5
@@ -27,9 +28,7 @@ def _controller(limits, compiled):
     ang = 2 * np.pi * np.arange(M) / M
     offsets = np.column_stack([np.cos(ang), np.sin(ang)])
     cfg = ControllerCfg(mu=1.0, K=[20.0, 2.0], Gamma=[5.0, 0.5], command_limits=limits)
-    return CooperativeController(
-        cfg, make_graph("ring", M), offsets, 0.05, 0.16, TRAJ, compiled=compiled
-    )
+    return controller_class(compiled)(cfg, make_graph("ring", M), offsets, 0.05, 0.16, TRAJ)
 
 
 def test_soft_limit_is_identity_below_knee_bounded_and_c1_with_exact_complex_step():
@@ -159,8 +158,8 @@ def test_option_off_is_the_default_and_packs_as_infinite():
     cfg = ControllerCfg()
     assert cfg.command_limits is None
     ctrl = _controller(None, True)
-    law = ctrl.compiled_law
+    law = ctrl.law
     assert law is not None and np.isinf(law.speed_limit) and np.isinf(law.rate_limit)
-    limited = _controller(dataclasses.replace(LIMITS), True).compiled_law
+    limited = _controller(dataclasses.replace(LIMITS), True).law
     assert limited is not None
     assert (limited.speed_limit, limited.rate_limit) == (LIMITS.speed, LIMITS.rate)

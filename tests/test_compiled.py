@@ -1,4 +1,4 @@
-"""The compiled twins (numba) compute exactly what the numpy reference implementation does."""
+"""The kernels (numba) compute what the numpy oracle (tests/oracle.py) does, to rounding."""
 
 import dataclasses
 import inspect
@@ -19,6 +19,8 @@ from coopmj.control import (
 from coopmj.control.config import CommandLimitsCfg, CreepAdaptationCfg
 from coopmj.kernels.mujoco_loop import read_robots
 from coopmj.plants.scene import compose_scene, read_states, robot_spec, wheel_slip
+
+from .oracle import OracleController, controller_class
 
 FIELDS = (
     "tau",
@@ -79,16 +81,12 @@ def test_compiled_controller_matches_numpy(traj, law, frame, dynamics, adapt, li
     a_hat = rng.normal(size=(m, 2))
     limits = None
     if limited:  # bounds at the median |nu_d|: the limit acts on some robots, not on others
-        plain = CooperativeController(params, graph, offsets, 0.05, 0.16, traj, compiled=False)
+        plain = OracleController(params, graph, offsets, 0.05, 0.16, traj)
         v, w = np.median(np.abs(plain.evaluate(0.3, pose, nu, a_hat).nu_d), axis=0)
         params.command_limits = limits = CommandLimitsCfg(speed=v, rate=w)
-    ref = CooperativeController(
-        params, graph, offsets, 0.05, 0.16, traj, delays=delays, compiled=False
-    )
-    fast = CooperativeController(
-        params, graph, offsets, 0.05, 0.16, traj, delays=delays, compiled=True
-    )
-    assert fast.compiled and not ref.compiled
+    ref = OracleController(params, graph, offsets, 0.05, 0.16, traj, delays=delays)
+    fast = CooperativeController(params, graph, offsets, 0.05, 0.16, traj, delays=delays)
+    assert fast.law is not None and ref.law is None
     for k in range(30):  # fill both histories the same way, then compare with delays in play
         t = 0.01 * k
         for c in (ref, fast):
@@ -135,8 +133,8 @@ def test_compiled_projection_and_freeze_match_numpy(bounds, at_limit, delayed):
     traj = Circle(4.0, 0.25)
 
     def make(compiled, limit, cfg=params):
-        return CooperativeController(
-            cfg, graph, offsets, 0.05, 0.16, traj, delays, compiled, torque_limit=limit
+        return controller_class(compiled)(
+            cfg, graph, offsets, 0.05, 0.16, traj, delays, torque_limit=limit
         )
 
     def evaluate(c):  # fill the history, then compare with delays in play
@@ -284,8 +282,8 @@ def test_compiled_creep_estimate_matches_numpy(traj, delayed, law):
     theta = np.array([-0.06, -0.05, -0.02, 0.0, 0.01, 0.03, 0.05, 0.06])
 
     def evaluate(compiled):
-        c = CooperativeController(params, graph, offsets, 0.05, 0.16, traj, delays, compiled)
-        assert c.compiled == compiled
+        c = controller_class(compiled)(params, graph, offsets, 0.05, 0.16, traj, delays)
+        assert (c.law is not None) == compiled
         for k in range(30):  # fill the history (and move theta_hat through its commits)
             c.commit(0.01 * k, c.evaluate(0.01 * k, pose + 0.01 * k, nu, a_hat))
         c._creep_state = (theta, np.zeros(m), 0.3)  # then the chosen estimates at t = 0.3

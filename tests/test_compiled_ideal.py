@@ -22,6 +22,8 @@ from coopmj.scenario import build, load_scenario
 from coopmj.sim.loop import build_controller, make_plant
 from coopmj.sim.runner import simulate
 
+from .oracle import OracleController
+
 BOX = {"mass": [0.5, 10.0], "inertia": [0.005, 0.5]}
 VARIANTS = {
     "plain": {},
@@ -164,4 +166,4 @@ def test_compiled_path_reports_divergence_like_scipy(small):
 def test_compiled_backend_needs_the_compiled_law(small):
     setup = build(load_scenario(_scenario(small, "plain", "compiled")))
     with pytest.raises(ValueError, match="integrator.backend"):
-        make_plant(setup, build_controller(setup, compiled=False))
+        make_plant(setup, OracleController.of(build_controller(setup)))

@@ -1,19 +1,20 @@
 """Beyond the paper: creep adaptation (``controller.creep_adaptation``, docs/creep.md).
 
 The kinematic tests drive unicycles that track nu_d exactly but drift sideways at a known
-constant v_y = -w1 theta (the creep model of :mod:`coopmj.control.creep`): the laws'
+constant v_y = -w1 theta (the creep model of docs/creep.md): the laws'
 own layer, without MuJoCo, so the true theta is known and V can be checked. The MuJoCo
 test measures what the option is for, the centroid bias of the main job."""
 
 import numpy as np
 import pytest
 
-from coopmj.control.kinematic import lyapunov_kinematic
+from coopmj.control.lyapunov import lyapunov_kinematic
 from coopmj.scenario import build, load_scenario
 from coopmj.sim.loop import build_controller, make_plant
 from coopmj.sim.runner import simulate
 
 from .conftest import SCENARIOS
+from .oracle import OracleController
 
 THETA = 0.02
 """True creep per unit turn rate [m]: 5 mm/s of sideways drift at w1 = 0.25 rad/s, ten
@@ -43,7 +44,7 @@ def _drift(creep, duration=120.0, dt=0.01):
     theta_hat (n, m)."""
     overrides = [f"duration={duration}", f"controller.creep_adaptation={creep or 'null'}"]
     setup = build(load_scenario(SCENARIOS / "mujoco_circle.yaml", overrides=overrides))
-    ctrl = build_controller(setup, compiled=False)
+    ctrl = OracleController.of(build_controller(setup))
     pose, nu, a_hat = (
         x.copy() for x in (setup.initial.pose, setup.initial.nu, setup.initial.a_hat)
     )
@@ -147,7 +148,8 @@ def _creep_runs(path, overrides):
     setup = build(load_scenario(path, overrides=overrides))
     runs = []
     for compiled in (True, False):
-        plant = make_plant(setup, build_controller(setup, compiled=compiled))
+        ctrl = build_controller(setup)
+        plant = make_plant(setup, ctrl if compiled else OracleController.of(ctrl))
         runs.append((plant, simulate(setup, plant=plant, progress=False).timeseries))
     return runs
 
@@ -156,8 +158,8 @@ def test_creep_scenarios_run_in_the_compiled_block_loop_as_the_numpy_law_does():
     """mujoco_circle_creep.yaml runs through run_periods (theta_hat integrated in the loop's
     state buffer, sampled from it) and gives the numpy law's closed loop to rounding."""
     (fast, a), (slow, b) = _creep_runs(SCENARIOS / "mujoco_circle_creep.yaml", ["duration=10"])
-    assert fast.fused and fast.compiled_physics and fast.controller.compiled
-    assert not slow.fused and not slow.controller.compiled
+    assert fast.fused and fast.compiled_physics and fast.controller.law is not None
+    assert not slow.fused and slow.controller.law is None
     assert np.abs(b.creep_estimate).max() == pytest.approx(0.003)  # the limit is reached
     np.testing.assert_allclose(a.creep_estimate, b.creep_estimate, rtol=0, atol=1e-14)
     np.testing.assert_allclose(a.pose, b.pose, rtol=0, atol=1e-12)
@@ -175,7 +177,7 @@ def test_compiled_and_numpy_creep_estimates_agree_on_the_network():
         "faults=[{robot: 1, at: 1.0, kind: stop_moving}]",
     ]
     (fast, a), (slow, b) = _creep_runs(SCENARIOS / "mujoco_dropout.yaml", overrides)
-    assert fast.controller.compiled and not fast.fused
+    assert fast.controller.law is not None and not fast.fused
     np.testing.assert_allclose(a.creep_estimate, b.creep_estimate, rtol=0, atol=1e-14)
     np.testing.assert_allclose(a.pose, b.pose, rtol=0, atol=1e-12)
     assert np.ptp(a.creep_estimate[a.time >= 1.05, 1]) == 0.0
@@ -188,7 +190,7 @@ def test_the_compiled_ideal_plant_refuses_the_creep_estimate():
 
     setup = build(load_scenario(SCENARIOS / "mujoco_circle_creep.yaml"))
     ctrl = build_controller(setup)
-    assert ctrl.compiled
+    assert ctrl.law is not None
     m = setup.size
     with pytest.raises(ValueError, match="creep_adaptation"):
         CompiledDop853(

@@ -35,3 +35,13 @@ def test_referenced_math_sections_exist():
         if n not in headings
     ]
     assert not missing, missing
+
+
+def test_no_text_carries_merge_conflict_markers():
+    marked = [
+        f"{path.relative_to(ROOT)}:{i}"
+        for path, text in _texts()
+        for i, line in enumerate(text.splitlines(), 1)
+        if line.startswith(("<<<<<<< ", ">>>>>>> "))
+    ]
+    assert not marked, marked

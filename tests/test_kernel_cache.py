@@ -44,7 +44,7 @@ scenario = {{
 }}
 setup = build(load_scenario(scenario))
 plant = make_plant(setup, build_controller(setup))
-assert plant.fused and plant.controller.compiled
+assert plant.fused and plant.controller.law is not None
 snap = plant.snapshot()
 direct = plant.controller.evaluate(0.0, snap.pose, snap.nu, snap.a_hat)
 print(json.dumps({{"fused": snap.control.tau.tolist(), "direct": direct.tau.tolist(),

@@ -5,14 +5,14 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from coopmj.control import Circle, ControllerCfg, CooperativeController, Figure8, make_graph
+from coopmj.control import Circle, ControllerCfg, Figure8, make_graph
 from coopmj.control.chained import body_to_chained_inputs, to_chained
 from coopmj.control.config import CreepAdaptationCfg
-from coopmj.control.kinematic import z_dynamics
 from coopmj.scenario import build, load_scenario
 from coopmj.sim.runner import simulate
 
 from .motion import arc, random_state
+from .oracle import controller_class, z_dynamics
 
 M = 5
 
@@ -24,7 +24,7 @@ def _controller(traj, law="corrected", k3=1.0, mu=1.0, topology="ring", creep=No
     params = ControllerCfg(
         law=law, k=k3, mu=[mu] * M, K=[20.0, 2.0], Gamma=[5.0, 0.5], creep_adaptation=creep
     )
-    return CooperativeController(params, graph, offsets, 0.05, 0.16, traj, compiled=compiled)
+    return controller_class(compiled)(params, graph, offsets, 0.05, 0.16, traj)
 
 
 @pytest.mark.parametrize(
@@ -66,7 +66,7 @@ def test_exact_eta_dot_with_the_creep_estimate_matches_finite_difference(traj, c
     a commit at t by its rate there (the controller's Euler step: exact to first order,
     which is what a central difference needs)."""
     ctrl = _controller(traj, creep=CreepAdaptationCfg(gain=2.0, limit=1.0), compiled=compiled)
-    assert ctrl.compiled == compiled
+    assert (ctrl.law is not None) == compiled
     rng = np.random.default_rng(4)
     a_hat = np.tile([1.0, 0.01], (M, 1))
     for _ in range(5):

@@ -15,6 +15,8 @@ from coopmj.scenario import build, load_scenario
 from coopmj.sim.loop import build_controller, make_plant
 from coopmj.sim.runner import simulate
 
+from .oracle import OracleController
+
 DT = 0.01
 
 
@@ -284,7 +286,8 @@ def test_compiled_and_numpy_laws_agree_on_the_network(mj):
     setup = build(load_scenario(_lossy(mj)))
     runs = []
     for compiled in (True, False):
-        plant = make_plant(setup, build_controller(setup, compiled=compiled))
+        ctrl = build_controller(setup)
+        plant = make_plant(setup, ctrl if compiled else OracleController.of(ctrl))
         assert not plant.fused  # the network runs on the step-by-step path
         runs.append(simulate(setup, plant=plant, progress=False).timeseries)
     a, b = runs
@@ -394,8 +397,7 @@ def test_the_lyapunov_sums_count_only_active_robots(mj):
     equal to the per-robot terms of the active robots, and (the removed robot parks while
     the reference moves on) smaller than the sum over all of them once it has fallen
     behind."""
-    from coopmj.control.adaptive import lyapunov_dynamic
-    from coopmj.control.kinematic import lyapunov_kinematic
+    from coopmj.control.lyapunov import lyapunov_dynamic, lyapunov_kinematic
     from coopmj.scenario import build, load_scenario
     from coopmj.sim.runner import simulate
 

@@ -134,10 +134,10 @@ def test_robust_mass_sweep_is_the_plain_one_with_both_options():
 
 
 def test_directional_stop_keeps_only_rates_that_do_not_deepen_saturation():
-    """adaptive.stop_saturating on one robot (R = 0.05, L = 0.16, limit 0.5) accelerating
+    """The oracle's stop_saturating (the law's directional stop) on one robot (R = 0.05, L = 0.16, limit 0.5) accelerating
     (nu_d,v' = 1) and turning left (nu_d,w' = 1): tau = Bbar^-1 diag(nu_d') a_hat rises
     on both wheels with m_hat and on the right wheel with I_hat (falls on the left)."""
-    from coopmj.control.adaptive import stop_saturating
+    from .oracle import stop_saturating
 
     R, L, nd = np.array([0.05]), np.array([0.16]), np.array([[1.0, 1.0]])
 

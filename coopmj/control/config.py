@@ -11,10 +11,10 @@ from dataclasses import dataclass, field
 from typing import Literal
 
 from ..fields import bound
-from .adaptive import GainFrame
-from .kinematic import KinematicLaw
 
 __all__ = [
+    "GainFrame",
+    "KinematicLaw",
     "CommandLimitsCfg",
     "ControllerCfg",
     "CreepAdaptationCfg",
@@ -22,6 +22,15 @@ __all__ = [
     "EstimateBoundsCfg",
     "EstimatesCfg",
 ]
+
+KinematicLaw = Literal["paper", "corrected"]
+"""``paper``: (14) as printed; ``corrected``: eta2 with the backstepping term -w1 z3 that
+cancels the cross term w1 z2 z3 left in V' (docs/math.md section 3, erratum to Lemma 3)."""
+
+GainFrame = Literal["body", "chained"]
+"""Where K of (18) acts: ``chained``, on the chained velocity error u - eta = P e_nu, as
+printed (-P^T K P e_nu); ``body``, on e_nu itself (-K e_nu). Theorem 1's proof holds for
+both (docs/math.md section 4)."""
 
 Dynamics = Literal["adaptive", "kinematic"]
 """``adaptive``: torques from (18)-(19); ``kinematic``: the ablation without them."""

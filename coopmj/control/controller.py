@@ -1,5 +1,5 @@
 """The decentralised adaptive cooperative controller: laws (13)-(14) or (20)-(21) under
-(18)-(19), evaluated for all robots at once.
+(18)-(19), evaluated for all robots at once by the kernels of :mod:`coopmj.kernels.law`.
 
 Each robot uses only its own pose and body velocity, the broadcasts s_i = (z1_i + Delta_i,
 z2_i) of its neighbours (current, or ``delays[i]`` seconds old), the reference and its own
@@ -19,21 +19,16 @@ from __future__ import annotations
 
 import math
 from functools import cached_property
-from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..kernels.layout import COLUMNS, WIDTH
-from . import adaptive, command, creep, kinematic
-from .chained import body_to_chained_inputs, chained_rates, to_chained
+from ..kernels.records import ADAPT_AT_LIMIT, DIRECTIONAL_AT_LIMIT, STOP_AT_LIMIT, Law
 from .config import ControllerCfg
 from .delay import MessageHistory
 from .graph import Graph
-from .network import Network, NetworkSpec, neighbour_sum
+from .network import Network, NetworkSpec
 from .reference import Trajectory
-
-if TYPE_CHECKING:
-    from ..kernels.records import Law
 
 __all__ = ["ControlOutput", "CooperativeController"]
 
@@ -57,14 +52,6 @@ class ControlOutput:
     def __init__(self, values: np.ndarray, broadcast: np.ndarray):
         self.values = values
         self.broadcast = broadcast  # (m, 2) complex: s_j + i h s_j', what robot j sends
-
-    @classmethod
-    def from_fields(cls, broadcast: np.ndarray, **fields: np.ndarray) -> ControlOutput:
-        m = broadcast.shape[0]
-        values = np.empty((m, WIDTH))
-        for name, (a, b) in COLUMNS.items():
-            values[:, a:b] = np.reshape(fields[name], (m, b - a))
-        return cls(values, broadcast)
 
     tau = _column("tau", "(m, 2) wheel torques (right, left) [N m]")
     a_hat_dot = _column("a_hat_dot", "(m, 2) update law (19)")
@@ -98,9 +85,6 @@ class CooperativeController:
     delays
         (m,) constant per-sender communication delays delta_i [s]; None or all zero:
         Theorem 1.
-    compiled
-        Evaluate in the compiled twin (:mod:`coopmj.kernels.law`, numba) or, False, in the numpy
-        reference implementation; both compute the same outputs to rounding.
     torque_limit
         The actuators' limit |tau| <= torque_limit [N m] per wheel, which
         ``cfg.adapt_when_saturated`` (false or directional) needs to know when to stop (19); None: no
@@ -115,11 +99,11 @@ class CooperativeController:
         them (:class:`.delay.MessageHistory`): 1, once per control period (MuJoCo); 3,
         three times per solver step (the ideal plant).
 
-    With ``cfg.creep_adaptation`` (beyond the paper, :mod:`.creep`) the controller carries
+    With ``cfg.creep_adaptation`` (beyond the paper, docs/creep.md) the controller carries
     one more estimate per robot, theta_hat_j, which it integrates itself (explicit Euler
-    between :meth:`commit` calls, as the MuJoCo plant integrates a_hat), in either
-    implementation. The MuJoCo plant's compiled loop holds its own copy instead
-    (:mod:`coopmj.kernels.mujoco_loop`), integrated the same way.
+    between :meth:`commit` calls, as the MuJoCo plant integrates a_hat). The MuJoCo plant's
+    compiled loop holds its own copy instead (:mod:`coopmj.kernels.mujoco_loop`),
+    integrated the same way.
     """
 
     def __init__(
@@ -131,7 +115,6 @@ class CooperativeController:
         half_axle,
         trajectory: Trajectory,
         delays=None,
-        compiled: bool = True,
         torque_limit: float | None = None,
         network: NetworkSpec | None = None,
         delay_step_nodes: int = 1,
@@ -179,70 +162,60 @@ class CooperativeController:
         self._creep_pending = self._creep_state
         # The compiled law's creep buffer: theta_hat in, its rate out (see kernels.law).
         self._creep_buffer = np.zeros((m, 2))
-        self.compiled_law: Law | None = None
-        """The law's constants as the kernels of :mod:`coopmj.kernels.law` take them (if
-        compiled)."""
-        if compiled:
-            from ..kernels.records import ADAPT_AT_LIMIT, DIRECTIONAL_AT_LIMIT, STOP_AT_LIMIT, Law
-
-            p, csr, limits = cfg, graph.csr, cfg.command_limits
-            if self._freeze_limit is None:
-                at_limit = ADAPT_AT_LIMIT
-            else:
-                at_limit = DIRECTIONAL_AT_LIMIT if self._directional else STOP_AT_LIMIT
-            self.compiled_law = Law(
-                k3=float(p.k),
-                K1=float(self.K[0]),
-                K2=float(self.K[1]),
-                Gamma1=float(self.Gamma[0]),
-                Gamma2=float(self.Gamma[1]),
-                h=_H,
-                speed_limit=math.inf if limits is None else float(limits.speed),
-                rate_limit=math.inf if limits is None else float(limits.rate),
-                torque_limit=math.inf if torque_limit is None else float(torque_limit),
-                at_limit=at_limit,
-                corrected=p.law == "corrected",
-                chained_gain=p.gain_frame == "chained",
-                kinematic=p.dynamics == "kinematic",
-                adapt=bool(p.adapt),
-                project=bool(np.any(np.isfinite(self.estimate_bounds))),
-                creep=self.creep is not None,
-                creep_gain=0.0 if self.creep is None else float(self.creep.gain),
-                creep_limit=limit,
-                bounds=np.ascontiguousarray(self.estimate_bounds, dtype=float),
-                offsets=np.ascontiguousarray(self.offsets),
-                mu=self.mu,
-                R=self.R,
-                L=self.L,
-                degree=np.ascontiguousarray(graph.degree, dtype=float),
-                indptr=csr.indptr.astype(np.int64),
-                cols=csr.indices.astype(np.int64),
-                weights=csr.data.astype(float),
-            )
+        if self._freeze_limit is None:
+            at_limit = ADAPT_AT_LIMIT
+        else:
+            at_limit = DIRECTIONAL_AT_LIMIT if self._directional else STOP_AT_LIMIT
+        p, csr, limits = cfg, graph.csr, cfg.command_limits
+        self.law: Law | None = Law(
+            k3=float(p.k),
+            K1=float(self.K[0]),
+            K2=float(self.K[1]),
+            Gamma1=float(self.Gamma[0]),
+            Gamma2=float(self.Gamma[1]),
+            h=_H,
+            speed_limit=math.inf if limits is None else float(limits.speed),
+            rate_limit=math.inf if limits is None else float(limits.rate),
+            torque_limit=math.inf if torque_limit is None else float(torque_limit),
+            at_limit=at_limit,
+            corrected=p.law == "corrected",
+            chained_gain=p.gain_frame == "chained",
+            kinematic=p.dynamics == "kinematic",
+            adapt=bool(p.adapt),
+            project=bool(np.any(np.isfinite(self.estimate_bounds))),
+            creep=self.creep is not None,
+            creep_gain=0.0 if self.creep is None else float(self.creep.gain),
+            creep_limit=limit,
+            bounds=np.ascontiguousarray(self.estimate_bounds, dtype=float),
+            offsets=np.ascontiguousarray(self.offsets),
+            mu=self.mu,
+            R=self.R,
+            L=self.L,
+            degree=np.ascontiguousarray(graph.degree, dtype=float),
+            indptr=csr.indptr.astype(np.int64),
+            cols=csr.indices.astype(np.int64),
+            weights=csr.data.astype(float),
+        )
+        """The law's constants as the kernels of :mod:`coopmj.kernels.law` take them."""
 
     @cached_property
     def _entry_cols(self) -> np.ndarray:
         assert self.network is not None
         return np.arange(self.network.indptr[-1], dtype=np.int64)
 
-    @property
-    def compiled(self) -> bool:
-        """Whether evaluations run in the compiled twin (:mod:`coopmj.kernels.law`)."""
-        return self.compiled_law is not None
-
     @cached_property
     def _kernels(self):
-        """The compiled twin's module, imported at the first evaluation from Python: a
-        plant whose loop is compiled ahead of time (:mod:`coopmj.aot`) calls the law inside
-        that loop, and then the run never imports numba."""
+        """The law's kernels, imported at the first evaluation from Python: a plant whose
+        loop is compiled ahead of time (:mod:`coopmj.aot`) calls the law inside that loop,
+        and then the run never imports numba."""
         from ..kernels import law
 
         return law
 
     @cached_property
     def _read_history(self):
-        """The history's compiled twin (:func:`coopmj.kernels.history.received`), imported as
-        :attr:`_kernels` is."""
+        """The delay history's read-out (:func:`coopmj.kernels.history.received`), imported
+        as :attr:`_kernels` is."""
         from ..kernels.history import received
 
         return received
@@ -256,90 +229,8 @@ class CooperativeController:
     ) -> ControlOutput:
         """Torques (18) and update (19) at time t from poses (m, 3) with continuous headings,
         body velocities nu (m, 2) = (v, omega) and estimates a_hat (m, 2) = (m_hat, I_hat)."""
-        if self.compiled_law is not None:
-            return self._evaluate_compiled(t, pose, nu, a_hat)
-        p = self.cfg
-        jet = self.trajectory.jet(t)
-        q = to_chained(pose, self.offsets)
-        q_dot = chained_rates(q, body_to_chained_inputs(q, nu))
-        # Lift every time-varying input to x + i h x' (see module docstring).
-        qc = q + 1j * _H * q_dot
-        qd_dot = np.array([jet.w1, jet.w2, jet.w1 * jet.qd[1]])
-        qdc = jet.qd + 1j * _H * qd_dot
-        w1 = jet.w1 + 1j * _H * jet.w1_dot
-        w1_dot = jet.w1_dot + 1j * _H * jet.w1_ddot
-        w2 = jet.w2 + 1j * _H * jet.w2_dot
-
-        theta_hat: float | np.ndarray = 0.0  # creep estimate (docs/creep.md), lifted
-        theta_hat_dot: float | np.ndarray = 0.0
-        if self.creep is not None:
-            # theta_hat enters z2, so its lift needs its rate, which needs z: take z's
-            # real part first (it does not depend on the lifts), then lift theta_hat.
-            theta = self.creep_estimate(t)
-            rate = creep.creep_rate(
-                kinematic.tracking_errors(q, jet.qd, jet.w1, p.k, theta),
-                jet.w1,
-                p.k,
-                self.creep.gain,
-            )
-            rate = adaptive.project_rate(theta, rate, self._creep_box)
-            theta_hat = theta + 1j * _H * rate
-        z = kinematic.tracking_errors(qc, qdc, w1, p.k, theta_hat)
-        if self.creep is not None:
-            theta_hat_dot = adaptive.project_rate(
-                theta, creep.creep_rate(z, w1, p.k, self.creep.gain), self._creep_box
-            )  # real part: ``rate``; imaginary: h theta_hat''
-            self._creep_pending = (theta, rate, t)
-        delta = kinematic.coupling(qc, z, w1, p.k)
-        s = kinematic.consensus_state(z, delta)
-        if self.network is not None:
-            held, weights, degree = self.network.exchange(t, s)
-            dis = degree[:, None] * s - neighbour_sum(self.network.indptr, weights, held)
-        else:
-            received = None if self.history is None else self.history.received(t, s)
-            dis = self.graph.disagreement(s, received)
-        eta = kinematic.kinematic_law(z, s, dis, self.mu, p.k, w1, w1_dot, w2, p.law, theta_hat_dot)
-        nu_d = adaptive.desired_velocity(qc, eta)
-        if p.command_limits is not None:  # on the complex lift: nu_d' stays exact
-            nu_d = command.limit_command(nu_d, p.command_limits.speed, p.command_limits.rate)
-
-        nu_d_real, nu_d_dot = nu_d.real, nu_d.imag / _H
-        if p.dynamics == "kinematic":
-            force, a_hat_dot = adaptive.velocity_loop(nu, nu_d_real, self.K), np.zeros_like(a_hat)
-        else:
-            force, a_hat_dot = adaptive.adaptive_law(
-                q, nu, nu_d_real, nu_d_dot, s.real, a_hat, self.K, self.Gamma, p.adapt, p.gain_frame
-            )
-        tau = adaptive.wheel_torques(force, self.R, self.L)
-        if p.estimate_bounds is not None:
-            a_hat_dot = adaptive.project_rate(a_hat, a_hat_dot, self.estimate_bounds)
-        if self._freeze_limit is not None and self._directional:
-            a_hat_dot = adaptive.stop_saturating(
-                a_hat_dot, tau, nu_d_dot, self.R, self.L, self._freeze_limit
-            )
-        elif self._freeze_limit is not None:
-            a_hat_dot = adaptive.freeze_saturated(a_hat_dot, tau, self._freeze_limit)
-        return ControlOutput.from_fields(
-            s,
-            tau=tau,
-            a_hat_dot=a_hat_dot,
-            force=force,
-            z=z.real,
-            z_dot=z.imag / _H,
-            delta=delta.real,
-            eta=eta.real,
-            eta_dot=eta.imag / _H,
-            nu_d=nu_d_real,
-            nu_d_dot=nu_d_dot,
-            e_nu=nu - nu_d_real,
-        )
-
-    def _evaluate_compiled(
-        self, t: float, pose: np.ndarray, nu: np.ndarray, a_hat: np.ndarray
-    ) -> ControlOutput:
-        """:meth:`evaluate` through the numba kernels: the same quantities, robot by robot."""
-        k, law, m = self._kernels, self.compiled_law, self.size
-        assert law is not None  # only called when compiled
+        k, law, m = self._kernels, self.law, self.size
+        assert law is not None  # an oracle subclass (tests/oracle.py) has none
         ref = self.trajectory.chained_reference(t)
         pose = np.ascontiguousarray(pose, dtype=float)
         nu = np.ascontiguousarray(nu, dtype=float)
@@ -358,9 +249,9 @@ class CooperativeController:
         return ControlOutput(out, s)
 
     def _finish_compiled(self, t, pose, nu, a_hat, creep, ref, out, s) -> None:
-        """:meth:`_evaluate_compiled`'s two passes, with the broadcasts received through the
+        """:meth:`evaluate`'s two passes, with the broadcasts received through the
         network model or the delay history in between."""
-        k, law, m = self._kernels, self.compiled_law, self.size
+        k, law, m = self._kernels, self.law, self.size
         assert law is not None
         q3, delta = np.empty(m, complex), np.empty(m, complex)
         z = np.empty((m, 3), complex)
@@ -376,7 +267,7 @@ class CooperativeController:
             )
             k.finish_law(nu, a_hat, creep, ref, links, q3, z, delta, s, held, out)
         else:
-            # The history's compiled twin: the values of history.received without numpy's
+            # The history's kernel: the values of history.received without numpy's
             # per-call cost (the ideal plant's snapshots read the history every sample).
             h, received = self.history, np.empty((m, 2), complex)
             assert h is not None

@@ -50,7 +50,7 @@ class MessageHistory:
         self._horizon = float(self.delays.max())
         self._times = np.empty(capacity)
         self._values = np.empty((capacity, len(self.delays), width), dtype=complex)
-        self._count = np.zeros(1, dtype=np.int64)  # an array: the compiled twin updates it
+        self._count = np.zeros(1, dtype=np.int64)  # an array: the kernels update it
         self._senders = np.arange(len(self.delays))
 
     @property
@@ -70,7 +70,7 @@ class MessageHistory:
         return self._h
 
     def buffers(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(times, values, fill count (1,)): the storage the compiled twin
+        """(times, values, fill count (1,)): the storage the kernels
         (:mod:`coopmj.kernels.history`) reads and appends to in place. Valid until the next
         :meth:`make_room` or :meth:`push` that has to make room."""
         return self._times, self._values, self._count

@@ -318,12 +318,12 @@ def pack_reference(trajectory: Trajectory) -> np.ndarray:
     """The parameters the compiled reference (:mod:`coopmj.kernels.reference`) reads: (7,)
     kind, radius, rate, centre x, centre y, heading constant (circle: theta_d at t = 0;
     figure eight: the middle of its heading's swing). Raises ValueError for a reference
-    without a compiled twin."""
+    without a compiled form."""
     if isinstance(trajectory, Circle):
         kind, const = CIRCLE, float(trajectory.heading(np.zeros(())))
     elif isinstance(trajectory, Figure8):
         kind, const = FIGURE8, float(trajectory._mid)
     else:
-        raise ValueError(f"no compiled twin of the reference {type(trajectory).__name__}")
+        raise ValueError(f"no compiled form of the reference {type(trajectory).__name__}")
     r, w, (cx, cy) = trajectory.radius, trajectory.rate, trajectory.center
     return np.array([kind, r, w, cx, cy, const, 0.0])

@@ -27,7 +27,7 @@ class CompiledDop853:
     y0
         (7 m,) the closed loop's state at t = 0: poses, body velocities, estimates.
     controller
-        The controller in the loop; its compiled law (``compiled_law``) and reference
+        The controller in the loop; its compiled law (``law``) and reference
         are what the kernels evaluate.
     params
         (m, 2) the true (mass, inertia).
@@ -46,11 +46,11 @@ class CompiledDop853:
         atol: float,
         max_step: float,
     ):
-        law = controller.compiled_law
+        law = controller.law
         if law is None:
             raise ValueError(
-                "integrator.backend: compiled needs the compiled law (a controller built "
-                "with compiled=True); allowed otherwise: scipy"
+                "integrator.backend: compiled needs a controller with the compiled law "
+                "(this one evaluates its own); allowed otherwise: scipy"
             )
         if controller.creep is not None:
             raise ValueError(

@@ -27,9 +27,9 @@ from typing import Any
 import numpy as np
 from scipy import integrate
 
-from ..control.adaptive import body_forces
 from ..control.controller import CooperativeController
 from ..control.delay import SOLVER_STEP_NODES
+from ..control.wheels import body_forces
 from .base import PlantMetrics, SimulationDiverged, Snapshot
 from .config import IdealPlantCfg, InitialState
 from .dop853 import CompiledDop853

@@ -32,8 +32,8 @@ import mujoco
 import numpy as np
 
 from ..aot.load import loop_kernels
-from ..control import adaptive
 from ..control.controller import ControlOutput, CooperativeController
+from ..control.wheels import velocity_loop, wheel_torques
 from ..heap import trim_heap
 from ..kernels.layout import A_HAT_DOT, TAU, WIDTH
 from ..kernels.loop_layout import (
@@ -232,13 +232,13 @@ class MujocoPlant:
             s=self._broadcast,
         )
         possible = (
-            controller.compiled_law is not None
+            controller.law is not None
             and controller.history is None
             and controller.network is None  # its messages are stepped from Python
             and not self._noise.active
         )
         self.fused = cfg.fused and possible
-        law = controller.compiled_law
+        law = controller.law
         if self.fused and law is not None:
             # The fused loop's two kernels: compiled at install, or numba's (coopmj.aot).
             kernels = loop_kernels()
@@ -365,10 +365,8 @@ class MujocoPlant:
         self._out[halted, A_HAT_DOT : A_HAT_DOT + 2] = 0.0
         if parked.any():
             c = self.controller
-            force = adaptive.velocity_loop(self._nu[parked], np.zeros(2), c.K)
-            self._out[parked, TAU : TAU + 2] = adaptive.wheel_torques(
-                force, c.R[parked], c.L[parked]
-            )
+            force = velocity_loop(self._nu[parked], np.zeros(2), c.K)
+            self._out[parked, TAU : TAU + 2] = wheel_torques(force, c.R[parked], c.L[parked])
 
     def _measure(self, pose: np.ndarray, nu: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         n = self._noise

@@ -398,7 +398,7 @@ def read_states(
     qd = data.qvel[index.qvel_idx]
     w, x, y, z = q[:, 3], q[:, 4], q[:, 5], q[:, 6]
     # First column and last row of the rotation matrix (see _rotmats), written out as the
-    # loop's compiled twin (kernels.mujoco_loop.read_robots) does.
+    # loop's kernel (kernels.mujoco_loop.read_robots) does.
     hx, hy = 1 - 2 * (y * y + z * z), 2 * (x * y + w * z)
     theta = np.arctan2(hy, hx)
     # Linear velocity is in the world frame: project on the horizontal heading.
@@ -424,7 +424,7 @@ def wheel_slip(model: mujoco.MjModel, data: mujoco.MjData, index: SceneIndex) ->
     qd = data.qvel[index.qvel_idx]
     w, x, y, z = q[:, 3], q[:, 4], q[:, 5], q[:, 6]
     # The chassis' forward axis (first column of its rotation matrix), written out as the
-    # loop's compiled twin (kernels.mujoco_loop.read_robots) does.
+    # loop's kernel (kernels.mujoco_loop.read_robots) does.
     forward_speed = (
         (1 - 2 * (y * y + z * z)) * qd[:, 0]
         + 2 * (x * y + w * z) * qd[:, 1]

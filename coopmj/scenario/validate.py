@@ -7,9 +7,9 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from ..control.command import KNEE
 from ..control.graph import GraphError, make_graph
 from ..control.reference import AssumptionError, Trajectory, check_assumption2, check_times
+from ..kernels.records import KNEE
 from .build import make_trajectory
 from .errors import ScenarioError, check_timed_robot, shown
 from .limits import check_limits

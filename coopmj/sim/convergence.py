@@ -4,7 +4,7 @@ how much the run excites them (persistent excitation).
 Theorem 1 promises bounded estimates and convergent tracking errors, not convergent
 estimates: a_hat_j tends to a_j only when the regressor of (18)-(19) is persistently
 exciting. In body velocities (docs/math.md section 4) that regressor is
-Y_j = diag(v_d', omega_d') (the update is a_hat' = -Gamma Y^T e_nu, control/adaptive.py),
+Y_j = diag(v_d', omega_d') (the update is a_hat' = -Gamma Y^T e_nu, kernels/law.py),
 so the two functions here are the two halves of the question "did the estimates converge,
 and could they have?".
 """

@@ -26,7 +26,7 @@ from ..scenario.build import Setup
 __all__ = ["build_controller", "drive", "make_plant"]
 
 
-def build_controller(setup: Setup, *, compiled: bool = True) -> CooperativeController:
+def build_controller(setup: Setup) -> CooperativeController:
     """The cooperative controller of ``setup``: its gains, graph, offsets, reference,
     delays, the robots' wheel radius and half axle (never their mass or inertia), and the
     MuJoCo motors' torque limit (what ``controller.adapt_when_saturated`` needs).
@@ -35,9 +35,6 @@ def build_controller(setup: Setup, *, compiled: bool = True) -> CooperativeContr
     ----------
     setup
         A built scenario (:func:`coopmj.scenario.build`).
-    compiled
-        Evaluate the laws in the compiled twin (numba, the default) or in the readable
-        numpy reference implementation (False); both give the same results to rounding.
     """
     return CooperativeController(
         setup.controller,
@@ -47,7 +44,6 @@ def build_controller(setup: Setup, *, compiled: bool = True) -> CooperativeContr
         setup.geometry.half_axle,
         setup.trajectory,
         delays=None if setup.network is not None else setup.delays,
-        compiled=compiled,
         network=setup.network,
         torque_limit=setup.plant.torque_limit if isinstance(setup.plant, MujocoPlantCfg) else None,
         delay_step_nodes=1 if isinstance(setup.plant, MujocoPlantCfg) else SOLVER_STEP_NODES,

@@ -19,8 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..control.adaptive import lyapunov_dynamic
-from ..control.kinematic import lyapunov_kinematic
+from ..control.lyapunov import lyapunov_dynamic, lyapunov_kinematic
 from ..heap import trim_heap
 from ..plants.base import Plant, Samples, Snapshot
 from ..scenario.build import Setup
