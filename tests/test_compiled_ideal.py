@@ -108,8 +108,9 @@ def test_compiled_rhs_matches_the_scipy_paths(small, variant):
     for step in range(1, 30):  # fill the history as accepted steps would
         if controller.history is not None:
             plant._commit(0.005 * step, y0 + 0.01 * step * rng.normal(size=y0.size))
+    geometry = (plant.cfg.wheel_radius, plant.cfg.half_axle)
     compiled = CompiledDop853(
-        y0, controller, plant._params, t_bound=2.0, rtol=1e-9, atol=1e-11, max_step=np.inf
+        y0, controller, plant._params, geometry, t_bound=2.0, rtol=1e-9, atol=1e-11, max_step=np.inf
     )
     work = k.work_arrays(m)
     for t in (0.0, 0.031, 0.147, 0.3):

@@ -197,6 +197,7 @@ def test_the_compiled_ideal_plant_refuses_the_creep_estimate():
             np.zeros(7 * m),
             ctrl,
             np.ones((m, 2)),
+            (0.05, 0.16),
             t_bound=1.0,
             rtol=1e-6,
             atol=1e-9,

@@ -22,13 +22,14 @@ from functools import cached_property
 
 import numpy as np
 
-from ..kernels.layout import COLUMNS, WIDTH
+from ..kernels.layout import A_HAT_DOT, COLUMNS, TAU, WIDTH
 from ..kernels.records import ADAPT_AT_LIMIT, DIRECTIONAL_AT_LIMIT, STOP_AT_LIMIT, Law
 from .config import ControllerCfg
 from .delay import MessageHistory
 from .graph import Graph
 from .network import Network, NetworkSpec
 from .reference import Trajectory
+from .wheels import velocity_loop, wheel_torques
 
 __all__ = ["ControlOutput", "CooperativeController"]
 
@@ -275,6 +276,23 @@ class CooperativeController:
                 *h.buffers(), h.delays, h.derivative_scale, h.step_nodes, t, s, received
             )
             k.finish_law(nu, a_hat, creep, ref, law, q3, z, delta, s, received, out)
+
+    def apply_faults(self, values: np.ndarray, nu: np.ndarray) -> None:
+        """The network model's faults (docs/network.md) on an evaluation's outputs
+        ``values`` (m, WIDTH), in place, given the robots' velocities ``nu`` (m, 2): a
+        stop_moving robot gets no wheel torque (it coasts), a removed one is braked to rest
+        and held there by the fixed-gain velocity loop F = -K nu (K the law's gains,
+        within the torque limit as every torque); neither adapts, since (19) would integrate
+        errors of torques its law never applied. Nothing without a network model."""
+        net = self.network
+        if net is None or not net.halted.any():
+            return
+        halted, parked = net.halted, net.parked
+        values[halted, TAU : TAU + 2] = 0.0
+        values[halted, A_HAT_DOT : A_HAT_DOT + 2] = 0.0
+        if parked.any():
+            force = velocity_loop(nu[parked], np.zeros(2), self.K)
+            values[parked, TAU : TAU + 2] = wheel_torques(force, self.R[parked], self.L[parked])
 
     def creep_estimate(self, t: float) -> np.ndarray:
         """theta_hat_j at time t >= the last commit (docs/creep.md): the committed value

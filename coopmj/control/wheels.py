@@ -21,7 +21,7 @@ def wheel_torques(F: np.ndarray, R: np.ndarray, L: np.ndarray) -> np.ndarray:
     return stack_last(R * (0.5 * fv + fw / (2 * L)), R * (0.5 * fv - fw / (2 * L)))
 
 
-def body_forces(tau: np.ndarray, R: np.ndarray, L: np.ndarray) -> np.ndarray:
+def body_forces(tau: np.ndarray, R: np.ndarray | float, L: np.ndarray | float) -> np.ndarray:
     """F = Bbar tau: forward force (tau_r + tau_l) / R and yaw torque L (tau_r - tau_l) / R."""
     return stack_last((tau[..., 0] + tau[..., 1]) / R, L * (tau[..., 0] - tau[..., 1]) / R)
 

@@ -9,13 +9,20 @@ MuJoCo). Consumers only call :meth:`Plant.advance` and read :class:`Snapshot` ob
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, Protocol, TypedDict
+from typing import TYPE_CHECKING, Any, Protocol, TypedDict
 
 import numpy as np
 
 from ..control.controller import ControlOutput
 
-__all__ = ["Plant", "PlantMetrics", "Samples", "SimulationDiverged", "Snapshot"]
+if TYPE_CHECKING:
+    from ..control.config import CreepAdaptationCfg
+    from ..control.delay import MessageHistory
+    from ..control.network import Network
+    from ..control.reference import Trajectory
+    from ..kernels.records import Law
+
+__all__ = ["LoopController", "Plant", "PlantMetrics", "Samples", "SimulationDiverged", "Snapshot"]
 
 
 class SimulationDiverged(RuntimeError):
@@ -85,6 +92,55 @@ class PlantMetrics(TypedDict, total=False):
     rtol: float
     atol: float
     rhs_evaluations: int
+
+
+class LoopController(Protocol):
+    """What a plant uses of the controller in its loop, and nothing else
+    (:class:`coopmj.control.controller.CooperativeController` is one). The controller
+    does not see the plant: what it must know of the robots and the motors (wheel radius,
+    half axle, torque limit) it is told when it is built."""
+
+    law: Law | None
+    """The law's constants, which the plant's compiled loop evaluates itself
+    (:mod:`coopmj.kernels.law`); None: the plant calls :meth:`evaluate` every period."""
+    trajectory: Trajectory
+    """The reference, which the compiled loop evaluates."""
+    history: MessageHistory | None
+    """The delayed broadcasts of laws (20)-(21), which the plant commits and the compiled
+    loop reads (None: every broadcast received at once)."""
+    network: Network | None
+    """The network model, whose state the plant records (None: the paper's links)."""
+    estimate_bounds: np.ndarray
+    """(2, 2) the projection box of (19), to which the plant clips the estimates it
+    integrates."""
+    torque_limit: float | None
+    """The torque limit the law knows, which must be the motors' own."""
+    creep: CreepAdaptationCfg | None
+    """The creep estimate's configuration (docs/creep.md), None without it."""
+
+    @property
+    def size(self) -> int:
+        """The number of robots."""
+        ...
+
+    def evaluate(
+        self, t: float, pose: np.ndarray, nu: np.ndarray, a_hat: np.ndarray
+    ) -> ControlOutput:
+        """The law at time t on the measured poses (m, 3), velocities (m, 2) and the
+        estimates (m, 2)."""
+        ...
+
+    def commit(self, t: float, output: ControlOutput) -> None:
+        """Accept the evaluation at t (store its broadcasts, move the creep estimate on)."""
+        ...
+
+    def apply_faults(self, values: np.ndarray, nu: np.ndarray) -> None:
+        """The network model's faults on an evaluation's outputs, in place."""
+        ...
+
+    def creep_estimate(self, t: float) -> np.ndarray:
+        """theta_hat (m,) at t."""
+        ...
 
 
 class Plant(Protocol):

@@ -9,10 +9,11 @@ and the scenario schema imports them.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import ClassVar, Literal
 
 import numpy as np
 
+from ..control.delay import SOLVER_STEP_NODES
 from ..fields import bound
 
 __all__ = [
@@ -87,6 +88,10 @@ class InitialState:
 class MujocoPlantCfg:
     """MJCF robots in MuJoCo, driven by wheel torques under a zero-order hold."""
 
+    broadcasts_per_step: ClassVar[int] = 1
+    """The controller's broadcasts the plant commits per step: one per control period
+    (what the delay history interpolates between, :class:`coopmj.control.delay.MessageHistory`)."""
+
     mass: np.ndarray
     """(m,) true total masses [kg]: written into the compiled model, hidden from the controller."""
     inertia: np.ndarray
@@ -122,10 +127,19 @@ class MujocoPlantCfg:
 class IdealPlantCfg:
     """The paper's reduced model (6), integrated with the continuous-time law."""
 
+    broadcasts_per_step: ClassVar[int] = SOLVER_STEP_NODES
+    """Three per solver step (its start, a third and two thirds, from the dense output)."""
+    torque_limit: ClassVar[None] = None
+    """The reduced model applies no torque limit."""
+
     mass: np.ndarray
     """(m,) true masses [kg], hidden from the controller."""
     inertia: np.ndarray
     """(m,) true yaw inertias [kg m^2], hidden from the controller."""
+    wheel_radius: float
+    """The robots' wheel radius R [m] (B_j of (6))."""
+    half_axle: float
+    """Their half axle L [m]."""
     integrator: IntegratorCfg = field(default_factory=IntegratorCfg)
     horizon: float
     """Time [s] the solver may integrate up to (the scenario's duration)."""

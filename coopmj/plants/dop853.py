@@ -11,10 +11,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..control.controller import CooperativeController
 from ..control.reference import pack_reference
 from ..kernels import ideal as k
-from .base import SimulationDiverged
+from .base import LoopController, SimulationDiverged
 
 __all__ = ["CompiledDop853"]
 
@@ -38,8 +37,9 @@ class CompiledDop853:
     def __init__(
         self,
         y0: np.ndarray,
-        controller: CooperativeController,
+        controller: LoopController,
         params: np.ndarray,
+        geometry: tuple[float, float],
         *,
         t_bound: float,
         rtol: float,
@@ -59,7 +59,9 @@ class CompiledDop853:
             )
         self._law = law
         self._ref = pack_reference(controller.trajectory)
-        self._model = np.column_stack([params, controller.R, controller.L]).astype(float)
+        m = controller.size
+        R, L = (np.full(m, float(x)) for x in geometry)
+        self._model = np.column_stack([params, R, L]).astype(float)
         box = controller.estimate_bounds
         self._clip = bool(np.any(np.isfinite(box)))
         self._history = controller.history

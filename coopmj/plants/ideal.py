@@ -27,10 +27,9 @@ from typing import Any
 import numpy as np
 from scipy import integrate
 
-from ..control.controller import CooperativeController
 from ..control.delay import SOLVER_STEP_NODES
 from ..control.wheels import body_forces
-from .base import PlantMetrics, SimulationDiverged, Snapshot
+from .base import LoopController, PlantMetrics, SimulationDiverged, Snapshot
 from .config import IdealPlantCfg, InitialState
 from .dop853 import CompiledDop853
 
@@ -58,9 +57,7 @@ class IdealPlant:
         The controller in the loop, evaluated in continuous time.
     """
 
-    def __init__(
-        self, cfg: IdealPlantCfg, initial: InitialState, controller: CooperativeController
-    ):
+    def __init__(self, cfg: IdealPlantCfg, initial: InitialState, controller: LoopController):
         self.cfg = cfg
         self.controller = controller
         if controller.history is not None and controller.history.step_nodes != SOLVER_STEP_NODES:
@@ -87,7 +84,8 @@ class IdealPlant:
                     f"integrator.backend: compiled integrates DOP853 only (method is "
                     f"{solver.method}); allowed: scipy"
                 )
-            self._compiled = CompiledDop853(y0, controller, self._params, **tolerances)
+            geometry = (cfg.wheel_radius, cfg.half_axle)
+            self._compiled = CompiledDop853(y0, controller, self._params, geometry, **tolerances)
         else:
             self._solver = _SOLVERS[solver.method](self._rhs, 0.0, y0, **tolerances)
         self._t, self._y = 0.0, y0
@@ -123,7 +121,7 @@ class IdealPlant:
         out = self.controller.evaluate(t, pose, nu, a_hat)
         theta = pose[:, 2]
         pose_dot = np.column_stack([nu[:, 0] * np.cos(theta), nu[:, 0] * np.sin(theta), nu[:, 1]])
-        nu_dot = body_forces(out.tau, self.controller.R, self.controller.L) / self._params
+        nu_dot = body_forces(out.tau, self.cfg.wheel_radius, self.cfg.half_axle) / self._params
         return np.concatenate([pose_dot.ravel(), nu_dot.ravel(), out.a_hat_dot.ravel()])
 
     def _commit(self, t: float, y: np.ndarray) -> None:

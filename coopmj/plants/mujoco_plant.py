@@ -32,8 +32,7 @@ import mujoco
 import numpy as np
 
 from ..aot.load import loop_kernels
-from ..control.controller import ControlOutput, CooperativeController
-from ..control.wheels import velocity_loop, wheel_torques
+from ..control.controller import ControlOutput
 from ..heap import trim_heap
 from ..kernels.layout import A_HAT_DOT, TAU, WIDTH
 from ..kernels.loop_layout import (
@@ -48,7 +47,7 @@ from ..kernels.loop_layout import (
     Taken,
 )
 from . import mujoco_c
-from .base import PlantMetrics, Samples, SimulationDiverged, Snapshot
+from .base import LoopController, PlantMetrics, Samples, SimulationDiverged, Snapshot
 from .config import InitialState, MujocoPlantCfg
 from .events import EventSchedule
 from .scene import compose_scene, effective_parameters, read_states, robot_spec, settle
@@ -123,7 +122,7 @@ class MujocoPlant:
         self,
         cfg: MujocoPlantCfg,
         initial: InitialState,
-        controller: CooperativeController,
+        controller: LoopController,
         *,
         robot: mujoco.MjSpec | None = None,
     ):
@@ -351,22 +350,8 @@ class MujocoPlant:
         if self._creep:
             self._theta_hat[:] = self.controller.creep_estimate(t)
         self._out[:], self._broadcast[:] = out.values, out.broadcast
-        if self._network is not None and self._network.halted.any():
-            self._halt(self._network.halted, self._network.parked)
+        self.controller.apply_faults(self._out, self._nu)
         return self._hold(self._out[:, TAU : TAU + 2])
-
-    def _halt(self, halted: np.ndarray, parked: np.ndarray) -> None:
-        """Faults (docs/network.md): a stop_moving robot gets no wheel torque (it coasts),
-        a removed one is braked to rest and held there by the fixed-gain velocity loop
-        F = -K nu on its measured velocity (K the law's gains, within the torque limit
-        as every torque); neither adapts, since (19) would integrate errors of torques
-        its law never applied."""
-        self._out[halted, TAU : TAU + 2] = 0.0
-        self._out[halted, A_HAT_DOT : A_HAT_DOT + 2] = 0.0
-        if parked.any():
-            c = self.controller
-            force = velocity_loop(self._nu[parked], np.zeros(2), c.K)
-            self._out[parked, TAU : TAU + 2] = wheel_torques(force, c.R[parked], c.L[parked])
 
     def _measure(self, pose: np.ndarray, nu: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         n = self._noise

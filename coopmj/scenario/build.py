@@ -172,24 +172,25 @@ def build(s: Scenario) -> Setup:
         if network is not None
         else np.broadcast_to(np.asarray(s.graph.delays, dtype=float), (m,)).copy()
     )
+    # The ideal plant is the reduced model of the same robot: R and L from the same MJCF.
+    geometry = _robot_geometry()
     return Setup(
         scenario=s,
         graph=graph,
         trajectory=trajectory,
         offsets=offsets,
-        # The ideal plant is the reduced model of the same robot: R and L from the same MJCF.
-        geometry=_robot_geometry(),
+        geometry=geometry,
         controller=s.controller,
         mu=mu,
         delays=delays,
-        plant=plant_cfg(s, mass, inertia, delays),
+        plant=plant_cfg(s, mass, inertia, delays, geometry),
         initial=InitialState(pose=pose0, nu=nu0, a_hat=a_hat0),
         network=network,
     )
 
 
 def plant_cfg(
-    s: Scenario, mass: np.ndarray, inertia: np.ndarray, delays: np.ndarray
+    s: Scenario, mass: np.ndarray, inertia: np.ndarray, delays: np.ndarray, geometry: RobotGeometry
 ) -> MujocoPlantCfg | IdealPlantCfg:
     """The configuration of the scenario's plant, with the drawn true parameters."""
     if s.plant == "mujoco":
@@ -209,6 +210,8 @@ def plant_cfg(
     return IdealPlantCfg(
         mass=mass,
         inertia=inertia,
+        wheel_radius=float(geometry.wheel_radius),
+        half_axle=float(geometry.half_axle),
         integrator=s.integrator,
         horizon=s.duration,
         max_step=float(positive.min()) if positive.size else np.inf,

@@ -18,7 +18,6 @@ from __future__ import annotations
 from collections.abc import Iterable, Iterator
 
 from ..control.controller import CooperativeController
-from ..control.delay import SOLVER_STEP_NODES
 from ..plants.base import Plant, Snapshot
 from ..plants.config import IdealPlantCfg, MujocoPlantCfg
 from ..scenario.build import Setup
@@ -45,8 +44,8 @@ def build_controller(setup: Setup) -> CooperativeController:
         setup.trajectory,
         delays=None if setup.network is not None else setup.delays,
         network=setup.network,
-        torque_limit=setup.plant.torque_limit if isinstance(setup.plant, MujocoPlantCfg) else None,
-        delay_step_nodes=1 if isinstance(setup.plant, MujocoPlantCfg) else SOLVER_STEP_NODES,
+        torque_limit=setup.plant.torque_limit,
+        delay_step_nodes=setup.plant.broadcasts_per_step,
     )
 
 
