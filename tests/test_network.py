@@ -389,7 +389,7 @@ def test_the_network_sweep_spans_loss_delay_and_jitter_and_every_point_builds():
         setup = build(load_scenario(point.scenario))
         g = point.scenario["graph"]
         assert (setup.network is not None) == bool(g["packet_loss"] or g["jitter"])
-        assert list(setup.mu) == [0.1, 0.0, 0.0, 0.0, 0.0]
+        assert list(setup.controller.mu_for(setup.size)) == [0.1, 0.0, 0.0, 0.0, 0.0]
 
 
 def test_the_lyapunov_sums_count_only_active_robots(mj):

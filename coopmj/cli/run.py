@@ -127,7 +127,7 @@ def _cmd_validate(args) -> int:
         f"{args.file}: ok ({s.plant} plant, {setup.size} robots, {len(g.edges)} edges, "
         f"lambda_2(L) = {g.algebraic_connectivity():.4g})"
     )
-    lam = g.damped_min_eigenvalue(setup.mu)
+    lam = g.damped_min_eigenvalue(setup.controller.mu_for(setup.size))
     if s.controller.law == "paper" and lam <= 1 / (4 * s.controller.k):
         print(
             f"note: law 'paper' with lambda_min(L + diag(mu)) = {lam:.4g} <= 1/(4 k3) = "

@@ -2,13 +2,15 @@
 
 :class:`ControllerCfg` is both what :class:`~coopmj.control.controller.CooperativeController`
 is built from and the ``controller:`` section of a scenario file (the schema imports it),
-so each concept has one name. Pure Python: importing it loads nothing heavy.
+so each concept has one name. Importing it loads nothing beyond numpy.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 from typing import Literal
+
+import numpy as np
 
 from ..fields import bound
 
@@ -96,7 +98,8 @@ class ControllerCfg:
     """k_3 > 0 of phi_2 = -k_3 w1 z3 (the YAML key is ``k``)."""
     mu: float | list[float] = 1.0
     """Damping mu_j >= 0 towards the reference per robot (scalar or list), sum > 0. A scenario's
-    default depends on its plant: ideal 1, mujoco 0.1 (coopmj.scenario.schema.PLANT_DEFAULTS)."""
+    default depends on its plant: ideal 1, mujoco 0.1 (coopmj.scenario.schema.PLANT_DEFAULTS).
+    Per robot: :meth:`mu_for`."""
     K: list[float] = field(default_factory=lambda: [20.0, 2.0])
     """Diagonal of K_j (velocity-error gain). A scenario's default depends on its plant: ideal
     (20, 2), mujoco (10, 1) (coopmj.scenario.schema.PLANT_DEFAULTS)."""
@@ -120,3 +123,7 @@ class ControllerCfg:
     creep_adaptation: CreepAdaptationCfg | None = None
     """Estimate and cancel a lateral wheel creep in the kinematic law (beyond the paper,
     MuJoCo plant only; docs/creep.md); null: the paper's law (13)-(14) exactly."""
+
+    def mu_for(self, m: int) -> np.ndarray:
+        """(m,) mu_j of (13)-(14): the scalar or the list of :attr:`mu`, one per robot."""
+        return np.broadcast_to(np.asarray(self.mu, dtype=float), (m,)).copy()

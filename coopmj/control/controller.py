@@ -124,7 +124,7 @@ class CooperativeController:
         self.cfg = cfg
         self.graph = graph
         self.offsets = np.asarray(offsets, dtype=float).reshape(m, 2)
-        self.mu = np.broadcast_to(np.asarray(cfg.mu, dtype=float), (m,)).copy()
+        self.mu = cfg.mu_for(m)
         self.K = np.asarray(cfg.K, dtype=float)
         self.Gamma = np.asarray(cfg.Gamma, dtype=float)
         self.R = np.broadcast_to(np.asarray(wheel_radius, dtype=float), (m,)).copy()

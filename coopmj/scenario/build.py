@@ -43,8 +43,6 @@ class Setup:
     """The robots' wheel radius R and half axle L, the only robot constants the controller
     knows."""
     controller: ControllerCfg
-    mu: np.ndarray
-    """(m,) damping mu_j, the scenario's scalar or list broadcast to every robot."""
     delays: np.ndarray
     """(m,) constant per-sender communication delays [s] (Theorem 2); zeros with a network
     model, which carries the delays itself."""
@@ -165,7 +163,6 @@ def build(s: Scenario) -> Setup:
         nu0 = np.zeros((m, 2))
     est = s.controller.initial_estimates
     a_hat0 = np.tile([est.mass, est.inertia], (m, 1))
-    mu = np.broadcast_to(np.asarray(s.controller.mu, dtype=float), (m,)).copy()
     network = network_spec(s, graph)
     delays = (
         np.zeros(m)
@@ -181,7 +178,6 @@ def build(s: Scenario) -> Setup:
         offsets=offsets,
         geometry=geometry,
         controller=s.controller,
-        mu=mu,
         delays=delays,
         plant=plant_cfg(s, mass, inertia, delays, geometry),
         initial=InitialState(pose=pose0, nu=nu0, a_hat=a_hat0),

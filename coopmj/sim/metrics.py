@@ -211,7 +211,9 @@ def compute_metrics(
         "wall_time_s": wall_time,
         "real_time_factor": sim_time / wall_time if wall_time > 0 else float("inf"),
         "lambda2": setup.graph.algebraic_connectivity(),
-        "lambda_min_L_plus_mu": setup.graph.damped_min_eigenvalue(setup.mu),
+        "lambda_min_L_plus_mu": setup.graph.damped_min_eigenvalue(
+            setup.controller.mu_for(setup.size)
+        ),
         "per_robot": {
             "mass_true": setup.mass_true.tolist(),
             "inertia_true": setup.inertia_true.tolist(),
