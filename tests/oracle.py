@@ -5,7 +5,9 @@ the same law written a second time, array-wise over robots, from the paper's equ
 (9)-(10) and Delta_j of Lemma 3 (:func:`tracking_errors`, :func:`coupling`), (13)-(14) and
 (20)-(21) (:func:`kinematic_law`), (18)-(19) in body velocities (:func:`adaptive_law`), and
 the options beyond the paper (command limits, projection, stops at the torque limit, the
-creep estimate). No run uses it: the tests compare the kernels against it at random states
+creep estimate); and the MuJoCo loop's read-out of wheel slip and floor contacts
+(:func:`wheel_slip`, :func:`floor_contacts`, which :mod:`coopmj.kernels.mujoco_loop` computes
+robot by robot). No run uses it: the tests compare the kernels against it at random states
 (:func:`evaluate`), and :class:`OracleController` runs it in a plant, on the plant's Python
 path, for whole-run comparisons.
 
@@ -31,6 +33,7 @@ from coopmj.control.controller import _H, ControlOutput, CooperativeController
 from coopmj.control.network import neighbour_sum
 from coopmj.control.wheels import velocity_loop, wheel_torques
 from coopmj.kernels.records import KNEE
+from coopmj.plants.scene import ROLE_CHASSIS, ROLE_WHEEL
 
 # Kinematic law (n = 3), docs/math.md section 3.
 
@@ -348,3 +351,67 @@ class OracleController(CooperativeController):
 def controller_class(compiled: bool) -> type[CooperativeController]:
     """The controller with the kernels' law (True) or with this module's (False)."""
     return CooperativeController if compiled else OracleController
+
+
+# The MuJoCo loop's read-out (kernels/mujoco_loop.py: read_robots, floor_contacts_into).
+
+
+def wheel_slip(model, data, index) -> np.ndarray:
+    """Longitudinal slip speed (m, 2) in m/s, (right, left): |v_c - R omega_w|.
+
+    v_c is the wheel centre's velocity along the chassis' forward axis and omega_w the
+    wheel's absolute spin rate about its axle (hinge rate plus the chassis' pitch rate);
+    zero for pure rolling. Large values mean the commanded torque exceeds traction.
+    """
+    q = data.qpos[index.qpos_idx]
+    qd = data.qvel[index.qvel_idx]
+    w, x, y, z = q[:, 3], q[:, 4], q[:, 5], q[:, 6]
+    # The chassis' forward axis (first column of its rotation matrix), written out as the
+    # loop's kernel (kernels.mujoco_loop.read_robots) does.
+    forward_speed = (
+        (1 - 2 * (y * y + z * z)) * qd[:, 0]
+        + 2 * (x * y + w * z) * qd[:, 1]
+        + 2 * (x * z - w * y) * qd[:, 2]
+    )
+    omega = qd[:, 3:]  # body frame
+    # Wheel centres sit at (0, -+L, 0) in the chassis frame: omega x r adds -w_z * y.
+    centre = forward_speed[:, None] - omega[:, 2:3] * index.wheel_y
+    spin = data.qvel[index.wheel_qvel_adr] + omega[:, 1:2]
+    return np.abs(centre - index.geometry.wheel_radius * spin)
+
+
+def floor_contacts(model, data, index) -> np.ndarray:
+    """Per robot (m,) bool: a part other than tyre tread or caster touches the floor.
+
+    A chassis geom against the floor always counts. A wheel contact counts as a hub contact
+    when its point lies off the tread, measured about the wheel's hinge axle: radial
+    distance below R - tol, or axial offset from the wheel plane beyond the tyre's half
+    width + tol (the contact sphere reaches that only when the wheel tilts by ~24 deg).
+    tol = 0.1 R absorbs penetration (MuJoCo places the point midway). Contacts between
+    floor and casters are expected and ignored.
+    """
+    hit = np.zeros(index.n_robots, dtype=bool)
+    n = data.ncon
+    if n == 0:
+        return hit
+    pair = data.contact.geom[:n]
+    first_is_floor = pair[:, 0] == index.floor_geom
+    on_floor = first_is_floor | (pair[:, 1] == index.floor_geom)
+    other = np.where(first_is_floor, pair[:, 1], pair[:, 0])[on_floor]
+    role = index.geom_role[other]
+
+    hit[index.geom_robot[other[role == ROLE_CHASSIS]]] = True
+
+    wheel = role == ROLE_WHEEL
+    if np.any(wheel):
+        g = other[wheel]
+        joint = model.body_jntadr[model.geom_bodyid[g]]
+        axle = data.xaxis[joint]
+        rel = data.contact.pos[:n][on_floor][wheel] - data.xanchor[joint]
+        axial = np.einsum("ck,ck->c", rel, axle)
+        radial = np.linalg.norm(rel - axial[:, None] * axle, axis=1)
+        geo = index.geometry
+        tol = 0.1 * geo.wheel_radius
+        hub = (radial < geo.wheel_radius - tol) | (np.abs(axial) > geo.tread_half_width + tol)
+        hit[index.geom_robot[g[hub]]] = True
+    return hit

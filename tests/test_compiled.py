@@ -18,9 +18,9 @@ from coopmj.control import (
 )
 from coopmj.control.config import CommandLimitsCfg, CreepAdaptationCfg
 from coopmj.kernels.mujoco_loop import read_robots
-from coopmj.plants.scene import compose_scene, read_states, robot_spec, wheel_slip
+from coopmj.plants.scene import compose_scene, read_states, robot_spec
 
-from .oracle import OracleController, controller_class
+from .oracle import OracleController, controller_class, floor_contacts, wheel_slip
 
 FIELDS = (
     "tau",
@@ -188,7 +188,6 @@ def test_compiled_state_read_matches_scene_functions():
 
 def test_compiled_floor_contacts_match_scene_function():
     from coopmj.kernels.mujoco_loop import floor_contacts_into
-    from coopmj.plants.scene import floor_contacts
 
     m = 3
     poses = np.array([[0.0, 0.0, 0.0], [2.0, 0.0, 1.0], [4.0, 0.0, -1.0]])

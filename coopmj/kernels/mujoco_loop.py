@@ -6,9 +6,9 @@ ended period, evaluate the law at the new instant and hold its torques. With a f
 a control period costs about as much as MuJoCo's own physics step, so every Python
 operation and every argument of that call counts (see ``benchmarks/throughput.py``).
 
-The read-out computes what :func:`coopmj.plants.scene.read_states`,
-:func:`coopmj.plants.scene.wheel_slip` and :func:`coopmj.plants.scene.floor_contacts` do (the readable reference, which the tests compare against),
-plus the heading unwrapping.
+The read-out computes what :func:`coopmj.plants.scene.read_states` does, plus the heading
+unwrapping, wheel slip and floor contacts (``tests/oracle.py`` holds an array-wise version
+of each, which the tests compare against).
 
 The buffers' layout and the packed arguments are in :mod:`.loop_layout`.
 """
@@ -101,9 +101,10 @@ def read_robots(qpos, qvel, robot_adr, wheel_y, R, raw_theta, pose_out, nu_out, 
 
 @kernel
 def floor_contacts_into(ncon, pairs, points, floor, geom_info, xaxis, xanchor, R, tread, hit):
-    """:func:`.scene.floor_contacts`, accumulated into ``hit`` (m,) (set to 1): a chassis
-    geom on the floor, or a wheel touching it off its tread (about the hinge axle: radial
-    distance below 0.9 R, or axial offset beyond the tread half width + 0.1 R).
+    """The robots with a part other than tyre tread or caster on the floor, accumulated into
+    ``hit`` (m,) (set to 1): a chassis geom on the floor, or a wheel touching it off its
+    tread (about the hinge axle: radial distance below 0.9 R, or axial offset beyond the
+    tread half width + 0.1 R). Casters on the floor are expected and ignored.
 
     Returns whether any robot was hit in this call."""
     tol = 0.1 * R
