@@ -7,6 +7,7 @@ hook ``hatch_build.py``); from a bare source checkout, ``python -m coopmj.aot.bu
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import importlib
 import inspect
@@ -67,6 +68,7 @@ def _assert_same_run(a, b, plants):
         "projected_kinematic",
         "period_by_period",
         "robust_with_creep",
+        "noisy_with_delays",
     ],
 )
 def test_compiled_kernels_give_the_jits_run_bit_for_bit(mj, monkeypatch, variant):
@@ -74,8 +76,9 @@ def test_compiled_kernels_give_the_jits_run_bit_for_bit(mj, monkeypatch, variant
     are the same with the kernels compiled at install and with numba's JIT: at the torque
     limit, with a motor speed limit and a push and a payload change (blocks cut at events),
     with the projection of (19) and the kinematic law, period by period (mj_step
-    from Python, then the compiled control_period), and with the robust options and the
-    creep estimate (integrated in the loop's state buffer)."""
+    from Python, then the compiled control_period), with the robust options and the
+    creep estimate (integrated in the loop's state buffer), and with sensor noise and
+    constant delays over long enough for the delay history to make room."""
     _aot_or_fail()
     blocks = variant != "period_by_period"
     if variant in ("saturating", "period_by_period"):
@@ -92,6 +95,12 @@ def test_compiled_kernels_give_the_jits_run_bit_for_bit(mj, monkeypatch, variant
             command_limits={"speed": 3.0, "rate": 1.5},
             creep_adaptation={"gain": 1.0, "limit": 0.003},
         )
+    elif variant == "noisy_with_delays":
+        mj["duration"] = 11.0  # past the history's 1024 samples
+        mj["graph"]["delays"] = [0.1, 0.15, 0.2, 0.3]
+        mj["sensing"] = {
+            "noise": {"position": 0.01, "heading": 0.005, "velocity": 0.02, "yaw_rate": 0.01}
+        }
     else:
         mj["controller"]["estimate_bounds"] = {"mass": [0.5, 20.0], "inertia": [0.005, 0.5]}
         mj["controller"]["dynamics"] = "kinematic"
@@ -102,6 +111,9 @@ def test_compiled_kernels_give_the_jits_run_bit_for_bit(mj, monkeypatch, variant
         assert 0 < a.metrics["torque_saturation_fraction"] < 1
     if variant == "robust_with_creep":
         assert np.abs(a.timeseries.creep_estimate).max() > 0
+    if variant == "noisy_with_delays":
+        history = pa.controller.history
+        assert pa.periods > len(history.buffers()[0]) > len(history)
 
 
 def test_compiled_kernels_stop_where_the_jit_stops(mj, monkeypatch):
@@ -157,7 +169,7 @@ def _recording_kernels(calls: dict):
 
 def test_exported_types_are_the_types_of_the_plants_arguments(mj, monkeypatch):
     """Every call the plant makes, on either path (whole blocks; period by period), with a
-    torque and speed limit and bounds, passes exactly the types the kernels' annotations
+    torque and speed limit and bounds, without and with sensor noise and delays, passes exactly the types the kernels' annotations
     state (records included): the compiled module's signatures are the ones numba's JIT
     compiles."""
     from coopmj.aot.build import numba_type
@@ -169,10 +181,14 @@ def test_exported_types_are_the_types_of_the_plants_arguments(mj, monkeypatch):
     mj["robots"]["no_load_speed"] = 12.0
     mj["controller"]["estimate_bounds"] = {"mass": [0.5, 20.0], "inertia": [0.005, 0.5]}
     mj["duration"] = 0.5
-    setup = build(load_scenario(mj))
-    simulate(setup, plant=make_plant(setup, build_controller(setup)), progress=False)
-    stepped = make_plant(setup, build_controller(setup))
-    simulate(setup, plant=stepped, progress=False, on_sample=lambda snap: None)
+    noisy = copy.deepcopy(mj)
+    noisy["graph"]["delays"] = [0.1, 0.15, 0.2, 0.3]
+    noisy["sensing"] = {"noise": {"position": 0.01, "velocity": 0.02}}
+    for data in (mj, noisy):
+        setup = build(load_scenario(data))
+        simulate(setup, plant=make_plant(setup, build_controller(setup)), progress=False)
+        stepped = make_plant(setup, build_controller(setup))
+        simulate(setup, plant=stepped, progress=False, on_sample=lambda snap: None)
     assert set(calls) == set(exports.EXPORTS)
     for name, export in exports.EXPORTS.items():
         kernel = getattr(importlib.import_module(export.module), export.function)
@@ -191,30 +207,34 @@ def test_a_compiled_kernel_refuses_arguments_of_another_type(mj, monkeypatch):
     monkeypatch.setenv(load.ENV, "aot")
     setup = build(load_scenario(mj))
     plant = make_plant(setup, build_controller(setup))
-    loop, law = plant._period_args
+    loop, law, history = plant._period_args
     control_period = load.loop_kernels().control_period
     with pytest.raises(
         TypeError, match="'law.weights' must be float64 1-d, aligned, C-contiguous, not float32"
     ):
-        control_period.bind((loop, law._replace(weights=law.weights.astype(np.float32))))
+        control_period.bind((loop, law._replace(weights=law.weights.astype(np.float32)), history))
     with pytest.raises(TypeError, match="'law.bounds' must be float64 2-d"):
-        control_period.bind((loop, law._replace(bounds=np.zeros((2, 4))[:, ::2])))
+        control_period.bind((loop, law._replace(bounds=np.zeros((2, 4))[:, ::2]), history))
     misaligned = np.zeros(9 * len(law.weights) + 1, dtype=np.uint8)[1:].view(np.float64)
     with pytest.raises(TypeError, match="'law.weights' must be .* aligned False"):
-        control_period.bind((loop, law._replace(weights=misaligned)))
+        control_period.bind((loop, law._replace(weights=misaligned), history))
     readonly = loop.state.copy()
     readonly.flags.writeable = False
     with pytest.raises(TypeError, match="'loop.state' must be .* writeable False"):
-        control_period.bind((loop._replace(state=readonly), law))
+        control_period.bind((loop._replace(state=readonly), law, history))
     with pytest.raises(TypeError, match="'law.at_limit' must be int64, not str"):
-        control_period.bind((loop, law._replace(at_limit="1")))
+        control_period.bind((loop, law._replace(at_limit="1"), history))
     with pytest.raises(TypeError, match="'law' must be a Law, not tuple"):
-        control_period.bind((loop, tuple(law)))
-    call = control_period.bind((loop, law))
+        control_period.bind((loop, tuple(law), history))
+    with pytest.raises(TypeError, match="'history.values' must be complex128 3-d"):
+        control_period.bind((loop, law, history._replace(values=np.zeros((0, 2)))))
+    call = control_period.bind((loop, law, history))
     contact = plant.data.contact
     with pytest.raises(TypeError, match="'ncon' must be int64, not float"):
-        call(0.0, contact.geom, contact.pos, np.zeros(8))
-    with pytest.raises(TypeError, match="control_period takes 4 arguments besides the bound"):
+        call(0.0, contact.geom, contact.pos, np.zeros(8), 0, np.zeros((0, 5)))
+    with pytest.raises(TypeError, match="'noise' must be float64 2-d"):
+        call(0, contact.geom, contact.pos, np.zeros(8), 0, np.zeros(5))
+    with pytest.raises(TypeError, match="control_period takes 6 arguments besides the bound"):
         call(0, 1)
 
 

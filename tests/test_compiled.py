@@ -251,8 +251,8 @@ def test_loop_kernels_take_named_records():
     def params(kernel):
         return tuple(inspect.signature(kernel.py_func).parameters)
 
-    assert params(loop.control_period) == (*loop.PER_CALL, "loop", "law")
-    assert params(loop.run_periods) == (*loop.PER_BLOCK, "mj", "loop", "law")
+    assert params(loop.control_period) == (*loop.PER_CALL, "loop", "law", "history")
+    assert params(loop.run_periods) == (*loop.PER_BLOCK, "mj", "loop", "law", "history")
 
 
 @pytest.mark.parametrize("law", ["paper", "corrected"])

@@ -23,7 +23,7 @@ def _estimates(data, plant=None):
 
 
 def _stepwise(setup):
-    """The MuJoCo plant's step-by-step path (the one delays, noise or numpy take)."""
+    """The MuJoCo plant's step-by-step path (the one the network model and the numpy law take)."""
     return MujocoPlant(
         dataclasses.replace(setup.plant, fused=False), setup.initial, build_controller(setup)
     )

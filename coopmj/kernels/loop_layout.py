@@ -99,16 +99,21 @@ class LoopArgs(NamedTuple):
     """(m, 2) complex: the broadcasts."""
 
 
-PER_CALL = ("ncon", "contact_geom", "contact_pos", "ref")
-""":func:`.mujoco_loop.control_period`'s first arguments, which change every period."""
+PER_CALL = ("ncon", "contact_geom", "contact_pos", "ref", "k", "noise")
+""":func:`.mujoco_loop.control_period`'s first arguments, which change every period: the
+contacts, the reference, the instant k (t = k dt) and the period's sensor noise."""
 
 
 # run_periods' status: every period run, MuJoCo warned or the state or torques are not
 # finite (as control_period's False), the contacts are not where the layout says.
 BLOCK_DONE, BLOCK_DIVERGED, BLOCK_LAYOUT = 0, 1, 2
 
-PER_BLOCK = ("n", "refs", "first", "taken")
+PER_BLOCK = ("n", "refs", "first", "k", "noise", "taken")
 """:func:`.mujoco_loop.run_periods`' first arguments, which change every call."""
+
+NOISE_WIDTH = 5
+"""Columns of a period's sensor noise (m, NOISE_WIDTH): added to (x, y, theta, v, omega)
+as the law measures them."""
 
 
 class Taken(NamedTuple):
@@ -122,6 +127,27 @@ class Taken(NamedTuple):
     """(k, m, layout.WIDTH) the law's outputs."""
     s: C16_3
     """(k, m, 2) complex: the broadcasts."""
+
+
+class History(NamedTuple):
+    """The delayed broadcasts of laws (20)-(21) as :func:`.mujoco_loop.control_period`
+    reads and stores them (:mod:`.history`): the buffers of
+    :meth:`coopmj.control.delay.MessageHistory.buffers` and its constants. Without delays,
+    empty arrays (``delays`` of length 0): every broadcast is received at once."""
+
+    times: F8_1
+    """(capacity,) the stored samples' times."""
+    values: C16_3
+    """(capacity, m, 2) complex: the stored broadcasts."""
+    fill: I8_1
+    """(1,) int: how many are stored (updated in place; ``count`` of the history's
+    buffers)."""
+    delays: F8_1
+    """(m,) each sender's delay [s]; (0,): no delays."""
+    h: float
+    """The complex-step size the broadcasts carry their derivatives with."""
+    step_nodes: int
+    """Samples stored per step (1: one per control period)."""
 
 
 class MjViews(NamedTuple):

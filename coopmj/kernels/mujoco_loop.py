@@ -23,8 +23,9 @@ from numba import types
 from numba.extending import intrinsic
 
 from . import layout
+from .history import push, received
 from .jit import kernel
-from .law import evaluate_current
+from .law import finish_law, local_terms
 from .loop_layout import (  # noqa: F401 (the layout, also read from here by the tests)
     A_HAT,
     ADR_CTRL,
@@ -54,11 +55,12 @@ from .loop_layout import (  # noqa: F401 (the layout, also read from here by the
     STATE_COLUMNS,
     STATE_WIDTH,
     TORQUE,
+    History,
     LoopArgs,
     MjViews,
     Taken,
 )
-from .records import F8_1, F8_2, Law
+from .records import F8_1, F8_2, F8_3, Law
 
 
 @kernel
@@ -250,37 +252,72 @@ def hold(tau, limit, back_emf, robot_adr, qvel, ctrl, state):
 
 
 @kernel
-def control_period(
-    ncon: int, contact_geom: I4_2A, contact_pos: F8_2A, ref: F8_1, loop: LoopArgs, law: Law
-) -> bool:
-    """End one control period and start the next (law (13)-(14) under (18)-(19), every
-    broadcast received at once): :func:`observe`; a_hat integrated with the a_hat' held over
-    the ended period (still in ``loop.out``) and clipped to ``law.bounds``, and with the
-    creep estimate theta_hat with its rate held in ``loop.state``
-    (:func:`integrate_estimates`); the law evaluated at the new instant (reference ``ref``)
-    into ``loop.out`` and ``loop.s`` (:func:`.law.evaluate_current`); :func:`hold` at
-    ``law.torque_limit``. Returns False as soon as the state or the torques are not finite
-    or MuJoCo has warned (see :func:`observe`).
+def measure(state, noise, pose_out, nu_out):
+    """What the law measures: the state's pose and body velocity, plus the period's sensor
+    noise ``noise`` (m, :data:`.loop_layout.NOISE_WIDTH`: x, y, theta, v, omega) when it has
+    rows (none: no noise)."""
+    noisy = noise.shape[0] > 0
+    for j in range(state.shape[0]):
+        for i in range(3):
+            x = state[j, POSE + i]
+            pose_out[j, i] = x + noise[j, i] if noisy else x
+        for i in range(2):
+            x = state[j, NU + i]
+            nu_out[j, i] = x + noise[j, 3 + i] if noisy else x
 
-    Arguments: :data:`.loop_layout.PER_CALL`, then the plant's :class:`.loop_layout.LoopArgs`
-    and the law's :class:`.records.Law`."""
+
+@kernel
+def control_period(
+    ncon: int,
+    contact_geom: I4_2A,
+    contact_pos: F8_2A,
+    ref: F8_1,
+    k: int,
+    noise: F8_2,
+    loop: LoopArgs,
+    law: Law,
+    history: History,
+) -> bool:
+    """End one control period and start the next at instant ``k`` (t = k ``loop.dt``), law
+    (13)-(14) or, with ``history``'s delays, (20)-(21) under (18)-(19): :func:`observe`;
+    a_hat integrated with the a_hat' held over the ended period (still in ``loop.out``)
+    and clipped to ``law.bounds``, and with the creep estimate theta_hat with its rate held
+    in ``loop.state`` (:func:`integrate_estimates`); the law evaluated at t (reference
+    ``ref``) on the measured state (:func:`measure`: the state plus ``noise``; the state
+    buffer keeps the true one) into ``loop.out`` and ``loop.s``: its own terms
+    (:func:`.law.local_terms`), the broadcasts as received (with delays, read from the
+    history at t: :func:`.history.received`), :func:`.law.finish_law`, and with delays the
+    new broadcasts stored at t (:func:`.history.push`); :func:`hold` at
+    ``law.torque_limit``. Returns False as soon as the state or the torques are not finite
+    or MuJoCo has warned (see :func:`observe`), or if the history had no room (the caller
+    makes room first: :meth:`coopmj.control.delay.MessageHistory.make_room`).
+
+    Arguments: :data:`.loop_layout.PER_CALL`, then the plant's :class:`.loop_layout.LoopArgs`,
+    the law's :class:`.records.Law` and the delay history's :class:`.loop_layout.History`."""
     if not observe(ncon, contact_geom, contact_pos, loop):
         return False
-    state, out = loop.state, loop.out
+    state, out, s = loop.state, loop.out, loop.s
     creep_limit = law.creep_limit if law.creep else 0.0
     integrate_estimates(
         out[:, layout.A_HAT_DOT : layout.A_HAT_DOT + 2], loop.dt, law.bounds, creep_limit, state
     )
-    evaluate_current(
-        state[:, POSE : POSE + 3],
-        state[:, NU : NU + 2],
-        state[:, A_HAT : A_HAT + 2],
-        state[:, CREEP : CREEP + 2],
-        ref,
-        law,
-        out,
-        loop.s,
-    )
+    m = state.shape[0]
+    pose, nu = np.empty((m, 3)), np.empty((m, 2))
+    measure(state, noise, pose, nu)
+    a_hat, creep = state[:, A_HAT : A_HAT + 2], state[:, CREEP : CREEP + 2]
+    q3, delta = np.empty(m, np.complex128), np.empty(m, np.complex128)
+    z = np.empty((m, 3), np.complex128)
+    local_terms(pose, nu, creep, ref, law, q3, z, delta, s)
+    if history.delays.shape[0] == 0:
+        finish_law(nu, a_hat, creep, ref, law, q3, z, delta, s, s, out)
+    else:
+        t = k * loop.dt
+        times, values, count = history.times, history.values, history.fill
+        got = np.empty((m, 2), np.complex128)
+        received(times, values, count, history.delays, history.h, history.step_nodes, t, s, got)
+        finish_law(nu, a_hat, creep, ref, law, q3, z, delta, s, got, out)
+        if not push(times, values, count, t, s):
+            return False
     tau = out[:, layout.TAU : layout.TAU + 2]
     return hold(tau, law.torque_limit, loop.back_emf, loop.robot_adr, loop.qvel, loop.ctrl, state)
 
@@ -322,14 +359,25 @@ def call_c(typingctx, address, first, second):
 
 @kernel
 def run_periods(
-    n: int, refs: F8_2, first: int, taken: Taken, mj: MjViews, loop: LoopArgs, law: Law
+    n: int,
+    refs: F8_2,
+    first: int,
+    k: int,
+    noise: F8_3,
+    taken: Taken,
+    mj: MjViews,
+    loop: LoopArgs,
+    law: Law,
+    history: History,
 ) -> tuple[int, int, int]:
-    """``n`` whole control periods, physics included: for each, ``mj.step[3]`` calls of
-    ``mj_step`` through the C API (:func:`call_c`; ``mj.step`` = its address, the
-    MjModel's and the MjData's) under the held torques, then :func:`control_period` at the
-    next instant, whose reference is ``refs[first + i]``. The same work as stepping MuJoCo
-    from Python and calling :func:`control_period`, period by period, with nothing between
-    them.
+    """``n`` whole control periods after the ``k`` run so far, physics included: for
+    period i, ``mj.step[3]`` calls of ``mj_step`` through the C API (:func:`call_c`;
+    ``mj.step`` = its address, the MjModel's and the MjData's) under the held torques, then
+    :func:`control_period` at instant k + i + 1, whose reference is ``refs[first + i]`` and
+    sensor noise ``noise[i]`` (``noise`` (n, m, NOISE_WIDTH), or no rows: no noise). The
+    same work as stepping MuJoCo from Python and calling :func:`control_period`, period by
+    period, with nothing between them. With delays, the history must have room for the
+    block's n broadcasts (the caller cuts blocks where it fills).
 
     The contacts are read as :mod:`coopmj.plants.mujoco_c` lays them out
     (:class:`.loop_layout.MjViews`): ``ncon``, ``contact`` and ``arena`` are views of
@@ -353,6 +401,7 @@ def run_periods(
     function, model, data, nstep = step[0], step[1], step[2], step[3]
     size, geom_at, pos_at = arena_layout[2], arena_layout[3] // 4, arena_layout[4] // 8
     count = 0
+    quiet = np.empty((0, noise.shape[2]))
     for i in range(n):
         for _ in range(nstep):
             call_c(function, model, data)
@@ -374,8 +423,11 @@ def run_periods(
             rows[:, geom_at : geom_at + 2],
             words[:, pos_at : pos_at + 3],
             refs[first + i],
+            k + i + 1,
+            noise[i] if noise.shape[0] > 0 else quiet,
             loop,
             law,
+            history,
         ):
             return i + 1, BLOCK_DIVERGED, count
         while count < marks.shape[0] and marks[count] == i + 1:

@@ -106,8 +106,8 @@ class MujocoPlantCfg:
     noise_seed: int = 0
     """Seed of the noise generator."""
     fused: bool = True
-    """Run each control period as one compiled call when the controller allows it (compiled,
-    no delays, no noise); False forces the step-by-step reference path."""
+    """Run each control period as one compiled call when the controller allows it (a
+    compiled law, no network model); False forces the step-by-step reference path."""
     pushes: tuple = ()
     """External pushes (:class:`.events.Push`), by control period; beyond the paper."""
     payloads: tuple = ()

@@ -10,14 +10,19 @@ The true masses and inertias exist only inside the compiled model.
 
 Between two physics calls the loop makes one compiled call
 (:func:`coopmj.kernels.mujoco_loop.control_period`; compiled at install, or by numba: :mod:`coopmj.aot`)
-when it can: the controller compiled, every broadcast received at once, no sensor noise.
-Otherwise (delays, noise, the numpy controller) the same steps run one by one from Python;
-the tests check both paths agree.
+whenever the controller's law is compiled and it has no network model: with sensor noise
+(drawn in Python ahead of the periods, the same numbers in the same order as drawn period
+by period) and with constant delays (the history's buffers read and appended to in that
+call) too. Otherwise (the network model, whose messages are stepped from Python, or a law
+without compiled kernels) the same steps run one by one from Python; the tests check both
+paths agree.
 
 With that call, whole blocks of periods up to the time the plant is advanced to run in one
 compiled call that also steps MuJoCo, through its C API (:func:`coopmj.kernels.mujoco_loop.run_periods`,
 :mod:`.mujoco_c`; ``cfg.compiled_physics``, see docs/performance.md): the same run, bit for
 bit, as calling ``mj_step`` from Python period by period, without the Python in between.
+Blocks end at pushes and payload changes, and where the delay history is full (it makes
+room between two blocks, at the instant its own push would have).
 """
 
 from __future__ import annotations
@@ -41,8 +46,10 @@ from ..kernels.loop_layout import (
     BLOCK_LAYOUT,
     COUNTERS,
     CREEP,
+    NOISE_WIDTH,
     STATE_COLUMNS,
     STATE_WIDTH,
+    History,
     LoopArgs,
     MjViews,
     Taken,
@@ -231,21 +238,20 @@ class MujocoPlant:
             out=self._out,
             s=self._broadcast,
         )
-        possible = (
-            controller.compiled_law is not None
-            and controller.history is None
-            and controller.network is None  # its messages are stepped from Python
-            and not self._noise.active
-        )
-        self.fused = cfg.fused and possible
+        # The compiled loop serves every controller with a compiled law but the network
+        # model's, whose messages are stepped from Python.
         law = controller.compiled_law
+        self.fused = cfg.fused and law is not None and controller.network is None
+        self._history = controller.history
+        # A period's and a block's noise when there is none.
+        self._quiet, self._quiet_block = np.zeros((0, NOISE_WIDTH)), np.zeros((0, m, NOISE_WIDTH))
         if self.fused and law is not None:
             # The fused loop's two kernels: compiled at install, or numba's (coopmj.aot).
-            kernels = loop_kernels()
+            self._kernels = kernels = loop_kernels()
             self.kernels_compiled_ahead = kernels.compiled
             """Whether the loop runs the kernels compiled at install (else numba's JIT)."""
             # control_period's records after the per-period arguments (loop_layout.PER_CALL).
-            self._period_args: tuple = (loop, law)
+            self._period_args: tuple = (loop, law, self._history_record(m))
             self._control_period = kernels.control_period.bind(self._period_args)
         else:
             # The period's steps one by one from Python, with numba's kernels.
@@ -264,6 +270,7 @@ class MujocoPlant:
         block_args = self._bind_blocks() if self.fused and cfg.compiled_physics else ()
         self.compiled_physics = bool(block_args)
         if block_args:
+            self._mj_views = block_args[0]
             self._run_periods = kernels.run_periods.bind(block_args)
         # advance() takes no samples: empty marks and sample buffers.
         self._no_samples = Taken(
@@ -278,6 +285,53 @@ class MujocoPlant:
         # the first advance(), so that the runner records the start and says why it stopped.
         self._failed_at_start = not self._end_period()
         self._counters[2:4] = 0.0  # the settled start's slip is not part of the run
+
+    def _history_record(self, m: int) -> History:
+        """The delay history's buffers and constants as the loop's kernels take them (empty
+        without delays)."""
+        h = self._history
+        if h is None:
+            empty = np.zeros(0)
+            return History(
+                empty, np.zeros((0, m, 2), complex), np.zeros(1, np.int64), empty, 0.0, 1
+            )
+        times, values, count = h.buffers()
+        delays = np.array(h.delays, dtype=float)  # a writeable copy, as the record says
+        return History(times, values, count, delays, h.derivative_scale, h.step_nodes)
+
+    def _make_room(self, t: float) -> int:
+        """Room in the delay history for broadcasts from time t on, as its own push would
+        make it (:meth:`..control.delay.MessageHistory.make_room`): how many periods the
+        loop can now run before it is full again (unbounded without delays). Rebinds the
+        loop's kernels if the buffers moved."""
+        h = self._history
+        if h is None:
+            return np.iinfo(np.int64).max
+        h.make_room(t)
+        times, values, count = h.buffers()
+        loop, law, record = self._period_args
+        if times is not record.times or values is not record.values:
+            record = record._replace(times=times, values=values)
+            self._period_args = (loop, law, record)
+            self._control_period = self._kernels.control_period.bind(self._period_args)
+            if self.compiled_physics:
+                self._run_periods = self._kernels.run_periods.bind(
+                    (self._mj_views, *self._period_args)
+                )
+        return len(times) - int(count[0])
+
+    def _noise_draws(self, n: int) -> np.ndarray:
+        """The sensor noise of the next n periods, (n, m, NOISE_WIDTH) (no rows without
+        noise): the numbers :meth:`_measure` would draw over those periods, in its order
+        (per period the pose's (m, 3), then the velocity's (m, 2)), scaled the same."""
+        c, m = self._noise, self._state.shape[0]
+        if not c.active:
+            return self._quiet_block
+        draws = self._rng.normal(size=(n, NOISE_WIDTH * m))
+        noise = np.empty((n, m, NOISE_WIDTH))
+        noise[:, :, :3] = draws[:, : 3 * m].reshape(n, m, 3) * [c.position, c.position, c.heading]
+        noise[:, :, 3:] = draws[:, 3 * m :].reshape(n, m, 2) * [c.velocity, c.yaw_rate]
+        return noise
 
     def _bind_blocks(self) -> tuple:
         """run_periods' constant arguments, or () with a warning if MuJoCo's C API cannot
@@ -333,8 +387,11 @@ class MujocoPlant:
         finite, or MuJoCo has warned."""
         contact = self.data.contact  # a view of the current ncon contacts
         if self.fused:
+            k = self._k
+            self._make_room(self.time)
+            noise = self._noise_draws(1)[0] if self._noise.active else self._quiet
             return self._control_period(
-                self.data.ncon, contact.geom, contact.pos, self._reference(self._k)
+                self.data.ncon, contact.geom, contact.pos, self._reference(k), k, noise
             )
         if not self._observe(self.data.ncon, contact.geom, contact.pos):
             return False
@@ -371,6 +428,8 @@ class MujocoPlant:
             )
 
     def _measure(self, pose: np.ndarray, nu: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """What the controller measures on the step-by-step path: the state plus this
+        period's sensor noise (the compiled loop's is :meth:`_noise_draws`)."""
         n = self._noise
         if not n.active:
             return pose, nu
@@ -434,8 +493,12 @@ class MujocoPlant:
         self._apply_events()
         self._reference(self._k + 1)
         first = self._k + 1 - self._reference_k0
-        n = int(min(k_end - self._k, len(self._references) - first, self._next_event - self._k))
-        ran, status, count = self._run_periods(n, self._references, first, taken)
+        room = self._make_room((self._k + 1) * self._dt)
+        n = int(
+            min(k_end - self._k, len(self._references) - first, self._next_event - self._k, room)
+        )
+        noise = self._noise_draws(n)
+        ran, status, count = self._run_periods(n, self._references, first, self._k, noise, taken)
         self._k += ran
         if status == BLOCK_LAYOUT:
             raise RuntimeError(
