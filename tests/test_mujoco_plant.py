@@ -109,8 +109,8 @@ def test_sensor_noise_reaches_the_controller_only(mj):
 
 def test_fused_control_period_matches_step_by_step_path(mj):
     """The single compiled call per control period and the step-by-step path (taken with
-    delays, noise or the numpy controller) run the same closed loop: same torques held,
-    same estimates, same physics, same saturation and slip statistics."""
+    the network model or the numpy controller) run the same closed loop: same torques
+    held, same estimates, same physics, same saturation and slip statistics."""
     from coopmj.plants.mujoco_plant import MujocoPlant
 
     mj["robots"]["torque_limit"] = 0.1  # low enough to be reached
@@ -141,6 +141,136 @@ def test_fused_control_period_matches_step_by_step_path(mj):
         "chassis_floor_contact",
     ):
         assert ma[key] == pytest.approx(mb[key], rel=1e-9), key
+
+
+NOISE = {"position": 0.01, "heading": 0.005, "velocity": 0.02, "yaw_rate": 0.01}
+
+
+def _noisy_delays(mj, duration: float):
+    """The small scenario with sensor noise and constant delays, run ``duration`` s."""
+    mj["duration"] = duration
+    mj["graph"]["delays"] = [0.1, 0.15, 0.2, 0.3]
+    mj["sensing"] = {"noise": dict(NOISE)}
+    return build(load_scenario(mj))
+
+
+def _assert_same_plants(a, b, *, series=None):
+    """Two plants' runs bit for bit: the recorded series (if given), the engine's state,
+    the metrics but the wall time, and the delay history."""
+    if series is not None:
+        x, y = series
+        pairs = zip(x.timeseries.arrays().items(), y.timeseries.arrays().values(), strict=True)
+        for (name, u), v in pairs:
+            np.testing.assert_array_equal(u, v, err_msg=name)
+        timing = {"wall_time_s", "real_time_factor"}
+        assert {k: v for k, v in x.metrics.items() if k not in timing} == {
+            k: v for k, v in y.metrics.items() if k not in timing
+        }
+    np.testing.assert_array_equal(a.data.qpos, b.data.qpos)
+    np.testing.assert_array_equal(a.data.qvel, b.data.qvel)
+    ha, hb = a.controller.history, b.controller.history
+    assert len(ha) == len(hb)
+    np.testing.assert_array_equal(ha.buffers()[0][: len(ha)], hb.buffers()[0][: len(hb)])
+    np.testing.assert_array_equal(ha.buffers()[1][: len(ha)], hb.buffers()[1][: len(hb)])
+
+
+def test_noise_and_delays_run_in_the_block_loop_as_step_by_step(mj):
+    """Sensor noise (drawn a block at a time) and constant delays (the history read and
+    appended to in the loop) through run_periods, through control_period with mj_step from
+    Python, and on the step-by-step reference path: the same run bit for bit, over long
+    enough for the history to fill its 1024 samples and make room twice."""
+    from coopmj.plants.mujoco_plant import MujocoPlant
+
+    setup = _noisy_delays(mj, 22.0)
+    plants = [
+        MujocoPlant(dataclasses.replace(setup.plant, **kw), setup.initial, build_controller(setup))
+        for kw in ({}, {"compiled_physics": False}, {"fused": False})
+    ]
+    blocks, periods, stepwise = plants
+    assert blocks.fused and blocks.compiled_physics
+    assert periods.fused and not periods.compiled_physics and not stepwise.fused
+    capacity = len(blocks.controller.history.buffers()[0])
+    results = [simulate(setup, plant=blocks, progress=False)] + [
+        simulate(setup, plant=p, progress=False, on_sample=lambda snap: None)
+        for p in (periods, stepwise)
+    ]
+    assert all(r.diverged is None for r in results)
+    assert blocks.periods == 2200 > 2 * capacity > len(blocks.controller.history)
+    for plant, result in zip(plants[1:], results[1:], strict=True):
+        _assert_same_plants(blocks, plant, series=(results[0], result))
+    # The law saw the noise and the delays: without either, another run.
+    z = _at(setup, 1.0).control.z
+    clean = {**mj, "sensing": {}}
+    current = {**mj, "graph": {k: v for k, v in mj["graph"].items() if k != "delays"}}
+    for other in (clean, current):
+        assert np.abs(_at(build(load_scenario(other)), 1.0).control.z - z).max() > 1e-4
+
+
+def test_a_history_that_grows_is_rebound_in_the_block_loop(mj):
+    """A delay longer than half the history's 1024 samples (6 s) makes it grow into new
+    buffers when full: the block loop takes them up and runs as the step-by-step path."""
+    from coopmj.plants.mujoco_plant import MujocoPlant
+
+    _noisy_delays(mj, 12.0)
+    mj["graph"]["delays"] = [0.1, 6.0, 0.2, 0.3]
+    setup = build(load_scenario(mj))
+    blocks = _plant(setup)
+    stepwise = MujocoPlant(
+        dataclasses.replace(setup.plant, fused=False), setup.initial, build_controller(setup)
+    )
+    first = blocks.controller.history.buffers()[0]
+    a = simulate(setup, plant=blocks, progress=False)
+    b = simulate(setup, plant=stepwise, progress=False, on_sample=lambda snap: None)
+    assert a.diverged is None and b.diverged is None
+    grown = blocks.controller.history.buffers()[0]
+    assert grown is not first and len(grown) == 2 * len(first)
+    assert len(first) < blocks.periods == 1200
+    _assert_same_plants(blocks, stepwise, series=(a, b))
+
+
+def _at(setup, t):
+    """The plant's snapshot at time t."""
+    plant = _plant(setup)
+    plant.advance(t)
+    return plant.snapshot()
+
+
+def test_noisy_delayed_blocks_cut_anywhere_give_the_same_run(mj):
+    """advance() to arbitrary times and samples() at arbitrary instants cut the blocks
+    (and so the noise drawn per call) anywhere: the same states as the step-by-step path
+    at every cut, the history made room for on the way."""
+    from coopmj.plants.mujoco_plant import MujocoPlant
+
+    setup = _noisy_delays(mj, 14.0)
+    cut = _plant(setup)
+    stepwise = MujocoPlant(
+        dataclasses.replace(setup.plant, fused=False), setup.initial, build_controller(setup)
+    )
+    rng = np.random.default_rng(5)
+    stops = np.cumsum(rng.uniform(0.003, 0.9, size=40))
+    stops = stops[stops < 12.0]
+    for t in stops[::2]:  # advance() to these ...
+        cut.advance(float(t))
+        stepwise.advance(float(t))
+        a, b = cut.snapshot(), stepwise.snapshot()
+        assert a.t == b.t
+        np.testing.assert_array_equal(a.pose, b.pose)
+        np.testing.assert_array_equal(a.control.values, b.control.values)
+    times = np.concatenate([stops[-1] + np.sort(rng.uniform(0.0, 2.0, size=30)), [14.0]])
+    taken = [block for block in cut.samples(times)]  # ... and samples() at these
+    for t, pose, values in zip(
+        np.concatenate([b.t for b in taken]),
+        np.concatenate([b.pose for b in taken]),
+        np.concatenate([b.control.values for b in taken]),
+        strict=True,
+    ):
+        stepwise.advance(float(t))
+        snap = stepwise.snapshot()
+        assert snap.t == t
+        np.testing.assert_array_equal(snap.pose, pose)
+        np.testing.assert_array_equal(snap.control.values, values)
+    assert cut.periods == stepwise.periods == 1400
+    _assert_same_plants(cut, stepwise)
 
 
 def test_mujoco_warnings_are_collected_not_printed(mj, capfd, tmp_path, monkeypatch):
