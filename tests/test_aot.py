@@ -319,14 +319,21 @@ def test_a_record_of_another_build_or_a_failed_one_is_passed_over(tmp_path, monk
         assert "python -m coopmj.aot.build" in done.stderr
 
 
-def test_a_main_job_run_never_imports_numba(tmp_path):
-    """With the compiled module, ``coopmj run`` of the main job imports neither numba nor
-    llvmlite (their import and set-up cost a process about 0.9 s)."""
+@pytest.mark.parametrize(
+    "scenario, extra",
+    [("mujoco_circle", []), ("mujoco_delays", ["sensing.noise={position: 0.01}"])],
+    ids=["main_job", "noisy_delays"],
+)
+def test_a_main_job_run_never_imports_numba(tmp_path, scenario, extra):
+    """With the compiled module, ``coopmj run`` of the main job, or of the delayed one
+    with sensor noise, imports neither numba nor llvmlite (their import and set-up cost a
+    process about 0.9 s)."""
     _aot_or_fail()
+    sets = "".join(f", '--set', {s!r}" for s in ["duration=0.5", *extra])
     code = (
         "import sys; from coopmj.cli import main; "
-        f"main(['run', {str(ROOT / 'scenarios' / 'mujoco_circle.yaml')!r}, '--no-figures', "
-        f"'--quiet', '--out', {str(tmp_path / 'run')!r}, '--set', 'duration=0.5']); "
+        f"main(['run', {str(ROOT / 'scenarios' / f'{scenario}.yaml')!r}, '--no-figures', "
+        f"'--quiet', '--out', {str(tmp_path / 'run')!r}{sets}]); "
         "print(sorted(m for m in ('numba', 'llvmlite', 'scipy') if m in sys.modules))"
     )
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
