@@ -10,13 +10,13 @@ import pytest
 from coopmj.plants.scene import (
     compose_scene,
     effective_parameters,
-    floor_contacts,
     read_states,
     robot_geometry,
     robot_spec,
     settle,
-    wheel_slip,
 )
+
+from .oracle import floor_contacts, wheel_slip
 
 SETTLE = 0.2  # s at rest before torques start: the contacts settle their penetration
 WINDOW = 0.2  # s over which the acceleration is fitted
