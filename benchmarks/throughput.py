@@ -34,8 +34,8 @@ bare - 1), for wall and for CPU time; the median overhead is close to, not exact
 ratio of the median throughputs.
 
 Where the time goes is timed on the reference path's pieces, since a compiled block cannot
-be split by timers (:func:`shares`, the one place that steps the plant through
-``step_physics`` / ``end_period``, the plant's pieces kept public for it):
+be split by timers (:func:`shares`, which steps a subclass of the plant, :class:`_Halves`,
+through a period's two halves):
 
 - physics: inside ``mj_step``;
 - controller: the one compiled call per control period between physics calls
@@ -262,11 +262,24 @@ def interleaved(
     }
 
 
+class _Halves(MujocoPlant):
+    """The plant on its step-by-step path, with a period's two halves (physics; reading the
+    state, the law and the hold) callable apart, so that each can be timed."""
+
+    def step_physics(self) -> None:
+        self._step_physics()
+
+    def end_period(self) -> None:
+        self._close_period()
+
+
 def shares(setup: Setup) -> dict:
-    """Where the time goes, from a run stepped through the plant's pieces
-    (``step_physics``, ``end_period``, ``snapshot``) with each timed; the timers slow the
-    loop, so its wall time is not the throughput. The only use of those pieces here."""
-    plant = _plant(setup, compiled_physics=False)
+    """Where the time goes, from a run stepped period by period through :class:`_Halves`
+    with each half and each snapshot timed; the timers slow the loop, so its wall time is
+    not the throughput."""
+    assert isinstance(setup.plant, MujocoPlantCfg)
+    cfg = dataclasses.replace(setup.plant, compiled_physics=False)
+    plant = _Halves(cfg, setup.initial, build_controller(setup))
     times = record_times(setup)
     recorder = Recorder.for_run(setup, plant, len(times))
     physics = control = logging = 0.0

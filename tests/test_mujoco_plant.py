@@ -292,14 +292,15 @@ def test_mujoco_warnings_are_collected_not_printed(mj, capfd, tmp_path, monkeypa
     assert not (tmp_path / "MUJOCO_LOG.TXT").exists()
 
 
-def test_step_physics_and_end_period_compose_advance(mj):
-    """The benchmark's public pieces run the same loop as advance(): same state after 0.5 s."""
+def test_a_periods_two_halves_compose_advance(mj):
+    """Physics, then closing the period (the step-by-step path's halves, which the benchmark
+    times apart) run the same loop as advance(): the same state after 0.5 s."""
     setup = build(load_scenario(mj))
     whole, pieces = _plant(setup), _plant(setup)
     whole.advance(0.5)
     while pieces.periods < 50:
-        pieces.step_physics()
-        pieces.end_period()
+        pieces._step_physics()
+        pieces._close_period()
     a, b = whole.snapshot(), pieces.snapshot()
     assert a.t == b.t == pytest.approx(0.5)
     np.testing.assert_array_equal(a.pose, b.pose)

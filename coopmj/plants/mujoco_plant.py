@@ -167,7 +167,16 @@ class MujocoPlant:
         # What the reduced model (6) sees: wheel spin inertia adds to mass and inertia.
         m_eff, i_eff = effective_parameters(self.model, self.index)
         self._params = np.column_stack([m_eff, i_eff])
-        self._substeps = int(round(cfg.control_dt / cfg.physics_dt))
+        self._substeps = round(cfg.control_dt / cfg.physics_dt)
+        if (
+            self._substeps < 1
+            or abs(self._substeps * cfg.physics_dt - cfg.control_dt) > 1e-9 * cfg.control_dt
+        ):
+            # A held torque spans whole physics steps: any other ratio changes the period.
+            raise ValueError(
+                f"control_dt ({cfg.control_dt}) must be a whole multiple of physics_dt "
+                f"({cfg.physics_dt})"
+            )
         self._dt = cfg.control_dt
         self._limit = cfg.torque_limit
         self._back_emf = motor_back_emf(self.model, self.index, cfg)
@@ -426,11 +435,6 @@ class MujocoPlant:
         """Control periods run so far."""
         return self._k
 
-    @property
-    def substeps(self) -> int:
-        """Physics steps per control period."""
-        return self._substeps
-
     def _apply_events(self) -> None:
         """Pushes and payload changes due at the period about to run (see :mod:`.events`);
         a payload change also moves the truth recorded beside the estimates."""
@@ -440,16 +444,15 @@ class MujocoPlant:
             self._params = np.column_stack(effective_parameters(self.model, self.index))
         self._next_event = self._events.next_period()
 
-    def step_physics(self) -> None:
-        """The physics of one control period (MuJoCo steps under the held torques); with
-        :meth:`end_period`, what :meth:`advance` does once per period (for tools that time
-        the two apart, such as the benchmark)."""
+    def _step_physics(self) -> None:
+        """The physics of one control period (MuJoCo steps under the held torques): with
+        :meth:`_close_period`, one period of the step-by-step path."""
         self._apply_events()
         mujoco.mj_step(self.model, self.data, nstep=self._substeps)
         self._k += 1
 
-    def end_period(self) -> None:
-        """Close the period that :meth:`step_physics` ran: read the state, update the
+    def _close_period(self) -> None:
+        """Close the period that :meth:`_step_physics` ran: read the state, update the
         estimates, evaluate the law, hold its torques; raise :class:`SimulationDiverged`
         as :meth:`advance` does."""
         if not self._end_period():
@@ -461,8 +464,8 @@ class MujocoPlant:
         k_end = math.ceil((t_end - 1e-9) / self._dt)
         if not self.compiled_physics:
             while self._k < k_end:
-                self.step_physics()
-                self.end_period()
+                self._step_physics()
+                self._close_period()
             return
         while self._k < k_end:
             if not self._run_block(k_end, self._no_samples)[1]:
@@ -472,7 +475,7 @@ class MujocoPlant:
         """One call of run_periods: periods up to k_end, or to the end of the current block
         of references (the same blocks as period by period, hence the same reference
         values), taking the samples ``marks`` asks for. Returns how many it took, and
-        False if the last period failed as :meth:`end_period` fails."""
+        False if the last period failed as :meth:`_close_period` fails."""
         self._apply_events()
         self._reference(self._k + 1)
         first = self._k + 1 - self._reference_k0
