@@ -327,3 +327,29 @@ def test_row_lost_with_its_worker_gives_up_after_the_timeout(monkeypatch):
     with pytest.raises(cluster.ClusterLost, match="no Dask worker for 0.2 s"):
         next(rows)
     assert time.monotonic() - started >= 0.2
+
+
+def test_a_point_that_comes_back_restarts_the_wait_for_a_worker(monkeypatch):
+    """A worker may connect, run a point and go between two looks at the scheduler: the
+    point that came back shows it was there, so the wait for a worker starts again."""
+    from coopmj.sweep import cluster
+
+    class Client:
+        status = "running"
+
+        def nthreads(self):
+            return {}  # never a worker when looked at
+
+    clock = [100.0]
+    monkeypatch.setattr(cluster.time, "monotonic", lambda: clock[0])
+    watch = cluster._WorkerWatch(Client(), timeout=2.0)
+    watch.check()  # no worker seen: the wait starts at 100 s
+    clock[0] = 101.5
+    watch.progress()  # a point came back at 101.5 s
+    clock[0] = 102.6
+    watch.check()  # 1.1 s since a worker was last known to be there: no give-up
+    clock[0] = 103.7
+    watch.check()
+    clock[0] = 104.8
+    with pytest.raises(cluster.ClusterLost, match="no Dask worker for 2 s"):
+        watch.check()

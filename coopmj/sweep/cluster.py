@@ -142,6 +142,10 @@ class _WorkerWatch:
         self.next_check = 0.0
         self.empty_since: float | None = None
 
+    def progress(self) -> None:
+        """A worker was there (one answered, or a point came back): the wait starts again."""
+        self.empty_since = None
+
     def check(self) -> None:
         now = time.monotonic()
         if now < self.next_check:
@@ -154,7 +158,7 @@ class _WorkerWatch:
         except Exception:  # noqa: BLE001 - any failure to ask means no scheduler
             raise ClusterLost("lost the Dask scheduler") from None
         if workers:
-            self.empty_since = None
+            self.progress()
         elif self.empty_since is None:
             self.empty_since = now
         elif now - self.empty_since >= self.timeout:
@@ -191,6 +195,7 @@ def _rows(finished, futures: dict, client, watch: _WorkerWatch) -> Iterator[dict
     while not finished.is_empty():
         if finished.has_ready():
             future, result = next(finished)
+            watch.progress()  # between two checks a worker may have come, run it and gone
             yield _row(result, futures[future], client)
         else:
             watch.check()
