@@ -45,6 +45,26 @@ def mj(small):
     return small
 
 
+def eventful_network(scenario: dict) -> dict:
+    """``scenario`` (the MuJoCo one of :func:`mj`) with a network model that has a bit of
+    everything: loss, jitter, random link failures, a maximum age and the three faults
+    (stop_broadcasting, stop_moving, remove). Modified in place and returned."""
+    scenario["graph"].update(
+        topology="complete",
+        weight=0.05,
+        packet_loss=0.2,
+        jitter=0.05,
+        max_age=0.5,
+        switching={"link_failure_rate": 0.5, "dwell": 0.3},
+    )
+    scenario["faults"] = [
+        {"robot": 2, "at": 0.8, "kind": "stop_broadcasting"},
+        {"robot": 1, "at": 1.2, "kind": "stop_moving"},
+        {"robot": 3, "at": 1.7, "kind": "remove"},
+    ]
+    return scenario
+
+
 @pytest.fixture(autouse=True)
 def _mujoco_log_in_tmp(tmp_path, monkeypatch):
     """MuJoCo appends its warnings to MUJOCO_LOG.TXT in the working directory: keep that in

@@ -24,6 +24,8 @@ from coopmj.scenario import build, load_scenario
 from coopmj.sim.loop import build_controller, make_plant
 from coopmj.sim.runner import simulate
 
+from .conftest import eventful_network
+
 ROOT = Path(__file__).resolve().parent.parent
 
 
@@ -69,6 +71,7 @@ def _assert_same_run(a, b, plants):
         "period_by_period",
         "robust_with_creep",
         "noisy_with_delays",
+        "network_with_faults",
     ],
 )
 def test_compiled_kernels_give_the_jits_run_bit_for_bit(mj, monkeypatch, variant):
@@ -77,8 +80,9 @@ def test_compiled_kernels_give_the_jits_run_bit_for_bit(mj, monkeypatch, variant
     limit, with a motor speed limit and a push and a payload change (blocks cut at events),
     with the projection of (19) and the kinematic law, period by period (mj_step
     from Python, then the compiled control_period), with the robust options and the
-    creep estimate (integrated in the loop's state buffer), and with sensor noise and
-    constant delays over long enough for the delay history to make room."""
+    creep estimate (integrated in the loop's state buffer), with sensor noise and
+    constant delays over long enough for the delay history to make room, and with a
+    network model with loss, jitter, link failures and faults (delivered in the loop)."""
     _aot_or_fail()
     blocks = variant != "period_by_period"
     if variant in ("saturating", "period_by_period"):
@@ -101,6 +105,8 @@ def test_compiled_kernels_give_the_jits_run_bit_for_bit(mj, monkeypatch, variant
         mj["sensing"] = {
             "noise": {"position": 0.01, "heading": 0.005, "velocity": 0.02, "yaw_rate": 0.01}
         }
+    elif variant == "network_with_faults":
+        eventful_network(mj)
     else:
         mj["controller"]["estimate_bounds"] = {"mass": [0.5, 20.0], "inertia": [0.005, 0.5]}
         mj["controller"]["dynamics"] = "kinematic"
@@ -111,6 +117,9 @@ def test_compiled_kernels_give_the_jits_run_bit_for_bit(mj, monkeypatch, variant
         assert 0 < a.metrics["torque_saturation_fraction"] < 1
     if variant == "robust_with_creep":
         assert np.abs(a.timeseries.creep_estimate).max() > 0
+    if variant == "network_with_faults":
+        assert a.metrics["robots_active_final"] < 4
+        assert np.isnan(a.timeseries.message_age).any()
     if variant == "noisy_with_delays":
         history = pa.controller.history
         assert pa.periods > len(history.buffers()[0]) > len(history)
@@ -169,9 +178,9 @@ def _recording_kernels(calls: dict):
 
 def test_exported_types_are_the_types_of_the_plants_arguments(mj, monkeypatch):
     """Every call the plant makes, on either path (whole blocks; period by period), with a
-    torque and speed limit and bounds, without and with sensor noise and delays, passes exactly the types the kernels' annotations
-    state (records included): the compiled module's signatures are the ones numba's JIT
-    compiles."""
+    torque and speed limit and bounds, without and with sensor noise and delays, and with
+    a network model, passes exactly the types the kernels' annotations state (records
+    included): the compiled module's signatures are the ones numba's JIT compiles."""
     from coopmj.aot.build import numba_type
     from coopmj.plants import mujoco_plant
 
@@ -184,7 +193,9 @@ def test_exported_types_are_the_types_of_the_plants_arguments(mj, monkeypatch):
     noisy = copy.deepcopy(mj)
     noisy["graph"]["delays"] = [0.1, 0.15, 0.2, 0.3]
     noisy["sensing"] = {"noise": {"position": 0.01, "velocity": 0.02}}
-    for data in (mj, noisy):
+    networked = eventful_network(copy.deepcopy(mj))
+    networked["faults"] = [{"robot": 3, "at": 0.2, "kind": "remove"}]
+    for data in (mj, noisy, networked):
         setup = build(load_scenario(data))
         simulate(setup, plant=make_plant(setup, build_controller(setup)), progress=False)
         stepped = make_plant(setup, build_controller(setup))
@@ -207,28 +218,30 @@ def test_a_compiled_kernel_refuses_arguments_of_another_type(mj, monkeypatch):
     monkeypatch.setenv(load.ENV, "aot")
     setup = build(load_scenario(mj))
     plant = make_plant(setup, build_controller(setup))
-    loop, law, history = plant._period_args
+    loop, law, history, net = plant._period_args
     control_period = load.loop_kernels().control_period
     with pytest.raises(
         TypeError, match="'law.weights' must be float64 1-d, aligned, C-contiguous, not float32"
     ):
-        control_period.bind((loop, law._replace(weights=law.weights.astype(np.float32)), history))
+        control_period.bind(
+            (loop, law._replace(weights=law.weights.astype(np.float32)), history, net)
+        )
     with pytest.raises(TypeError, match="'law.bounds' must be float64 2-d"):
-        control_period.bind((loop, law._replace(bounds=np.zeros((2, 4))[:, ::2]), history))
+        control_period.bind((loop, law._replace(bounds=np.zeros((2, 4))[:, ::2]), history, net))
     misaligned = np.zeros(9 * len(law.weights) + 1, dtype=np.uint8)[1:].view(np.float64)
     with pytest.raises(TypeError, match="'law.weights' must be .* aligned False"):
-        control_period.bind((loop, law._replace(weights=misaligned), history))
+        control_period.bind((loop, law._replace(weights=misaligned), history, net))
     readonly = loop.state.copy()
     readonly.flags.writeable = False
     with pytest.raises(TypeError, match="'loop.state' must be .* writeable False"):
-        control_period.bind((loop._replace(state=readonly), law, history))
+        control_period.bind((loop._replace(state=readonly), law, history, net))
     with pytest.raises(TypeError, match="'law.at_limit' must be int64, not str"):
-        control_period.bind((loop, law._replace(at_limit="1"), history))
+        control_period.bind((loop, law._replace(at_limit="1"), history, net))
     with pytest.raises(TypeError, match="'law' must be a Law, not tuple"):
-        control_period.bind((loop, tuple(law), history))
+        control_period.bind((loop, tuple(law), history, net))
     with pytest.raises(TypeError, match="'history.values' must be complex128 3-d"):
-        control_period.bind((loop, law, history._replace(values=np.zeros((0, 2)))))
-    call = control_period.bind((loop, law, history))
+        control_period.bind((loop, law, history._replace(values=np.zeros((0, 2))), net))
+    call = control_period.bind((loop, law, history, net))
     contact = plant.data.contact
     with pytest.raises(TypeError, match="'ncon' must be int64, not float"):
         call(0.0, contact.geom, contact.pos, np.zeros(8), 0, np.zeros((0, 5)))

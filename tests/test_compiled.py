@@ -248,8 +248,9 @@ def test_loop_kernels_take_named_records():
     def params(kernel):
         return tuple(inspect.signature(kernel.py_func).parameters)
 
-    assert params(loop.control_period) == (*loop.PER_CALL, "loop", "law", "history")
-    assert params(loop.run_periods) == (*loop.PER_BLOCK, "mj", "loop", "law", "history")
+    records = ("loop", "law", "history", "net")
+    assert params(loop.control_period) == (*loop.PER_CALL, *records)
+    assert params(loop.run_periods) == (*loop.PER_BLOCK, "mj", *records)
 
 
 @pytest.mark.parametrize("law", ["paper", "corrected"])

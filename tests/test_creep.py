@@ -168,16 +168,16 @@ def test_creep_scenarios_run_in_the_compiled_block_loop_as_the_numpy_law_does():
 
 
 def test_compiled_and_numpy_creep_estimates_agree_on_the_network():
-    """With a network model the plant steps period by period and the controller holds
-    theta_hat; its compiled law and the numpy one give the same run, a halted robot's
-    estimate frozen in both."""
+    """With a network model the compiled law runs in the plant's blocks (theta_hat in the
+    loop's state buffer) and the numpy one period by period (the controller holds
+    theta_hat): the same run, a halted robot's estimate frozen in both."""
     overrides = [
         "duration=3",
         "controller.creep_adaptation={gain: 1.0, limit: 1.0}",
         "faults=[{robot: 1, at: 1.0, kind: stop_moving}]",
     ]
     (fast, a), (slow, b) = _creep_runs(SCENARIOS / "mujoco_dropout.yaml", overrides)
-    assert fast.controller.law is not None and not fast.fused
+    assert fast.controller.law is not None and fast.fused and not slow.fused
     np.testing.assert_allclose(a.creep_estimate, b.creep_estimate, rtol=0, atol=1e-14)
     np.testing.assert_allclose(a.pose, b.pose, rtol=0, atol=1e-12)
     assert np.ptp(a.creep_estimate[a.time >= 1.05, 1]) == 0.0

@@ -288,7 +288,7 @@ def test_compiled_and_numpy_laws_agree_on_the_network(mj):
     for compiled in (True, False):
         ctrl = build_controller(setup)
         plant = make_plant(setup, ctrl if compiled else OracleController.of(ctrl))
-        assert not plant.fused  # the network runs on the step-by-step path
+        assert plant.fused == compiled  # the oracle's law runs on the step-by-step path
         runs.append(simulate(setup, plant=plant, progress=False).timeseries)
     a, b = runs
     np.testing.assert_allclose(a.pose, b.pose, rtol=0, atol=1e-8)

@@ -25,7 +25,8 @@ from typing import TypedDict
 
 import numpy as np
 
-from ..kernels.records import Channels, Delivered, Mailbox
+from ..kernels.loop_layout import Net
+from ..kernels.records import Channels, Delivered, Law, Mailbox
 from .network_events import (
     Fault,
     FaultTable,
@@ -95,8 +96,8 @@ class Network:
         self.size = m
         # Channel c = 2 k + end of link k = (i, j): end 0 carries j -> i (held by i),
         # end 1 carries i -> j (held by j), the order of message_age's last axis.
-        self.receiver = np.stack([links[:, 0], links[:, 1]], axis=1).ravel()
-        self.sender = np.stack([links[:, 1], links[:, 0]], axis=1).ravel()
+        self.receiver = np.stack([links[:, 0], links[:, 1]], axis=1).ravel().astype(np.int64)
+        self.sender = np.stack([links[:, 1], links[:, 0]], axis=1).ravel().astype(np.int64)
         self._link_of = np.repeat(np.arange(e), 2)
         self._delay = np.asarray(spec.delays, float).reshape(e * 2)
         # CSR of the union graph: row j lists the channels robot j receives on, by sender.
@@ -178,6 +179,25 @@ class Network:
             "robot_active": self.robot_active.copy(),
         }
 
+    def _draw(self, k: int, t: float):
+        """The random draws and the faults of instant k (t = k control_dt): the links up
+        (e,) bool, the robots removed (None without faults), the channels up, the messages
+        sent, those lost and their arrival times (c,). Independent of the robots' state,
+        so a block's worth can be drawn ahead (:meth:`plan`), in this order."""
+        spec, faults = self.spec, self.faults
+        up = self._links.active(k)
+        removed = faults.removed(k) if spec.faults else None
+        if removed is not None:
+            if removed.any():
+                up &= ~(removed[spec.links[:, 0]] | removed[spec.links[:, 1]])
+        ch_up = up[self._link_of]
+        sending = ch_up & faults.broadcasting(k)[self.sender] if spec.faults else ch_up
+        lost = self._loss.lost(sending)
+        arrive = t + self._delay
+        if spec.jitter > 0:
+            arrive = arrive + spec.jitter * self._jitter_rng.random(len(arrive))
+        return up, removed, ch_up, sending, lost, arrive
+
     def exchange(self, t: float, s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Send the broadcasts ``s`` (m, width) of instant t, deliver what has arrived by t,
         and return what the law (20)-(21) combines: per CSR entry the held value (nnz,
@@ -190,17 +210,7 @@ class Network:
             raise ValueError(f"network stepped at period {k} after period {self._k}")
         self._k = k
         faults = self.faults
-        up = self._links.active(k)
-        removed = faults.removed(k) if spec.faults else None
-        if removed is not None:
-            if removed.any():
-                up &= ~(removed[spec.links[:, 0]] | removed[spec.links[:, 1]])
-        ch_up = up[self._link_of]
-        sending = ch_up & faults.broadcasting(k)[self.sender] if spec.faults else ch_up
-        lost = self._loss.lost(sending)
-        arrive = t + self._delay
-        if spec.jitter > 0:
-            arrive = arrive + spec.jitter * self._jitter_rng.random(len(arrive))
+        up, removed, ch_up, sending, lost, arrive = self._draw(k, t)
         self._sent += int(sending.sum())
         self._lost += int(lost.sum())
         # Store, deliver (newest by send time wins) and weigh, compiled (kernels.network;
@@ -228,6 +238,79 @@ class Network:
         self._periods += 1
         self._up_periods += up
         return held.copy(), weights.copy(), degree.copy()
+
+    def block_record(self, law: Law, rows: int) -> Net:
+        """The network as the MuJoCo plant's compiled loop runs it
+        (:class:`coopmj.kernels.loop_layout.Net`): this network's delivery records, ``law``
+        with its CSR, and room for the inputs of ``rows`` instants, which :meth:`plan`
+        fills and :meth:`settle` accounts for."""
+        m, c, e = self.size, len(self.sender), len(self.spec.links)
+        cols = np.arange(self.indptr[-1], dtype=np.int64)
+        self._net = Net(
+            on=True,
+            channels=self._channels,
+            box=self._mailbox,
+            out=self._out,
+            law=law._replace(
+                degree=self._out.degree, indptr=self.indptr, cols=cols, weights=self._out.weights
+            ),
+            first=np.zeros(1, dtype=np.int64),
+            last=np.full(1, -1, dtype=np.int64),
+            live=np.zeros((rows, c), dtype=bool),
+            arrive=np.zeros((rows, c)),
+            channel_up=np.zeros((rows, c), dtype=bool),
+            link_up=np.zeros((rows, e)),
+            halted=np.zeros((rows, m), dtype=bool),
+            parked=np.zeros((rows, m), dtype=bool),
+            active=np.ones((rows, m)),
+        )
+        self._planned = np.zeros((rows, 2), dtype=np.int64)  # sent, lost per row
+        return self._net
+
+    def plan(self, k0: int, n: int, dt: float) -> None:
+        """Draw the inputs of instants k0 .. k0 + n - 1 (t = k dt) into the rows of the block
+        record (:meth:`block_record`), exactly as :meth:`exchange` would draw them one
+        instant at a time."""
+        net = self._net
+        if k0 <= self._k:
+            raise ValueError(f"network stepped at period {k0} after period {self._k}")
+        if n > len(net.live):
+            raise ValueError(f"{n} periods planned, room for {len(net.live)}")
+        net.first[0] = k0
+        for i in range(n):
+            k = k0 + i
+            up, removed, ch_up, sending, lost, arrive = self._draw(k, k * dt)
+            net.live[i] = sending & ~lost
+            net.arrive[i] = arrive
+            net.channel_up[i] = ch_up
+            net.link_up[i] = up
+            if removed is not None:
+                net.halted[i] = self.faults.halted(k)
+                net.parked[i] = removed
+                net.active[i] = self.faults.active(k)
+            self._planned[i] = int(sending.sum()), int(lost.sum())
+
+    def settle(self) -> None:
+        """Account for the instants the compiled loop delivered since :meth:`plan` (up to
+        its ``last``): the totals and the state of the last one, as :meth:`exchange` leaves
+        them."""
+        net = self._net
+        done = int(net.last[0]) - int(net.first[0]) + 1
+        if done <= 0 or int(net.last[0]) <= self._k:
+            return
+        self._k = int(net.last[0])
+        self._sent += int(self._planned[:done, 0].sum())
+        self._lost += int(self._planned[:done, 1].sum())
+        self._periods += done
+        self._up_periods += net.link_up[:done].sum(axis=0)
+        row = done - 1
+        age = self._out.age
+        self.link_active = net.link_up[row].copy()
+        self.message_age = np.where(np.isfinite(age), age, np.nan).reshape(-1, 2)
+        if self.spec.faults:
+            self.robot_active = net.active[row].copy()
+            self.halted = net.halted[row].copy()
+            self.parked = net.parked[row].copy()
 
     def metrics(self) -> NetworkMetrics:
         """Totals over the run: messages sent and the fraction lost, the age of the

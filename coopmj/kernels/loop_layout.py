@@ -21,7 +21,21 @@ from typing import Annotated, NamedTuple
 
 import numpy as np
 
-from .records import C16_2, C16_3, F8_1, F8_2, F8_3, I8_1, I8_2, Array
+from .records import (
+    B1_2,
+    C16_2,
+    C16_3,
+    F8_1,
+    F8_2,
+    F8_3,
+    I8_1,
+    I8_2,
+    Array,
+    Channels,
+    Delivered,
+    Law,
+    Mailbox,
+)
 
 I4_1 = Annotated[np.ndarray, Array("int32", 1)]
 I4_1A = Annotated[np.ndarray, Array("int32", 1, "A")]  # a strided view of MjData's structs
@@ -127,6 +141,10 @@ class Taken(NamedTuple):
     """(k, m, layout.WIDTH) the law's outputs."""
     s: C16_3
     """(k, m, 2) complex: the broadcasts."""
+    net: F8_2
+    """(k, :func:`net_record_width`) the network model's per-sample record, packed: links
+    up (e), message ages (e, 2; NaN: none yet), messages received (m), robots active (m);
+    (0, 0) without a network model."""
 
 
 class History(NamedTuple):
@@ -169,3 +187,56 @@ class MjViews(NamedTuple):
     arena_layout: I8_1
     """(5,) int: the arena's address and size, sizeof(mjContact), and the byte offsets of
     its ``geom`` and ``pos``."""
+
+
+def net_record_width(links: int, robots: int) -> int:
+    """Columns of a sample's packed network record (:attr:`Taken.net`)."""
+    return 3 * links + 2 * robots
+
+
+class Net(NamedTuple):
+    """The network model (:mod:`coopmj.control.network`) as :func:`.mujoco_loop.control_period`
+    runs it: the delivery's records (:func:`.network.deliver`), the law with the network's
+    CSR, and the inputs of the periods ahead, drawn before the block in Python (every random
+    process of the network and the fault schedule is independent of the robots' state):
+    row ``k - first[0]`` is instant k's. Without a network model, ``on`` is False and the
+    arrays are empty."""
+
+    on: bool
+    channels: Channels
+    box: Mailbox
+    out: Delivered
+    law: Law
+    """The law whose degree and weights are ``out``'s (updated in place by the delivery),
+    with the CSR of the network's entries (``cols`` = arange)."""
+    first: I8_1
+    """(1,) int: the instant of row 0."""
+    last: I8_1
+    """(1,) int: the last instant delivered (updated in place)."""
+    live: B1_2
+    """(rows, c) bool: messages sent and not lost, per channel."""
+    arrive: F8_2
+    """(rows, c) their arrival times."""
+    channel_up: B1_2
+    """(rows, c) bool: the channels' links up."""
+    link_up: F8_2
+    """(rows, e) the links up (0/1), as recorded."""
+    halted: B1_2
+    """(rows, m) bool: robots without torque or adaptation (stop_moving, remove)."""
+    parked: B1_2
+    """(rows, m) bool: robots braked to rest (remove)."""
+    active: F8_2
+    """(rows, m) robots without a fault (0/1), as recorded."""
+
+
+def no_net(law: Law) -> Net:
+    """The :class:`Net` record of a run without a network model (``on`` False)."""
+    i8, f8, b1 = np.zeros(0, np.int64), np.zeros(0), np.zeros((0, 0), dtype=bool)
+    f8_2 = np.zeros((0, 0))
+    channels = Channels(i8, i8, i8, i8, f8, 0.0, 0.0)
+    box = Mailbox(
+        f8_2, f8_2, np.zeros((0, 0, 0), complex), b1, f8, np.zeros((0, 0), complex), f8, f8
+    )
+    out = Delivered(np.zeros((0, 0), complex), f8, f8, f8)
+    one = np.zeros(1, np.int64)
+    return Net(False, channels, box, out, law, one, one.copy(), b1, f8_2, b1, f8_2, b1, b1, f8_2)

@@ -58,8 +58,10 @@ from .loop_layout import (  # noqa: F401 (the layout, also read from here by the
     History,
     LoopArgs,
     MjViews,
+    Net,
     Taken,
 )
+from .network import deliver
 from .records import F8_1, F8_2, F8_3, Law
 
 
@@ -268,6 +270,53 @@ def measure(state, noise, pose_out, nu_out):
 
 
 @kernel
+def apply_faults(row, net, law, nu, out, state):
+    """The network model's faults at row ``row`` of ``net``'s inputs on the law's outputs
+    ``out`` (m, layout.WIDTH), as :meth:`coopmj.control.controller.CooperativeController.apply_faults`
+    applies them: a halted robot gets no wheel torque and does not adapt (nor does its
+    creep estimate: its rate in ``state`` is zeroed); a parked one is braked by the
+    fixed-gain velocity loop F = -K nu on its true velocity ``nu`` (m, 2), turned into
+    wheel torques by Bbar^-1."""
+    halted, parked = net.halted[row], net.parked[row]
+    for j in range(halted.shape[0]):
+        if not halted[j]:
+            continue
+        for i in range(2):
+            out[j, layout.TAU + i] = 0.0
+            out[j, layout.A_HAT_DOT + i] = 0.0
+        state[j, CREEP + 1] = 0.0
+        if parked[j]:
+            fv = -law.K1 * (nu[j, 0] - 0.0)
+            fw = -law.K2 * (nu[j, 1] - 0.0)
+            R, L = law.R[j], law.L[j]
+            out[j, layout.TAU] = R * (0.5 * fv + fw / (2 * L))
+            out[j, layout.TAU + 1] = R * (0.5 * fv - fw / (2 * L))
+
+
+@kernel
+def record_net(net, row, target):
+    """The network's per-sample record after instant ``row`` of ``net``'s inputs, packed
+    into ``target`` (:attr:`.loop_layout.Taken.net`): links up, message ages per channel
+    (NaN: none yet), messages received, robots active."""
+    link_up, age = net.link_up[row], net.out.age
+    e, i = link_up.shape[0], 0
+    for c in range(e):
+        target[i] = link_up[c]
+        i += 1
+    for c in range(age.shape[0]):
+        target[i] = age[c] if math.isfinite(age[c]) else math.nan
+        i += 1
+    received = net.box.received
+    for j in range(received.shape[0]):
+        target[i] = received[j]
+        i += 1
+    active = net.active[row]
+    for j in range(active.shape[0]):
+        target[i] = active[j]
+        i += 1
+
+
+@kernel
 def control_period(
     ncon: int,
     contact_geom: I4_2A,
@@ -278,6 +327,7 @@ def control_period(
     loop: LoopArgs,
     law: Law,
     history: History,
+    net: Net,
 ) -> bool:
     """End one control period and start the next at instant ``k`` (t = k ``loop.dt``), law
     (13)-(14) or, with ``history``'s delays, (20)-(21) under (18)-(19): :func:`observe`;
@@ -287,14 +337,18 @@ def control_period(
     ``ref``) on the measured state (:func:`measure`: the state plus ``noise``; the state
     buffer keeps the true one) into ``loop.out`` and ``loop.s``: its own terms
     (:func:`.law.local_terms`), the broadcasts as received (with delays, read from the
-    history at t: :func:`.history.received`), :func:`.law.finish_law`, and with delays the
-    new broadcasts stored at t (:func:`.history.push`); :func:`hold` at
-    ``law.torque_limit``. Returns False as soon as the state or the torques are not finite
+    history at t: :func:`.history.received`; with the network model, ``net.on``, the
+    values each robot holds after :func:`.network.deliver` of instant k's messages, whose
+    random inputs were drawn ahead, and ``net.law``'s per-entry weights),
+    :func:`.law.finish_law`, with delays the new broadcasts stored at t
+    (:func:`.history.push`), with the network model its faults (:func:`apply_faults`);
+    :func:`hold` at ``law.torque_limit``. Returns False as soon as the state or the torques are not finite
     or MuJoCo has warned (see :func:`observe`), or if the history had no room (the caller
     makes room first: :meth:`coopmj.control.delay.MessageHistory.make_room`).
 
     Arguments: :data:`.loop_layout.PER_CALL`, then the plant's :class:`.loop_layout.LoopArgs`,
-    the law's :class:`.records.Law` and the delay history's :class:`.loop_layout.History`."""
+    the law's :class:`.records.Law`, the delay history's :class:`.loop_layout.History` and
+    the network model's :class:`.loop_layout.Net`."""
     if not observe(ncon, contact_geom, contact_pos, loop):
         return False
     state, out, s = loop.state, loop.out, loop.s
@@ -309,7 +363,15 @@ def control_period(
     q3, delta = np.empty(m, np.complex128), np.empty(m, np.complex128)
     z = np.empty((m, 3), np.complex128)
     local_terms(pose, nu, creep, ref, law, q3, z, delta, s)
-    if history.delays.shape[0] == 0:
+    if net.on:
+        row = k - net.first[0]
+        slots = net.box.slot_sent.shape[0]
+        live, arrive, up = net.live[row], net.arrive[row], net.channel_up[row]
+        deliver(k * loop.dt, k % slots, live, arrive, s, up, net.channels, net.box, net.out)
+        net.last[0] = k
+        finish_law(nu, a_hat, creep, ref, net.law, q3, z, delta, s, net.out.held, out)
+        apply_faults(row, net, law, state[:, NU : NU + 2], out, state)
+    elif history.delays.shape[0] == 0:
         finish_law(nu, a_hat, creep, ref, law, q3, z, delta, s, s, out)
     else:
         t = k * loop.dt
@@ -370,6 +432,7 @@ def run_periods(
     loop: LoopArgs,
     law: Law,
     history: History,
+    net: Net,
 ) -> tuple[int, int, int]:
     """``n`` whole control periods after the ``k`` run so far, physics included: for
     period i, ``mj.step[3]`` calls of ``mj_step`` through the C API (:func:`call_c`;
@@ -390,8 +453,10 @@ def run_periods(
     Samples are taken in the loop too, as the plant's ``snapshot`` takes them
     (:class:`.loop_layout.Taken`): after period ``taken.marks[j]`` (counted from 1,
     non-decreasing) the loop's ``state``, ``out`` and ``s`` are copied into row j of
-    ``taken.state``, ``taken.out`` and ``taken.s``, and the contact column is cleared
-    (contacts are reported per sample).
+    ``taken.state``, ``taken.out`` and ``taken.s`` (with the network model, its record
+    into ``taken.net``: :func:`record_net`), and the contact column is cleared (contacts
+    are reported per sample). With the network model, ``net``'s rows hold the block's
+    inputs from instant k + 1 on.
 
     Returns (periods whose physics ran, status ``BLOCK_*``, samples taken); on a failure
     the last period run is the one that failed, as when a failed control period follows its
@@ -429,12 +494,15 @@ def run_periods(
             loop,
             law,
             history,
+            net,
         ):
             return i + 1, BLOCK_DIVERGED, count
         while count < marks.shape[0] and marks[count] == i + 1:
             copy_into(taken.state[count], state)
             copy_into(taken.out[count], out)
             copy_into(taken.s[count], s)
+            if net.on:
+                record_net(net, k + i + 1 - net.first[0], taken.net[count])
             state[:, CONTACT] = 0.0
             count += 1
     return n, BLOCK_DONE, count

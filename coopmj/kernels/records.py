@@ -48,6 +48,8 @@ I8_1 = Annotated[np.ndarray, Array("int64", 1)]
 I8_2 = Annotated[np.ndarray, Array("int64", 2)]
 C16_2 = Annotated[np.ndarray, Array("complex128", 2)]
 C16_3 = Annotated[np.ndarray, Array("complex128", 3)]
+B1_1 = Annotated[np.ndarray, Array("bool", 1)]
+B1_2 = Annotated[np.ndarray, Array("bool", 2)]
 
 
 KNEE = 0.8
@@ -131,15 +133,15 @@ class Channels(NamedTuple):
     """The network's fixed layout: one channel per directed link (sender -> receiver), and
     the law's CSR entries (row j: the channels robot j receives on)."""
 
-    sender: np.ndarray
+    sender: I8_1
     """(c,) int: each channel's sending robot."""
-    receiver: np.ndarray
+    receiver: I8_1
     """(c,) int: its receiving robot."""
-    entry_channel: np.ndarray
+    entry_channel: I8_1
     """(nnz,) int: the channel of each CSR entry."""
-    entry_row: np.ndarray
+    entry_row: I8_1
     """(nnz,) int: the receiving robot of each CSR entry."""
-    entry_weight: np.ndarray
+    entry_weight: F8_1
     """(nnz,) the graph's weight a_ij of each entry."""
     tol: float
     """Time tolerance of a due message [s]."""
@@ -151,32 +153,32 @@ class Mailbox(NamedTuple):
     """What is in flight (one slot per control instant a message can stay in the air) and
     what each channel holds; updated in place."""
 
-    slot_sent: np.ndarray
+    slot_sent: F8_2
     """(q, c) send times."""
-    slot_arrive: np.ndarray
+    slot_arrive: F8_2
     """(q, c) arrival times."""
-    slot_value: np.ndarray
+    slot_value: C16_3
     """(q, c, width) complex: the broadcasts in flight."""
-    slot_live: np.ndarray
+    slot_live: B1_2
     """(q, c) bool: still in flight."""
-    held_sent: np.ndarray
+    held_sent: F8_1
     """(c,) send time of the message each channel holds (-inf: none yet)."""
-    held_value: np.ndarray
+    held_value: C16_2
     """(c, width) complex: that message."""
-    received: np.ndarray
+    received: F8_1
     """(m,) messages received by each robot so far."""
-    stats: np.ndarray
+    stats: F8_1
     """(3,) sum, count and max of the ages of the channels the law combined."""
 
 
 class Delivered(NamedTuple):
     """What the law (20)-(21) combines at one instant, written by :func:`deliver`."""
 
-    held: np.ndarray
+    held: C16_2
     """(nnz, width) complex: the held value of each CSR entry."""
-    weights: np.ndarray
+    weights: F8_1
     """(nnz,) its weight (0 where the link contributes nothing)."""
-    degree: np.ndarray
+    degree: F8_1
     """(m,) each robot's weighted degree over the contributing links."""
-    age: np.ndarray
+    age: F8_1
     """(c,) the held message's age per channel (inf: none yet)."""

@@ -10,12 +10,15 @@ The true masses and inertias exist only inside the compiled model.
 
 Between two physics calls the loop makes one compiled call
 (:func:`coopmj.kernels.mujoco_loop.control_period`; compiled at install, or by numba: :mod:`coopmj.aot`)
-whenever the controller's law is compiled and it has no network model: with sensor noise
-(drawn in Python ahead of the periods, the same numbers in the same order as drawn period
-by period) and with constant delays (the history's buffers read and appended to in that
-call) too. Otherwise (the network model, whose messages are stepped from Python, or a law
-without compiled kernels) the same steps run one by one from Python; the tests check both
-paths agree.
+whenever the controller's law is compiled: with sensor noise (drawn in Python ahead of the
+periods, the same numbers in the same order as drawn period by period), with constant
+delays (the history's buffers read and appended to in that call) and with the network
+model (its link states, losses, jitter and faults, which do not depend on the robots'
+state, drawn ahead of the periods in the order :meth:`..control.network.Network.exchange`
+draws them, :meth:`..control.network.Network.plan`; the delivery, the law with the held
+values and the faults' torques in that call) too. Otherwise (a law without compiled
+kernels, or ``cfg.fused`` off) the same steps run one by one from Python; the tests check
+both paths agree.
 
 With that call, whole blocks of periods up to the time the plant is advanced to run in one
 compiled call that also steps MuJoCo, through its C API (:func:`coopmj.kernels.mujoco_loop.run_periods`,
@@ -52,6 +55,8 @@ from ..kernels.loop_layout import (
     LoopArgs,
     MjViews,
     Taken,
+    net_record_width,
+    no_net,
 )
 from . import mujoco_c
 from .base import LoopController, PlantMetrics, Samples, SimulationDiverged, Snapshot
@@ -246,10 +251,10 @@ class MujocoPlant:
             out=self._out,
             s=self._broadcast,
         )
-        # The compiled loop serves every controller with a compiled law but the network
-        # model's, whose messages are stepped from Python.
+        # The compiled loop serves every controller with a compiled law, the network
+        # model's too (its random inputs drawn ahead of each block: Network.plan).
         law = controller.law
-        self.fused = cfg.fused and law is not None and controller.network is None
+        self.fused = cfg.fused and law is not None
         self._history = controller.history
         # A period's and a block's noise when there is none.
         self._quiet, self._quiet_block = np.zeros((0, NOISE_WIDTH)), np.zeros((0, m, NOISE_WIDTH))
@@ -259,7 +264,12 @@ class MujocoPlant:
             self.kernels_compiled_ahead = kernels.compiled
             """Whether the loop runs the kernels compiled at install (else numba's JIT)."""
             # control_period's records after the per-period arguments (loop_layout.PER_CALL).
-            self._period_args: tuple = (loop, law, self._history_record(m))
+            net = (
+                no_net(law)
+                if self._network is None
+                else self._network.block_record(law, _REFERENCE_BLOCK)
+            )
+            self._period_args: tuple = (loop, law, self._history_record(m), net)
             self._control_period = kernels.control_period.bind(self._period_args)
         else:
             # The period's steps one by one from Python, with numba's kernels.
@@ -286,6 +296,11 @@ class MujocoPlant:
             np.zeros((0, m, STATE_WIDTH)),
             np.zeros((0, m, WIDTH)),
             np.zeros((0, m, 2), complex),
+            np.zeros((0, 0)),
+        )
+        # A sample's packed network record (Taken.net): its width, 0 without one.
+        self._net_width = (
+            0 if self._network is None else net_record_width(len(self._network.links), m)
         )
 
         # The first instant: read, evaluate, hold (out is still zero: nothing to integrate,
@@ -317,10 +332,10 @@ class MujocoPlant:
             return np.iinfo(np.int64).max
         h.make_room(t)
         times, values, count = h.buffers()
-        loop, law, record = self._period_args
+        loop, law, record, net = self._period_args
         if times is not record.times or values is not record.values:
             record = record._replace(times=times, values=values)
-            self._period_args = (loop, law, record)
+            self._period_args = (loop, law, record, net)
             self._control_period = self._kernels.control_period.bind(self._period_args)
             if self.compiled_physics:
                 self._run_periods = self._kernels.run_periods.bind(
@@ -398,9 +413,16 @@ class MujocoPlant:
             k = self._k
             self._make_room(self.time)
             noise = self._noise_draws(1)[0] if self._noise.active else self._quiet
-            return self._control_period(
+            if self._network is None:
+                return self._control_period(
+                    self.data.ncon, contact.geom, contact.pos, self._reference(k), k, noise
+                )
+            self._network.plan(k, 1, self._dt)
+            ok = self._control_period(
                 self.data.ncon, contact.geom, contact.pos, self._reference(k), k, noise
             )
+            self._network.settle()
+            return ok
         if not self._observe(self.data.ncon, contact.geom, contact.pos):
             return False
         self._integrate_estimates(
@@ -484,7 +506,11 @@ class MujocoPlant:
             min(k_end - self._k, len(self._references) - first, self._next_event - self._k, room)
         )
         noise = self._noise_draws(n)
+        if self._network is not None:
+            self._network.plan(self._k + 1, n, self._dt)
         ran, status, count = self._run_periods(n, self._references, first, self._k, noise, taken)
+        if self._network is not None:
+            self._network.settle()
         self._k += ran
         if status == BLOCK_LAYOUT:
             raise RuntimeError(
@@ -523,8 +549,9 @@ class MujocoPlant:
             taken_state = np.empty((n, m, STATE_WIDTH))
             taken_out = np.empty((n, m, WIDTH))
             taken_s = np.empty((n, m, 2), complex)
+            taken_net = np.empty((n, self._net_width) if self._net_width else (0, 0))
             at = ks[i:j]
-            buffers = Taken(at - self._k, taken_state, taken_out, taken_s)
+            buffers = Taken(at - self._k, taken_state, taken_out, taken_s, taken_net)
             taken, ok = self._run_block(int(at[-1]) if j > i else last, buffers)
             if taken:
                 yield self._samples(at * self._dt, *buffers[1:], taken)
@@ -532,13 +559,20 @@ class MujocoPlant:
                 self._unstable("non-finite state or torque")
             i += taken
 
-    def _samples(self, t, state, out, s, n: int) -> Samples:
+    def _samples(self, t, state, out, s, net, n: int) -> Samples:
         """The first n samples of a block's buffers, as views (each block has its own)."""
         t, state = t[:n], state[:n]
         pose, nu, a_hat, tau, slip, saturated, contact = (
             state[(slice(None), *v)] for v in self._views
         )
         extras = {"wheel_slip": slip, "saturated": saturated, "floor_contact": contact}
+        if self._network is not None:
+            e, m = len(self._network.links), state.shape[1]
+            net = net[:n]
+            extras["link_active"] = net[:, :e]
+            extras["message_age"] = net[:, e : 3 * e].reshape(n, e, 2)
+            extras["messages_received"] = net[:, 3 * e : 3 * e + m]
+            extras["robot_active"] = net[:, 3 * e + m :]
         if self._creep:
             extras["creep_estimate"] = state[:, :, CREEP]
         return Samples(t, pose, nu, a_hat, ControlOutput(out[:n], s[:n]), tau, self._params, extras)
