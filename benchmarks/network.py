@@ -1,10 +1,10 @@
 """What the network model (docs/network.md) costs on the main job.
 
-A run with a network model takes the MuJoCo plant's step-by-step path: one ``mj_step``
-call and one law evaluation from Python per control period, with the messages stepped in
-numpy, instead of whole blocks of periods in one compiled call. This times, in one process
-and taking turns (a shared host's speed drifts between runs minutes apart), the runner's
-loop (:func:`coopmj.sim.runner.simulate`, its ``wall_time_s``) on:
+A run with a network model takes the MuJoCo plant's compiled blocks, with the network's
+random inputs drawn in numpy ahead of each block and the delivery, the law on the held
+values and the faults in the compiled loop. This times, in one process and taking turns
+(a shared host's speed drifts between runs minutes apart), the runner's loop
+(:func:`coopmj.sim.runner.simulate`, its ``wall_time_s``) on:
 
 - ``fused``: scenarios/mujoco_circle.yaml as shipped (compiled blocks, physics included);
 - ``step``: the same on the step-by-step path without a network (``fused: False``), which
