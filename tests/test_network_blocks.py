@@ -17,10 +17,10 @@ from .conftest import eventful_network
 TIMING = {"wall_time_s", "real_time_factor"}
 
 
-def _plant(setup, fused: bool):
-    cfg = dataclasses.replace(setup.plant, fused=fused)
+def _plant(setup, fused: bool, blocks: bool = True):
+    cfg = dataclasses.replace(setup.plant, fused=fused, compiled_physics=blocks)
     plant = make_plant(dataclasses.replace(setup, plant=cfg), build_controller(setup))
-    assert plant.fused == fused and plant.compiled_physics == fused
+    assert plant.fused == fused and plant.compiled_physics == (fused and blocks)
     return plant
 
 
@@ -41,20 +41,21 @@ def _joined(blocks) -> dict:
 def test_a_network_run_in_blocks_is_the_step_by_step_run(mj):
     """Every recorded series (the network's included), the engine's final state and every
     metric but the wall time, with loss, jitter, random link failures, a maximum age and
-    faults that stop a broadcast, a robot's motion and remove one."""
+    faults that stop a broadcast, a robot's motion and remove one; also with the compiled
+    control period called period by period (mj_step from Python)."""
     setup = build(load_scenario(eventful_network(mj)))
     assert setup.network is not None
-    plants = _plant(setup, True), _plant(setup, False)
-    a, b = (simulate(setup, plant=p, progress=False) for p in plants)
-    assert a.diverged is None and b.diverged is None
-    series = zip(a.timeseries.arrays().items(), b.timeseries.arrays().values(), strict=True)
-    for (name, x), y in series:
-        np.testing.assert_array_equal(x, y, err_msg=name)
-    for p in plants[1:]:
+    plants = _plant(setup, True), _plant(setup, True, blocks=False), _plant(setup, False)
+    a, *others = (simulate(setup, plant=p, progress=False) for p in plants)
+    assert a.diverged is None
+    same = {k: v for k, v in a.metrics.items() if k not in TIMING}
+    for b, p in zip(others, plants[1:], strict=True):
+        series = zip(a.timeseries.arrays().items(), b.timeseries.arrays().values(), strict=True)
+        for (name, x), y in series:
+            np.testing.assert_array_equal(x, y, err_msg=name)
         np.testing.assert_array_equal(plants[0].data.qpos, p.data.qpos)
         np.testing.assert_array_equal(plants[0].data.qvel, p.data.qvel)
-    same = {k: v for k, v in a.metrics.items() if k not in TIMING}
-    assert same == {k: v for k, v in b.metrics.items() if k not in TIMING}
+        assert same == {k: v for k, v in b.metrics.items() if k not in TIMING}
     assert a.metrics["robots_active_final"] == 1.0  # of 4: three faults
     assert 0 < a.metrics["network_message_loss_fraction"] < 1
     assert a.metrics["network_link_uptime_fraction"] < 1
@@ -88,3 +89,19 @@ def test_blocks_cut_at_random_times_give_the_same_network_run(mj):
     np.testing.assert_array_equal(blocked.data.qpos, stepped.data.qpos)
     np.testing.assert_array_equal(blocked.data.qvel, stepped.data.qvel)
     assert blocked.metrics() == stepped.metrics()
+
+
+def test_blocks_end_where_the_drawn_network_inputs_do(mj, monkeypatch):
+    """A network's inputs drawn ahead are capped in bytes (a dense graph of many robots):
+    blocks then end every few periods, and the run is the same."""
+    from coopmj.plants import mujoco_plant
+
+    setup = build(load_scenario(eventful_network(mj)))
+    a = simulate(setup, plant=_plant(setup, True), progress=False)
+    monkeypatch.setattr(mujoco_plant, "_NETWORK_BLOCK_BYTES", 1)
+    capped = _plant(setup, True)
+    assert capped._net_rows == 1
+    b = simulate(setup, plant=capped, progress=False)
+    series = zip(a.timeseries.arrays().items(), b.timeseries.arrays().values(), strict=True)
+    for (name, x), y in series:
+        np.testing.assert_array_equal(x, y, err_msg=name)

@@ -78,6 +78,12 @@ _SAMPLE_BLOCK_BYTES = 4 << 20
 copied them, so for 500 robots a whole block of references (128 samples, 22 MB) would
 have added twice that to a run's peak memory, for nothing (the call costs microseconds)."""
 
+_NETWORK_BLOCK_BYTES = 4 << 20
+"""At most this many bytes of the network model's inputs drawn ahead of a block (at least
+one period's; at most :data:`_REFERENCE_BLOCK` periods): a dense graph of many robots has
+hundreds of thousands of channels, whose inputs for a whole block of references would
+take a gigabyte. Blocks end where the drawn inputs do."""
+
 
 def motor_back_emf(model: mujoco.MjModel, index, cfg: MujocoPlantCfg) -> float:
     """The motors' back-EMF constant k = torque_limit / no_load_speed [N m s] (0 without a
@@ -256,6 +262,12 @@ class MujocoPlant:
         law = controller.law
         self.fused = cfg.fused and law is not None
         self._history = controller.history
+        # Periods whose network inputs are drawn ahead of a block (unbounded without one).
+        self._net_rows = np.iinfo(np.int64).max
+        if self._network is not None:
+            c, e = len(self._network.sender), len(self._network.links)
+            per_period = 10 * c + 8 * e + 10 * m  # Net's live, arrive, channel_up, ...
+            self._net_rows = int(min(_REFERENCE_BLOCK, max(1, _NETWORK_BLOCK_BYTES // per_period)))
         # A period's and a block's noise when there is none.
         self._quiet, self._quiet_block = np.zeros((0, NOISE_WIDTH)), np.zeros((0, m, NOISE_WIDTH))
         if self.fused and law is not None:
@@ -267,7 +279,7 @@ class MujocoPlant:
             net = (
                 no_net(law)
                 if self._network is None
-                else self._network.block_record(law, _REFERENCE_BLOCK)
+                else self._network.block_record(law, self._net_rows)
             )
             self._period_args: tuple = (loop, law, self._history_record(m), net)
             self._control_period = kernels.control_period.bind(self._period_args)
@@ -503,7 +515,13 @@ class MujocoPlant:
         first = self._k + 1 - self._reference_k0
         room = self._make_room((self._k + 1) * self._dt)
         n = int(
-            min(k_end - self._k, len(self._references) - first, self._next_event - self._k, room)
+            min(
+                k_end - self._k,
+                len(self._references) - first,
+                self._next_event - self._k,
+                room,
+                self._net_rows,
+            )
         )
         noise = self._noise_draws(n)
         if self._network is not None:
