@@ -1,7 +1,7 @@
-"""Compiled delivery of the network model (numba): what :meth:`coopmj.control.network.Network.exchange`
-does once per control instant after its random draws, in one call instead of some forty
-small numpy operations (about 200 us for a ring of five, a third of a control period's
-physics). Its records are :class:`.records.Channels`, :class:`.records.Mailbox` and
+"""Compiled delivery of the network model (numba): what happens to the messages at one
+control instant once its random draws are made (:meth:`coopmj.control.network.Network`
+draws them, a block of periods ahead in the MuJoCo loop, :func:`.mujoco_loop.control_period`
+delivers them). Its records are :class:`.records.Channels`, :class:`.records.Mailbox` and
 :class:`.records.Delivered`.
 """
 
