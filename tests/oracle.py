@@ -267,12 +267,13 @@ def evaluate(
             p.k,
             ctrl.creep.gain,
         )
-        rate = project_rate(theta, rate, ctrl._creep_box)
+        box = np.array([[-ctrl.creep.limit, ctrl.creep.limit]])  # theta_hat's projection
+        rate = project_rate(theta, rate, box)
         theta_hat = theta + 1j * _H * rate
     z = tracking_errors(qc, qdc, w1, p.k, theta_hat)
     if ctrl.creep is not None:
         theta_hat_dot = project_rate(
-            theta, creep_rate(z, w1, p.k, ctrl.creep.gain), ctrl._creep_box
+            theta, creep_rate(z, w1, p.k, ctrl.creep.gain), box
         )  # real part: ``rate``; imaginary: h theta_hat''
         ctrl._creep_pending = (theta, rate, t)
     delta = coupling(qc, z, w1, p.k)

@@ -157,7 +157,6 @@ class CooperativeController:
         self._directional = cfg.adapt_when_saturated == "directional"
         self.creep = cfg.creep_adaptation
         limit = math.inf if self.creep is None else self.creep.limit
-        self._creep_box = np.array([[-limit, limit]])  # projection of theta_hat (one row)
         # theta_hat and its rate at the last commit, and that instant (docs/creep.md)
         self._creep_state = (np.zeros(m), np.zeros(m), 0.0)
         self._creep_pending = self._creep_state
@@ -198,11 +197,6 @@ class CooperativeController:
             weights=csr.data.astype(float),
         )
         """The law's constants as the kernels of :mod:`coopmj.kernels.law` take them."""
-
-    @cached_property
-    def _entry_cols(self) -> np.ndarray:
-        assert self.network is not None
-        return np.arange(self.network.indptr[-1], dtype=np.int64)
 
     @cached_property
     def _kernels(self):
@@ -258,14 +252,9 @@ class CooperativeController:
         z = np.empty((m, 3), complex)
         k.local_terms(pose, nu, creep, ref, law, q3, z, delta, s)
         if self.network is not None:
-            # Per-link values: entry k of row j is what j holds of its k-th neighbour, so
-            # the kernel reads them in order (cols = arange) with the contributing weights
-            # and the weighted degree over the links that contribute now.
             net = self.network
             held, weights, degree = net.exchange(t, s)
-            links = law._replace(
-                degree=degree, indptr=net.indptr, cols=self._entry_cols, weights=weights
-            )
+            links = net.law_on_links(law, weights, degree)
             k.finish_law(nu, a_hat, creep, ref, links, q3, z, delta, s, held, out)
         else:
             # The history's kernel: the values of history.received without numpy's

@@ -105,6 +105,8 @@ class Network:
         self.entry_channel = order
         self.indptr = np.concatenate([[0], np.cumsum(np.bincount(self.receiver, minlength=m))])
         self.entry_row = self.receiver[order]
+        # The law reads the held values entry by entry, in order (see law_on_links).
+        self.entry_cols = np.arange(len(order), dtype=np.int64)
         # In flight: one slot per control instant a message can stay in the air.
         horizon = float(self._delay.max(initial=0.0)) + spec.jitter
         q = int(math.ceil(horizon / dt + 1e-9)) + 2
@@ -239,21 +241,26 @@ class Network:
         self._up_periods += up
         return held.copy(), weights.copy(), degree.copy()
 
+    def law_on_links(self, law: Law, weights: np.ndarray, degree: np.ndarray) -> Law:
+        """``law`` combining the values each robot holds, per CSR entry (entry k of row j:
+        what j holds of its k-th neighbour, read in order) with the contributing
+        ``weights`` and the weighted ``degree`` over the links that contribute now."""
+        return law._replace(
+            degree=degree, indptr=self.indptr, cols=self.entry_cols, weights=weights
+        )
+
     def block_record(self, law: Law, rows: int) -> Net:
         """The network as the MuJoCo plant's compiled loop runs it
         (:class:`coopmj.kernels.loop_layout.Net`): this network's delivery records, ``law``
         with its CSR, and room for the inputs of ``rows`` instants, which :meth:`plan`
         fills and :meth:`settle` accounts for."""
         m, c, e = self.size, len(self.sender), len(self.spec.links)
-        cols = np.arange(self.indptr[-1], dtype=np.int64)
         self._net = Net(
             on=True,
             channels=self._channels,
             box=self._mailbox,
             out=self._out,
-            law=law._replace(
-                degree=self._out.degree, indptr=self.indptr, cols=cols, weights=self._out.weights
-            ),
+            law=self.law_on_links(law, self._out.weights, self._out.degree),
             first=np.zeros(1, dtype=np.int64),
             last=np.full(1, -1, dtype=np.int64),
             live=np.zeros((rows, c), dtype=bool),
