@@ -357,8 +357,9 @@ class MujocoPlant:
 
     def _noise_draws(self, n: int) -> np.ndarray:
         """The sensor noise of the next n periods, (n, m, NOISE_WIDTH) (no rows without
-        noise): the numbers :meth:`_measure` would draw over those periods, in its order
-        (per period the pose's (m, 3), then the velocity's (m, 2)), scaled the same."""
+        noise): per period the pose's (m, 3), then the velocity's (m, 2), scaled by the
+        noise's standard deviations; the same numbers whether drawn a period or a block at
+        a time."""
         c, m = self._noise, self._state.shape[0]
         if not c.active:
             return self._quiet_block
@@ -422,18 +423,16 @@ class MujocoPlant:
         finite, or MuJoCo has warned."""
         contact = self.data.contact  # a view of the current ncon contacts
         if self.fused:
-            k = self._k
+            k, network = self._k, self._network
             self._make_room(self.time)
             noise = self._noise_draws(1)[0] if self._noise.active else self._quiet
-            if self._network is None:
-                return self._control_period(
-                    self.data.ncon, contact.geom, contact.pos, self._reference(k), k, noise
-                )
-            self._network.plan(k, 1, self._dt)
+            if network is not None:
+                network.plan(k, 1, self._dt)
             ok = self._control_period(
                 self.data.ncon, contact.geom, contact.pos, self._reference(k), k, noise
             )
-            self._network.settle()
+            if network is not None:
+                network.settle()
             return ok
         if not self._observe(self.data.ncon, contact.geom, contact.pos):
             return False
@@ -455,14 +454,11 @@ class MujocoPlant:
 
     def _measure(self, pose: np.ndarray, nu: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """What the controller measures on the step-by-step path: the state plus this
-        period's sensor noise (the compiled loop's is :meth:`_noise_draws`)."""
-        n = self._noise
-        if not n.active:
+        period's sensor noise, drawn as the compiled loop's are (:meth:`_noise_draws`)."""
+        if not self._noise.active:
             return pose, nu
-        m = len(pose)
-        pose = pose + self._rng.normal(size=(m, 3)) * [n.position, n.position, n.heading]
-        nu = nu + self._rng.normal(size=(m, 2)) * [n.velocity, n.yaw_rate]
-        return pose, nu
+        noise = self._noise_draws(1)[0]
+        return pose + noise[:, :3], nu + noise[:, 3:]
 
     @property
     def periods(self) -> int:
