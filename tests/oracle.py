@@ -30,6 +30,7 @@ from coopmj.control.chained import (
 )
 from coopmj.control.config import GainFrame, KinematicLaw
 from coopmj.control.controller import _H, ControlOutput, CooperativeController
+from coopmj.control.delay import SOLVER_STEP_NODES, MessageHistory
 from coopmj.control.network import neighbour_sum
 from coopmj.control.wheels import velocity_loop, wheel_torques
 from coopmj.kernels.records import KNEE
@@ -282,8 +283,8 @@ def evaluate(
         held, weights, degree = ctrl.network.exchange(t, s)
         dis = degree[:, None] * s - neighbour_sum(ctrl.network.indptr, weights, held)
     else:
-        received = None if ctrl.history is None else ctrl.history.received(t, s)
-        dis = ctrl.graph.disagreement(s, received)
+        held = None if ctrl.history is None else received(ctrl.history, t, s)
+        dis = ctrl.graph.disagreement(s, held)
     eta = kinematic_law(z, s, dis, ctrl.mu, p.k, w1, w1_dot, w2, p.law, theta_hat_dot)
     nu_d = desired_velocity(qc, eta)
     if p.command_limits is not None:  # on the complex lift: nu_d' stays exact
@@ -416,3 +417,88 @@ def floor_contacts(model, data, index) -> np.ndarray:
         hub = (radial < geo.wheel_radius - tol) | (np.abs(axial) > geo.tread_half_width + tol)
         hit[index.geom_robot[g[hub]]] = True
     return hit
+
+
+# The delay history's read-out (kernels/history.py: received), laws (20)-(21).
+
+
+def received(history: MessageHistory, t: float, current: np.ndarray) -> np.ndarray:
+    """What each sender's neighbours hold at time t in ``history``: s_i(t - delta_i), shape like ``current``.
+
+    ``current`` (m, width) are the values at t itself, not yet stored; they close the
+    interpolation interval for delays shorter than the last stored step."""
+    times_all, values, count = history.buffers()
+    h, n = history.derivative_scale, int(count[0])
+    senders = np.arange(len(history.delays))
+    query = t - history.delays
+    if n == 0:
+        return current.copy()
+    times = times_all[:n]
+    # Append (t, current) virtually as the newest sample.
+    idx = np.searchsorted(times, query, side="right")  # first stored sample after query
+    past = idx < n
+    lo = np.clip(idx - 1, 0, n - 1)
+    hi = np.minimum(idx, n - 1)
+    t_lo, t_hi = times[lo], np.where(past, times[hi], t)
+    v_lo = values[lo, senders]
+    v_hi = np.where(past[:, None], values[hi, senders], current)
+    span = t_hi - t_lo
+    safe = np.where(span > 0, span, 1.0)
+    u = np.clip(np.where(span > 0, (query - t_lo) / safe, 1.0), 0.0, 1.0)[:, None]
+    dt = span[:, None]
+    x0, x1 = v_lo.real, v_hi.real
+    d0, d1 = v_lo.imag / h * dt, v_hi.imag / h * dt  # derivatives in u
+    u2, u3 = u * u, u * u * u
+    value = (
+        (2 * u3 - 3 * u2 + 1) * x0
+        + (u3 - 2 * u2 + u) * d0
+        + (-2 * u3 + 3 * u2) * x1
+        + (u3 - u2) * d1
+    )
+    slope = (
+        (6 * u2 - 6 * u) * x0
+        + (3 * u2 - 4 * u + 1) * d0
+        + (-6 * u2 + 6 * u) * x1
+        + (3 * u2 - 2 * u) * d1
+    )
+    rate = np.where(dt > 0, slope / safe[:, None], v_hi.imag / h)
+    out = value + 1j * h * rate
+    if history.step_nodes == SOLVER_STEP_NODES:
+        _inside_steps(history, query, out)
+    return out
+
+
+def _inside_steps(history: MessageHistory, query: np.ndarray, out: np.ndarray) -> None:
+    """Overwrite, in ``out``, the rows whose query falls inside the stored steps with the
+    degree-7 Hermite interpolant of the step holding it."""
+    times_all, values, count = history.buffers()
+    h, n, nodes = history.derivative_scale, int(count[0]), history.step_nodes
+    times = times_all[:n]
+    for i, tq in enumerate(query):
+        if n < 4 or not times[0] < tq <= times[n - 1]:
+            continue  # before the first sample or past the last: as the cubic reads
+        first = int(np.searchsorted(times, tq, side="left")) - 1
+        first -= first % nodes
+        x = values[first : first + 4, i]
+        out[i] = hermite7(times[first : first + 4], x.real, x.imag / h, tq, h)
+
+
+def hermite7(nodes: np.ndarray, x: np.ndarray, dx: np.ndarray, t: float, h: float) -> np.ndarray:
+    """The degree-7 polynomial through values ``x`` (4, w) and derivatives ``dx`` (4, w) at
+    a step's four ``nodes``, at time t: its value + i h its derivative (w,).
+
+    Hermite's form on the cubic Lagrange polynomials L_q of the nodes (well conditioned,
+    unlike monomials): p = sum_q [x_q (1 - 2 L_q'(t_q) (t - t_q)) + x'_q (t - t_q)] L_q^2."""
+    value, slope = np.zeros(x.shape[1:]), np.zeros(x.shape[1:])
+    for q in range(4):
+        others = [nodes[r] for r in range(4) if r != q]
+        den = np.prod([nodes[q] - o for o in others])
+        f = [t - o for o in others]
+        lag = f[0] * f[1] * f[2] / den
+        lag_slope = (f[1] * f[2] + f[0] * f[2] + f[0] * f[1]) / den
+        c = sum(1.0 / (nodes[q] - o) for o in others)  # L_q'(t_q)
+        d = t - nodes[q]
+        a = x[q] * (1 - 2 * c * d) + dx[q] * d
+        value += a * lag * lag
+        slope += (dx[q] - 2 * c * x[q]) * lag * lag + a * 2 * lag * lag_slope
+    return value + 1j * h * slope

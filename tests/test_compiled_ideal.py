@@ -23,6 +23,7 @@ from coopmj.sim.loop import build_controller, make_plant
 from coopmj.sim.runner import simulate
 
 from .oracle import OracleController
+from .oracle import received as oracle_received
 
 BOX = {"mass": [0.5, 10.0], "inertia": [0.005, 0.5]}
 VARIANTS = {
@@ -91,7 +92,7 @@ def test_compiled_history_matches_numpy(step_nodes):
         for query in (t, t + 0.004, t + 0.011, t - 0.0013):
             got = np.empty((4, 2), complex)
             received(*twin.buffers(), delays, h, step_nodes, query, current, got)
-            expected = reference.received(query, current)
+            expected = oracle_received(reference, query, current)
             np.testing.assert_allclose(got.real, expected.real, rtol=1e-12, atol=1e-12)
             np.testing.assert_allclose(got.imag / h, expected.imag / h, rtol=1e-10, atol=1e-10)
 

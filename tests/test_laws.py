@@ -12,7 +12,7 @@ from coopmj.scenario import build, load_scenario
 from coopmj.sim.runner import simulate
 
 from .motion import arc, random_state
-from .oracle import controller_class, z_dynamics
+from .oracle import controller_class, received, z_dynamics
 
 M = 5
 
@@ -233,7 +233,7 @@ def test_history_delivers_delayed_values_and_rates():
     for t in np.arange(0, 1.0001, 0.02):
         hist.push(t, signal(t))
     t_now = 1.013
-    got = hist.received(t_now, signal(t_now))
+    got = received(hist, t_now, signal(t_now))
     for i, d in enumerate(delays):
         want = signal(t_now - d)[i]
         np.testing.assert_allclose(got[i].real, want.real, atol=1e-12)
@@ -241,7 +241,7 @@ def test_history_delivers_delayed_values_and_rates():
     early = MessageHistory(delays, h)
     early.push(0.0, signal(0.0))
     early.push(0.02, signal(0.02))
-    np.testing.assert_allclose(early.received(0.04, signal(0.04))[2], signal(0.0)[2])
+    np.testing.assert_allclose(received(early, 0.04, signal(0.04))[2], signal(0.0)[2])
 
 
 def test_history_of_solver_steps_reproduces_degree_seven():
@@ -270,8 +270,8 @@ def test_history_of_solver_steps_reproduces_degree_seven():
         cubic.push(t + step, signal(t + step))
         t += step
     for d in (0.017, 0.561, 2.999):  # queries t - d - delta_i inside the stored steps
-        got = steps.received(t - d, signal(t - d))
-        miss = cubic.received(t - d, signal(t - d))
+        got = received(steps, t - d, signal(t - d))
+        miss = received(cubic, t - d, signal(t - d))
         for i, delay in enumerate(delays):
             want = signal(t - d - delay)[i, 0]
             np.testing.assert_allclose(got[i].real, want.real, rtol=1e-12)

@@ -15,7 +15,7 @@ from coopmj.scenario import build, load_scenario
 from coopmj.sim.loop import build_controller, make_plant
 from coopmj.sim.runner import simulate
 
-from .oracle import OracleController
+from .oracle import OracleController, received
 
 DT = 0.01
 
@@ -208,7 +208,7 @@ def test_delivery_at_whole_periods_is_what_theorem_2s_history_hands_out():
     for k in range(40):
         s = rng.normal(size=(3, 2)) + 1j * 1e-30 * rng.normal(size=(3, 2))
         held, weights, _ = net.exchange(k * DT, s)
-        expected = history.received(k * DT, s)
+        expected = received(history, k * DT, s)
         history.push(k * DT, s)
         for row in range(3):
             for e in range(net.indptr[row], net.indptr[row + 1]):

@@ -5,7 +5,9 @@ the imaginary part, see :mod:`coopmj.control.controller`); its neighbours use it
 seconds later. The buffer keeps just enough past to cover the largest delay and
 interpolates the stored samples with Hermite polynomials built from the values and their
 time derivatives; the delayed derivative is that of the interpolant. Before t = delta_i
-the earliest value is used (docs/math.md section 5).
+the earliest value is used (docs/math.md section 5). The read-out is compiled
+(:func:`coopmj.kernels.history.received`); ``tests/oracle.py`` writes it a second time in
+numpy, as the tests' check.
 
 How it interpolates depends on how the samples come (``step_nodes``):
 
@@ -21,7 +23,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["SOLVER_STEP_NODES", "MessageHistory", "hermite7"]
+__all__ = ["SOLVER_STEP_NODES", "MessageHistory"]
 
 SOLVER_STEP_NODES = 3
 """Samples a solver step stores (``step_nodes`` of the ideal plant's history): with the
@@ -51,7 +53,6 @@ class MessageHistory:
         self._times = np.empty(capacity)
         self._values = np.empty((capacity, len(self.delays), width), dtype=complex)
         self._count = np.zeros(1, dtype=np.int64)  # an array: the kernels update it
-        self._senders = np.arange(len(self.delays))
 
     @property
     def _n(self) -> int:
@@ -110,80 +111,3 @@ class MessageHistory:
             self._times[:kept] = self._times[keep_from : self._n]
             self._values[:kept] = self._values[keep_from : self._n]
         self._n = kept
-
-    def received(self, t: float, current: np.ndarray) -> np.ndarray:
-        """What each sender's neighbours hold at time t: s_i(t - delta_i), shape like ``current``.
-
-        ``current`` (m, width) are the values at t itself, not yet stored; they close the
-        interpolation interval for delays shorter than the last stored step."""
-        query = t - self.delays
-        n = self._n
-        if n == 0:
-            return current.copy()
-        times = self._times[:n]
-        # Append (t, current) virtually as the newest sample.
-        idx = np.searchsorted(times, query, side="right")  # first stored sample after query
-        past = idx < n
-        lo = np.clip(idx - 1, 0, n - 1)
-        hi = np.minimum(idx, n - 1)
-        t_lo, t_hi = times[lo], np.where(past, times[hi], t)
-        v_lo = self._values[lo, self._senders]
-        v_hi = np.where(past[:, None], self._values[hi, self._senders], current)
-        span = t_hi - t_lo
-        safe = np.where(span > 0, span, 1.0)
-        u = np.clip(np.where(span > 0, (query - t_lo) / safe, 1.0), 0.0, 1.0)[:, None]
-        dt = span[:, None]
-        x0, x1 = v_lo.real, v_hi.real
-        d0, d1 = v_lo.imag / self._h * dt, v_hi.imag / self._h * dt  # derivatives in u
-        u2, u3 = u * u, u * u * u
-        value = (
-            (2 * u3 - 3 * u2 + 1) * x0
-            + (u3 - 2 * u2 + u) * d0
-            + (-2 * u3 + 3 * u2) * x1
-            + (u3 - u2) * d1
-        )
-        slope = (
-            (6 * u2 - 6 * u) * x0
-            + (3 * u2 - 4 * u + 1) * d0
-            + (-6 * u2 + 6 * u) * x1
-            + (3 * u2 - 2 * u) * d1
-        )
-        rate = np.where(dt > 0, slope / safe[:, None], v_hi.imag / self._h)
-        out = value + 1j * self._h * rate
-        if self.step_nodes == SOLVER_STEP_NODES:
-            self._inside_steps(query, out)
-        return out
-
-    def _inside_steps(self, query: np.ndarray, values: np.ndarray) -> None:
-        """Overwrite, in ``values``, the rows whose query falls inside the stored steps
-        with the degree-7 Hermite interpolant of the step holding it."""
-        n = self._n
-        times = self._times[:n]
-        for i, tq in enumerate(query):
-            if n < 4 or not times[0] < tq <= times[n - 1]:
-                continue  # before the first sample or past the last: as the cubic reads
-            first = int(np.searchsorted(times, tq, side="left")) - 1
-            first -= first % self.step_nodes
-            x = self._values[first : first + 4, i]
-            values[i] = hermite7(times[first : first + 4], x.real, x.imag / self._h, tq, self._h)
-
-
-def hermite7(nodes: np.ndarray, x: np.ndarray, dx: np.ndarray, t: float, h: float) -> np.ndarray:
-    """The degree-7 polynomial through values ``x`` (4, w) and derivatives ``dx`` (4, w) at
-    a step's four ``nodes``, at time t: its value + i h its derivative (w,).
-
-    Hermite's form on the cubic Lagrange polynomials L_q of the nodes (well conditioned,
-    unlike monomials): p = sum_q [x_q (1 - 2 L_q'(t_q) (t - t_q)) + x'_q (t - t_q)] L_q^2."""
-    value, slope = np.zeros(x.shape[1:]), np.zeros(x.shape[1:])
-    for q in range(4):
-        others = [nodes[r] for r in range(4) if r != q]
-        den = np.prod([nodes[q] - o for o in others])
-        f = [t - o for o in others]
-        lag = f[0] * f[1] * f[2] / den
-        lag_slope = (f[1] * f[2] + f[0] * f[2] + f[0] * f[1]) / den
-        c = sum(1.0 / (nodes[q] - o) for o in others)  # L_q'(t_q)
-        d = t - nodes[q]
-        a = x[q] * (1 - 2 * c * d) + dx[q] * d
-        value += a * lag * lag
-        slope += (dx[q] - 2 * c * x[q]) * lag * lag + a * 2 * lag * lag_slope
-    return value + 1j * h * slope

@@ -1,12 +1,14 @@
-"""The delayed broadcasts of laws (20)-(21): storage and read-out (numba), for the ideal
-plant's compiled integrator, which stores a broadcast after every accepted step and
-reads the delayed ones at every Runge-Kutta stage (laws (20)-(21), Theorem 2).
+"""The delayed broadcasts of laws (20)-(21): storage and read-out (numba), for every
+delayed run: the MuJoCo loop stores a broadcast every control period, the ideal plant's
+compiled integrator after every accepted step, and both read the delayed ones where the
+law needs them (Theorem 2).
 
 The kernels work on the history's own buffers
 (:meth:`coopmj.control.delay.MessageHistory.buffers`), so the Python object and the
-kernels see one history; :mod:`coopmj.control.delay` is the readable definition (Hermite interpolation from values and derivatives: cubic between samples, or
-degree 7 over a solver step's four nodes) and the tests check both read the same values
-to rounding.
+kernels see one history. The read-out interpolates with Hermite polynomials from values
+and derivatives (:mod:`coopmj.control.delay`: a cubic between samples, or degree 7 over a
+solver step's four nodes); ``tests/oracle.py`` writes it a second time in numpy, and the
+tests check both read the same values to rounding.
 """
 
 from __future__ import annotations
@@ -101,7 +103,7 @@ def received(times, values, count, delays, h, step_nodes, t, current, out):
 
 @kernel
 def _lagrange(times, first, t, out):
-    """For :func:`.delay.hermite7` on the step whose nodes start at sample ``first``: row q
+    """For the degree-7 Hermite interpolant on the step whose nodes start at sample ``first``: row q
     of ``out`` (4, 4) gets L_q(t), L_q'(t), L_q'(t_q) and t - t_q."""
     for q in range(4):
         tq = times[first + q]
